@@ -1,0 +1,58 @@
+cmake_minimum_required(VERSION 3.18)
+project(supergseg LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SG_WERROR "Treat warnings in the project's own code as errors" ON)
+option(SG_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SG_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+set(SG_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+
+if(SG_SANITIZE)
+  add_compile_options(-fsanitize=${SG_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${SG_SANITIZE})
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Ceres 2.1 REQUIRED)
+# Debian ships OpenCVConfig.cmake only in the all-modules libopencv-dev; the three modules used here
+# come from their own -dev packages, so they are located directly.
+find_path(SG_OPENCV_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
+foreach(module core imgproc imgcodecs)
+  find_library(SG_OPENCV_${module}_LIBRARY opencv_${module} REQUIRED)
+  add_library(sg_opencv_${module} UNKNOWN IMPORTED)
+  set_target_properties(sg_opencv_${module} PROPERTIES
+    IMPORTED_LOCATION ${SG_OPENCV_${module}_LIBRARY}
+    INTERFACE_INCLUDE_DIRECTORIES ${SG_OPENCV_INCLUDE_DIR})
+endforeach()
+find_package(gflags REQUIRED)
+find_package(glog REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(TBB REQUIRED)
+
+# Warnings for the project's own targets; dependencies come in as system headers.
+function(sg_set_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wshadow -Wnon-virtual-dtor
+                                           -Wold-style-cast -Wcast-align -Woverloaded-virtual)
+  if(SG_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+add_subdirectory(core)
+add_subdirectory(rasterizer)
+add_subdirectory(losses)
+add_subdirectory(clustering)
+add_subdirectory(experiments)
+
+if(SG_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,13 @@
+// The "no SuperG" ablation (Table 4 a): every anchor is its own SuperG.
+#pragma once
+
+#include "clustering/clustering_method.h"
+
+namespace sg {
+
+class PerAnchorClustering : public ClusteringMethod {
+ public:
+  SuperGaussianAssignment Cluster(const AnchorFeatures& anchors, int target_superg) override;
+};
+
+}  // namespace sg

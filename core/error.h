@@ -1,0 +1,36 @@
+// The one error type of the project: every reader and validator throws it with the place (a file, a
+// config key or a command-line option) and the reason, so the CLI can print one clear line.
+#pragma once
+
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+
+namespace sg {
+
+class Error : public std::runtime_error {
+ public:
+  Error(const std::string& where, const std::string& reason)
+      : std::runtime_error(where.empty() ? reason : where + ": " + reason),
+        where_(where),
+        reason_(reason) {}
+  Error(const char* where, const std::string& reason) : Error(std::string(where), reason) {}
+  Error(const std::filesystem::path& where, const std::string& reason)
+      : Error(where.string(), reason) {}
+
+  const std::string& where() const { return where_; }
+  const std::string& reason() const { return reason_; }
+
+ private:
+  std::string where_;
+  std::string reason_;
+};
+
+// Thrown by commands and plugins that are planned but not built yet, so nothing pretends to work.
+class NotBuiltError : public Error {
+ public:
+  NotBuiltError(const std::string& what, const std::string& issue)
+      : Error(what, "not built yet (planned in the " + issue + " issue)") {}
+};
+
+}  // namespace sg
