@@ -6,3 +6,13 @@ target_link_libraries(sg_core
   PUBLIC Eigen3::Eigen sg_opencv_core sg_opencv_imgproc sg_opencv_imgcodecs glog::glog
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json TBB::tbb)
 sg_set_warnings(sg_core)
+
+# The CLIP text embeddings the synthetic scene draws its names from, compiled in so that the
+# generator needs no data files at run time.
+set(SG_VOCAB_JSON ${CMAKE_CURRENT_SOURCE_DIR}/synthetic/clip_vocabulary.json)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SG_VOCAB_JSON})
+file(READ ${SG_VOCAB_JSON} SG_VOCAB_TEXT)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc
+  "namespace sg::synthetic {\nextern const char kClipVocabularyJson[];\n"
+  "const char kClipVocabularyJson[] = R\"sgvocab(${SG_VOCAB_TEXT})sgvocab\";\n}\n")
+target_sources(sg_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc)

@@ -1,0 +1,33 @@
+// `supergseg synth`: renders the synthetic scene and writes it in the formats real data comes in
+// (COLMAP text model, PNG images, LangSplat language_features, LERF-OVS label JSONs,
+// text_features.json, semantic label PNGs), plus ground truth per view. The folder appears only
+// when complete.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include "core/synthetic/sam_simulator.h"
+
+namespace sg::synthetic {
+
+struct SynthOptions {
+  std::string preset = "default";
+  uint64_t seed = 0;
+  SamFaults faults;
+  bool overwrite = false;  // replace an existing non-empty output folder
+  // Called after each view with (views done, views in all).
+  std::function<void(int, int)> progress;
+};
+
+struct SynthSummary {
+  int train_views = 0, test_views = 0, objects = 0, parts = 0, masks = 0, points = 0;
+  int width = 0, height = 0;
+};
+
+SynthSummary GenerateSyntheticScene(const std::filesystem::path& out_dir,
+                                    const SynthOptions& options);
+
+}  // namespace sg::synthetic

@@ -1,0 +1,150 @@
+// The main job on the embedded synthetic scene. It generates the scene, reads it back through the
+// same readers real data goes through, and writes what there is to look at; the training stages
+// extend it as they land.
+#include <chrono>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/dataset.h"
+#include "core/io/file.h"
+#include "core/io/image.h"
+#include "core/io/npy.h"
+#include "core/mask_hierarchy.h"
+#include "core/synthetic/scene_writer.h"
+#include "core/visualize.h"
+#include "experiments/cli/command.h"
+#include "experiments/cli/flags.h"
+#include "experiments/cli/progress.h"
+#include "experiments/cli/run_config.h"
+
+namespace fs = std::filesystem;
+
+namespace sg::cli {
+namespace {
+
+bool FlagGiven(const char* name) {
+  return !gflags::GetCommandLineFlagInfoOrDie(name).is_default;
+}
+
+// One mask level as an id image (level ids are global rows; colours only need them distinct).
+cv::Mat LevelImage(const LanguageMasks& masks, int level) { return ColorizeIds(masks.levels[level]); }
+
+struct HierarchyStats {
+  double instances = 0, patches = 0, max_depth = 0, seconds = 0;
+};
+
+HierarchyStats MeasureHierarchy(const Dataset& d, const MaskHierarchyOptions& options) {
+  HierarchyStats s;
+  const auto start = std::chrono::steady_clock::now();
+  for (int v : d.train) {
+    const MaskHierarchy h = BuildMaskHierarchy(MasksFromLevels(d.LanguageFor(v)), options);
+    s.instances += h.num_instances;
+    s.patches += h.num_patches;
+    if (h.num_patches > 0) s.max_depth = std::max<double>(s.max_depth, h.correlation.diagonal().maxCoeff());
+  }
+  s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  s.instances /= d.train.size();
+  s.patches /= d.train.size();
+  return s;
+}
+
+// A row of panels for one view: RGB, GT instances, SAM l and s levels, hierarchy patches,
+// semantic GT, and the amodal mask of the partly hidden object over its visible mask.
+cv::Mat ViewSheet(const Dataset& d, int v, int hidden_object, const MaskHierarchyOptions& options) {
+  const View& view = d.views[v];
+  const fs::path gt = d.root / "gt";
+  std::vector<cv::Mat> panels{view.rgb};
+  panels.push_back(ColorizeIds(ReadLabelImage(gt / (view.name + "_instance.png")) - 1));
+  const LanguageMasks masks = d.LanguageFor(v);
+  panels.push_back(LevelImage(masks, kLevelLarge));
+  panels.push_back(LevelImage(masks, kLevelSmall));
+  panels.push_back(ColorizeIds(BuildMaskHierarchy(MasksFromLevels(masks), options).patch_ids));
+  cv::Mat semantic = d.SemanticFor(v);
+  semantic.setTo(-1, semantic == d.class_map->ignore_label);
+  panels.push_back(ColorizeIds(semantic));
+  if (hidden_object >= 0) {
+    const NpyArray visible = ReadNpy(gt / (view.name + "_visible.npy"));
+    const NpyArray amodal = ReadNpy(gt / (view.name + "_amodal.npy"));
+    const int H = view.camera.height, W = view.camera.width;
+    const size_t offset = static_cast<size_t>(hidden_object) * H * W;
+    cv::Mat vis(H, W, CV_8U, const_cast<uint8_t*>(visible.bytes.data() + offset));
+    cv::Mat amo(H, W, CV_8U, const_cast<uint8_t*>(amodal.bytes.data() + offset));
+    panels.push_back(OverlayMask(OverlayMask(view.rgb * 0.6, amo, {1.0f, 0.2f, 0.2f}), vis,
+                                 {0.2f, 1.0f, 0.3f}));
+  }
+  return TileImages(panels, static_cast<int>(panels.size()));
+}
+
+}  // namespace
+
+int RunDemo(const Invocation& invocation) {
+  Config config = LoadRunConfig(invocation);
+  if (FlagGiven("preset")) config.Set("synth.preset", FLAGS_preset, "--preset");
+  if (FlagGiven("seed")) config.Set("synth.seed", std::to_string(FLAGS_seed), "--seed");
+  if (FLAGS_out.empty()) throw Error("--out", "required: the run folder to write");
+
+  StagedDirectory run(FLAGS_out, FLAGS_overwrite);
+  const fs::path scene_dir = run.path() / "scene";
+  std::cout << "[demo 1/3] synthetic scene: preset " << config.GetString("synth.preset")
+            << ", seed " << config.GetInt("synth.seed") << "\n";
+  synthetic::SynthOptions synth;
+  synth.preset = config.GetString("synth.preset");
+  synth.seed = static_cast<uint64_t>(config.GetInt("synth.seed"));
+  Progress progress("  rendering view");
+  synth.progress = [&](int done, int total) { progress.Update(done, total); };
+  synthetic::GenerateSyntheticScene(scene_dir, synth);
+
+  std::cout << "[demo 2/3] reading it back through the dataset readers\n";
+  const Dataset d = LoadDataset(scene_dir);
+  std::string description = DescribeDataset(d);
+  const std::string staged = run.path().string(), final_path = run.final_path().string();
+  for (size_t at; (at = description.find(staged)) != std::string::npos;)
+    description.replace(at, staged.size(), final_path);
+  std::cout << description;
+
+  MaskHierarchyOptions hierarchy;
+  hierarchy.containment = config.GetDouble("stage1.mask_merge_coverage");
+  hierarchy.min_patch_pixels = static_cast<int>(config.GetInt("stage1.hier_min_patch_pixels"));
+  const HierarchyStats hs = MeasureHierarchy(d, hierarchy);
+  std::ostringstream hierarchy_line;
+  hierarchy_line << std::fixed << std::setprecision(1) << "mask hierarchy: " << hs.instances
+                 << " instance masks and " << hs.patches << " part patches per training view, up to "
+                 << hs.max_depth << " nested masks (" << std::setprecision(3)
+                 << hs.seconds / d.train.size() << " s per view)";
+  std::cout << "  " << hierarchy_line.str() << "\n";
+
+  std::cout << "[demo 3/3] previews\n";
+  const nlohmann::json scene = nlohmann::json::parse(ReadFileBytes(scene_dir / "scene.json"));
+  const int hidden = scene.value("partly_hidden_object", -1);
+  const fs::path previews = run.path() / "previews";
+  std::vector<std::string> sheets;
+  std::vector<int> shown(d.test.begin(), d.test.begin() + std::min<size_t>(4, d.test.size()));
+  for (size_t i = 0; i < std::min<size_t>(2, d.train.size()); ++i) shown.push_back(d.train[i * d.train.size() / 2]);
+  for (int v : shown) {
+    const std::string file = d.views[v].name + "_sheet.png";
+    WritePng(previews / file, ViewSheet(d, v, hidden, hierarchy));
+    sheets.push_back(file);
+  }
+  config.Save(run.path() / "config.yaml");
+
+  std::ostringstream md;
+  md << "# Demo run\n\n"
+     << "Synthetic scene, preset `" << config.GetString("synth.preset") << "`, seed "
+     << config.GetInt("synth.seed") << ", read back through the dataset readers.\n\n```\n"
+     << description << "```\n\n" << hierarchy_line.str() << ".\n\n"
+     << "Each sheet, left to right: RGB, ground-truth instances, SAM masks at level l, SAM masks "
+        "at level s, the part patches of the mask hierarchy, ground-truth semantic classes, and "
+        "the partly hidden object (green: visible, red: hidden part of its amodal mask).\n\n";
+  for (const std::string& file : sheets) md << "![" << file << "](previews/" << file << ")\n\n";
+  md << "Training stages are not built yet: `supergseg train` says so.\n";
+  WriteFileAtomic(run.path() / "summary.md", md.str());
+  run.Commit();
+  std::cout << "  wrote " << sheets.size() << " preview sheets to " << (run.final_path() / "previews").string()
+            << "\n  summary: " << (run.final_path() / "summary.md").string() << "\n";
+  return 0;
+}
+
+}  // namespace sg::cli

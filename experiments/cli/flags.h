@@ -1,0 +1,22 @@
+// Command-line flags of `supergseg`, shared by the subcommands; each subcommand lists the flags
+// it takes, and a flag given to a subcommand that does not take it is an error.
+#pragma once
+
+#include <gflags/gflags.h>
+
+DECLARE_string(out);
+DECLARE_string(data);
+DECLARE_string(run);
+DECLARE_string(config);
+DECLARE_string(preset);
+DECLARE_int64(seed);
+DECLARE_bool(overwrite);
+DECLARE_int32(stage);
+DECLARE_string(text);
+DECLARE_string(text_features);
+DECLARE_int32(view);
+DECLARE_string(pixel);
+DECLARE_string(level);
+DECLARE_string(protocol);
+DECLARE_string(labels);
+DECLARE_string(background);

@@ -1,0 +1,31 @@
+#include <iostream>
+
+#include "clustering/clustering_method.h"
+#include "core/synthetic/scene_layout.h"
+#include "experiments/cli/command.h"
+#include "losses/loss_registry.h"
+
+namespace sg::cli {
+namespace {
+
+template <typename R>
+void List(const R& registry, const std::string& config_key) {
+  std::cout << registry.kind() << "s" << (config_key.empty() ? "" : " (" + config_key + ")") << ":\n";
+  for (const auto& e : registry.entries()) {
+    std::string name = e.name;
+    name.resize(26, ' ');
+    std::cout << "  " << name << e.description
+              << (e.built() ? "" : "  [not built yet: " + e.planned_in + " issue]") << "\n";
+  }
+}
+
+}  // namespace
+
+int RunPlugins(const Invocation&) {
+  List(Losses(), "stage1.losses");
+  List(ClusteringMethods(), "stage2.clustering");
+  List(synthetic::Presets(), "--preset");
+  return 0;
+}
+
+}  // namespace sg::cli

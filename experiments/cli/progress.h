@@ -1,0 +1,21 @@
+// A one-line progress report with rate and ETA, rewritten in place on a terminal.
+#pragma once
+
+#include <chrono>
+#include <string>
+
+namespace sg::cli {
+
+class Progress {
+ public:
+  explicit Progress(std::string stage) : stage_(std::move(stage)), start_(Clock::now()) {}
+  // Prints "<stage> 12/48 [3.1/s, ETA 11s] <detail>".
+  void Update(int done, int total, const std::string& detail = "");
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  std::string stage_;
+  Clock::time_point start_;
+};
+
+}  // namespace sg::cli

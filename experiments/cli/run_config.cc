@@ -1,0 +1,29 @@
+#include "experiments/cli/run_config.h"
+
+#include <filesystem>
+
+#include "clustering/clustering_method.h"
+#include "core/language_method.h"
+#include "experiments/cli/flags.h"
+#include "losses/loss_registry.h"
+
+namespace sg::cli {
+
+Config LoadRunConfig(const Invocation& invocation) {
+  const std::filesystem::path path =
+      FLAGS_config.empty() ? std::filesystem::path(SG_DEFAULT_CONFIG_DIR) / "default.yaml"
+                           : std::filesystem::path(FLAGS_config);
+  Config config = Config::FromFile(path);
+  config.ApplyOverrides(invocation.overrides);
+  ValidatePluginNames(config);
+  return config;
+}
+
+void ValidatePluginNames(const Config& config) {
+  for (const std::string& loss : config.GetStringList("stage1.losses"))
+    Losses().Get(loss, "config key stage1.losses");
+  ClusteringMethods().Get(config.GetString("stage2.clustering"), "config key stage2.clustering");
+  LanguageMethods().Get(config.GetString("stage3.method"), "config key stage3.method");
+}
+
+}  // namespace sg::cli

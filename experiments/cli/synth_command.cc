@@ -1,0 +1,29 @@
+#include <iostream>
+
+#include "core/error.h"
+
+#include "core/synthetic/scene_writer.h"
+#include "experiments/cli/command.h"
+#include "experiments/cli/flags.h"
+#include "experiments/cli/progress.h"
+
+namespace sg::cli {
+
+int RunSynth(const Invocation&) {
+  if (FLAGS_out.empty()) throw Error("--out", "required: the folder to write the scene into");
+  if (FLAGS_seed < 0) throw Error("--seed", "must be non-negative");
+  synthetic::SynthOptions options;
+  options.preset = FLAGS_preset;
+  options.seed = static_cast<uint64_t>(FLAGS_seed);
+  options.overwrite = FLAGS_overwrite;
+  Progress progress("synth: rendering view");
+  options.progress = [&](int done, int total) { progress.Update(done, total); };
+  const synthetic::SynthSummary s = synthetic::GenerateSyntheticScene(FLAGS_out, options);
+  std::cout << "wrote " << FLAGS_out << ": " << s.train_views << " train + " << s.test_views
+            << " test views at " << s.width << "x" << s.height << ", " << s.objects
+            << " objects (" << s.parts << " parts), " << s.masks << " SAM masks, " << s.points
+            << " seed points\n";
+  return 0;
+}
+
+}  // namespace sg::cli
