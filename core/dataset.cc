@@ -21,13 +21,16 @@ std::string Stem(const std::string& name) { return fs::path(name).stem().string(
 void LoadColmap(const fs::path& root, const DatasetOptions& options, Dataset* d) {
   const fs::path sparse = fs::is_directory(root / "sparse" / "0") ? root / "sparse" / "0" : root / "sparse";
   const ColmapModel model = ReadColmapModel(sparse);
+  const bool binary = fs::exists(sparse / "cameras.bin") && fs::exists(sparse / "images.bin") &&
+                      fs::exists(sparse / "points3D.bin");
+  const std::string cameras_file = (sparse / (binary ? "cameras.bin" : "cameras.txt")).string();
   const fs::path images = root / "images";
   if (!fs::is_directory(images)) throw Error(images, "image folder not found");
   for (const auto& [id, image] : model.images) {
     View view;
     view.name = Stem(image.name);
     view.image_path = images / image.name;
-    view.camera = ToPinholeCamera(model.cameras.at(image.camera_id), (sparse / "cameras").string());
+    view.camera = ToPinholeCamera(model.cameras.at(image.camera_id), cameras_file);
     view.pose = Pose::FromQuaternion(image.q, image.t);
     if (options.load_images) {
       RgbImage rgb = ReadRgbImage(view.image_path, options.background);
@@ -181,10 +184,16 @@ std::string DescribeDataset(const Dataset& d) {
     << " test), " << c.width << "x" << c.height << ", fx " << c.fx << "\n";
   s << "  seed points: " << d.seed_points.size() << "\n";
   if (d.has_language()) {
+    // Every view's masks are read (and so checked); the counts are over training views.
     std::array<double, kMaskLevels> per_level{};
     int dim = 0;
-    for (int v : d.train) {
-      const LanguageMasks m = d.LanguageFor(v);
+    const std::set<int> train(d.train.begin(), d.train.end());
+    for (size_t v = 0; v < d.views.size(); ++v) {
+      if (!train.count(static_cast<int>(v)) &&
+          !fs::exists(d.language_dir / (d.views[v].name + "_s.npy")))
+        continue;
+      const LanguageMasks m = d.LanguageFor(static_cast<int>(v));
+      if (!train.count(static_cast<int>(v))) continue;
       for (int l = 0; l < kMaskLevels; ++l) per_level[l] += m.level_count[l];
       dim = static_cast<int>(m.features.cols());
     }

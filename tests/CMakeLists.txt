@@ -1,5 +1,4 @@
 find_package(GTest REQUIRED)
-include(GoogleTest)
 
 file(GLOB_RECURSE SG_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 add_executable(sg_tests ${SG_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/test_paths.cc)
@@ -11,4 +10,6 @@ target_compile_definitions(sg_tests PRIVATE
   SG_CLI_PATH="$<TARGET_FILE:supergseg>")
 sg_set_warnings(sg_tests)
 add_dependencies(sg_tests supergseg)
-gtest_discover_tests(sg_tests DISCOVERY_TIMEOUT 60)
+# One process for the whole suite: fixtures such as the generated synthetic scene are shared
+# between the tests of a suite. Filter with ./build/tests/sg_tests --gtest_filter=...
+add_test(NAME sg_tests COMMAND sg_tests --gtest_brief=1)

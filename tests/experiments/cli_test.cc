@@ -1,0 +1,241 @@
+// The supergseg executable on good and bad input: bad input gives a non-zero exit, one clear line
+// naming the file or option, and no output folder.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <fstream>
+
+#include "core/io/file.h"
+#include "core/io/npy.h"
+#include "tests/test_paths.h"
+
+namespace fs = std::filesystem;
+
+namespace sg {
+namespace {
+
+struct CliResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+CliResult RunCli(const std::string& args, const fs::path& scratch) {
+  const fs::path out = scratch / "stdout.txt", err = scratch / "stderr.txt";
+  const std::string command = "'" + testing::CliPath().string() + "' " + args + " >'" +
+                              out.string() + "' 2>'" + err.string() + "'";
+  const int status = std::system(command.c_str());
+  CliResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = ReadFileBytes(out);
+  r.err = ReadFileBytes(err);
+  return r;
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = new fs::path(testing::MakeTempDir("cli"));
+    const CliResult r = RunCli("synth --preset tiny --seed 5 --out '" + (*root_ / "scene").string() + "'", *root_);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*root_);
+    delete root_;
+  }
+  void SetUp() override {
+    scratch_ = *root_ / ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    fs::create_directories(scratch_);
+  }
+  // A private copy of the tiny scene to break.
+  fs::path CopyScene() {
+    const fs::path copy = scratch_ / "scene";
+    fs::copy(*root_ / "scene", copy, fs::copy_options::recursive);
+    return copy;
+  }
+  // Expects failure with one line on stderr that contains every fragment, and nothing written at
+  // `must_not_exist` (when given).
+  void ExpectFailure(const std::string& args, const std::vector<std::string>& fragments,
+                     const fs::path& must_not_exist = {}) {
+    const CliResult r = RunCli(args, scratch_);
+    EXPECT_NE(r.exit_code, 0) << args;
+    std::string err = r.err;
+    while (!err.empty() && err.back() == '\n') err.pop_back();
+    EXPECT_EQ(err.find('\n'), std::string::npos) << "more than one line for " << args << ":\n" << r.err;
+    for (const std::string& f : fragments)
+      EXPECT_NE(r.err.find(f), std::string::npos) << "'" << f << "' not in: " << r.err;
+    if (!must_not_exist.empty()) {
+      EXPECT_FALSE(fs::exists(must_not_exist)) << must_not_exist;
+      for (const auto& e : fs::directory_iterator(must_not_exist.parent_path()))
+        EXPECT_EQ(e.path().filename().string().find(".staging"), std::string::npos) << e.path();
+    }
+  }
+  std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
+
+  static fs::path* root_;
+  fs::path scratch_;
+};
+fs::path* Cli::root_ = nullptr;
+
+TEST_F(Cli, HelpListsCommandsAndEachCommandHasHelp) {
+  const CliResult r = RunCli("--help", scratch_);
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* c : {"demo", "synth", "inspect", "plugins", "config", "train", "click", "query", "eval", "table"})
+    EXPECT_NE(r.out.find(c), std::string::npos) << c;
+  const CliResult s = RunCli("synth --help", scratch_);
+  EXPECT_EQ(s.exit_code, 0);
+  EXPECT_NE(s.out.find("--preset"), std::string::npos) << s.out;
+  EXPECT_NE(RunCli("", scratch_).exit_code, 0);
+}
+
+TEST_F(Cli, InspectDescribesTheScene) {
+  const CliResult r = RunCli("inspect --data " + Q(*root_ / "scene"), scratch_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("8 train, 2 test"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("LERF labels: 2 frames"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, PluginsListsEveryRegistry) {
+  const CliResult r = RunCli("plugins", scratch_);
+  ASSERT_EQ(r.exit_code, 0);
+  for (const char* name : {"photometric", "instance_contrastive", "hierarchical_contrastive", "learned",
+                           "kmeans", "vccs", "per_anchor", "tiny", "default", "large"})
+    EXPECT_NE(r.out.find(name), std::string::npos) << name;
+  EXPECT_NE(r.out.find("not built yet"), std::string::npos);
+}
+
+TEST_F(Cli, ConfigAppliesOverrides) {
+  const CliResult r = RunCli("config --set stage2.num_superg=500 --set=query.tau_ins=0.7", scratch_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("num_superg: 500"), std::string::npos);
+  EXPECT_NE(r.out.find("tau_ins: 0.7"), std::string::npos);
+}
+
+TEST_F(Cli, DemoWritesARunFolder) {
+  const fs::path run = scratch_ / "run";
+  const CliResult r = RunCli("demo --preset tiny --out " + Q(run), scratch_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(run / "config.yaml"));
+  EXPECT_TRUE(fs::exists(run / "summary.md"));
+  EXPECT_TRUE(fs::exists(run / "scene" / "sparse" / "0" / "images.txt"));
+  EXPECT_FALSE(fs::is_empty(run / "previews"));
+  EXPECT_NE(ReadFileBytes(run / "config.yaml").find("preset: tiny"), std::string::npos);
+  // The run folder is not overwritten unless asked.
+  ExpectFailure("demo --preset tiny --out " + Q(run), {"already exists"});
+}
+
+TEST_F(Cli, BadCommandsAndOptions) {
+  const fs::path out = scratch_ / "out";
+  ExpectFailure("frobnicate", {"frobnicate", "unknown command"});
+  ExpectFailure("synth", {"--out"});
+  ExpectFailure("synth --preset nope --out " + Q(out), {"--preset", "nope", "tiny"}, out);
+  ExpectFailure("synth --seed -1 --out " + Q(out), {"--seed"}, out);
+  ExpectFailure("synth --text hello --out " + Q(out), {"--text", "not an option"}, out);
+  ExpectFailure("synth --out " + Q(out) + " extra", {"extra", "unexpected"}, out);
+  ExpectFailure("inspect --data " + Q(scratch_ / "missing"), {"missing", "not found"});
+  ExpectFailure("inspect --data " + Q(*root_ / "scene") + " --background 2,0,0", {"--background"});
+  ExpectFailure("config --set stage1.lamda_ins=1", {"stage1.lamda_ins", "lambda_ins"});
+  ExpectFailure("config --set stage2.num_superg=abc", {"stage2.num_superg"});
+  ExpectFailure("config --set stage2.num_superg", {"stage2.num_superg"});
+  ExpectFailure("demo --out " + Q(out) + " --set stage2.clustering=spectral",
+                {"stage2.clustering", "spectral", "kmeans"}, out);
+  ExpectFailure("demo --out " + Q(out) + " --set stage1.losses=[photometric,dice]",
+                {"stage1.losses", "dice", "photometric"}, out);
+  ExpectFailure("demo --out " + Q(out) + " --config " + Q(scratch_ / "nope.yaml"), {"nope.yaml"}, out);
+  ExpectFailure("train --stage 1 --data " + Q(*root_ / "scene") + " --out " + Q(out),
+                {"not built yet"}, out);
+  ExpectFailure("query --run " + Q(out) + " --text mug", {"not built yet"}, out);
+}
+
+TEST_F(Cli, BrokenScenesNameTheFile) {
+  struct Case {
+    std::string what;
+    std::function<fs::path(const fs::path&)> damage;  // returns the file the error must name
+    std::string fragment;
+  };
+  const std::vector<Case> cases = {
+      {"truncated masks",
+       [](const fs::path& s) {
+         const fs::path f = s / "language_features" / "frame_00002_s.npy";
+         const std::string bytes = ReadFileBytes(f);
+         WriteFileAtomic(f, bytes.substr(0, bytes.size() / 2));
+         return f;
+       },
+       "truncated"},
+      {"garbled npy",
+       [](const fs::path& s) {
+         const fs::path f = s / "language_features" / "frame_00003_f.npy";
+         WriteFileAtomic(f, "garbage that is no npy");
+         return f;
+       },
+       "npy"},
+      {"NaN feature",
+       [](const fs::path& s) {
+         const fs::path f = s / "language_features" / "frame_00002_f.npy";
+         NpyArray a = ReadNpy(f);
+         std::vector<float> v = a.ToFloat();
+         v[7] = std::nanf("");
+         WriteNpy(f, NpyArray::FromVector(a.shape, v));
+         return f;
+       },
+       ""},
+      {"wrong shape",
+       [](const fs::path& s) {
+         const fs::path f = s / "language_features" / "frame_00002_s.npy";
+         WriteNpy(f, NpyArray::FromVector({3, 48, 64}, std::vector<float>(3 * 48 * 64, -1.0f)));
+         return f;
+       },
+       "4 mask levels"},
+      {"missing image",
+       [](const fs::path& s) {
+         fs::remove(s / "images" / "frame_00004.png");
+         return s / "images" / "frame_00004.png";
+       },
+       ""},
+      {"bad label JSON",
+       [](const fs::path& s) {
+         fs::path f;
+         for (const auto& e : fs::directory_iterator(s / "label")) f = e.path();
+         WriteFileAtomic(f, "{\"info\": {\"width\": 64,");
+         return f;
+       },
+       ""},
+      {"unknown camera model",
+       [](const fs::path& s) {
+         const fs::path f = s / "sparse" / "0" / "cameras.txt";
+         WriteFileAtomic(f, "1 OPENCV 64 48 55 55 32 24 0.1 0.01 0 0\n");
+         return f;
+       },
+       "undistort"},
+      {"mismatched counts",
+       [](const fs::path& s) {
+         const fs::path f = s / "language_features" / "frame_00002_f.npy";
+         NpyArray a = ReadNpy(f);
+         std::vector<float> v = a.ToFloat();
+         v.resize(v.size() - 2 * 512);
+         WriteNpy(f, NpyArray::FromVector({a.shape[0] - 2, 512}, v));
+         return s / "language_features" / "frame_00002";
+       },
+       ""},
+      {"missing masks",
+       [](const fs::path& s) {
+         fs::remove(s / "language_features" / "frame_00002_s.npy");
+         return s / "language_features" / "frame_00002_s.npy";
+       },
+       ""},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    const fs::path scene = CopyScene();
+    const fs::path named = c.damage(scene);
+    std::vector<std::string> fragments = {named.string()};
+    if (!c.fragment.empty()) fragments.push_back(c.fragment);
+    ExpectFailure("inspect --data " + Q(scene), fragments);
+    fs::remove_all(scene);
+  }
+}
+
+}  // namespace
+}  // namespace sg
