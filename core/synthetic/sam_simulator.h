@@ -19,7 +19,7 @@ struct SamFaults {
   double under_segment = 0.3;      // probability per view that two touching objects merge (default level)
   double miss_small = 0.5;         // probability that a small segment is missed
   double small_fraction = 0.0015;  // "small": below this fraction of the image
-  double modality_gap = 1.2;       // norm of the shared offset of image features from text features
+  double modality_gap = 3.0;       // norm of the shared offset from text features (cosine ~0.3, as CLIP image-text)
   double feature_noise = 0.4;      // norm of the per-mask noise
 };
 

@@ -3,6 +3,7 @@
 // visible ones, labels matching the visible objects.
 #include <gtest/gtest.h>
 
+#include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "core/dataset.h"
@@ -104,6 +105,7 @@ TEST_F(SyntheticScene, MaskFeaturesAreNearestToTheirOwnName) {
     }
   }
   int checked = 0, wrong = 0;
+  double own_cosine = 0;
   for (size_t v = 0; v < d.views.size(); ++v) {
     const std::string& name = d.views[v].name;
     const LanguageMasks m = d.LanguageFor(static_cast<int>(v));
@@ -132,6 +134,7 @@ TEST_F(SyntheticScene, MaskFeaturesAreNearestToTheirOwnName) {
         int nearest;
         sims.maxCoeff(&nearest);
         ++checked;
+        own_cosine += sims[d.text_features->Find(expected)];
         if (d.text_features->names[nearest] != expected) {
           ++wrong;
           ADD_FAILURE() << name << " level " << level << " mask " << id << ": expected '" << expected
@@ -142,6 +145,11 @@ TEST_F(SyntheticScene, MaskFeaturesAreNearestToTheirOwnName) {
   }
   EXPECT_GT(checked, 1000);
   EXPECT_EQ(wrong, 0);
+  // CLIP image embeddings sit far from the text embedding of their name (cosine about 0.3).
+  own_cosine /= checked;
+  EXPECT_GT(own_cosine, 0.2);
+  EXPECT_LT(own_cosine, 0.45);
+  std::cout << "mean cosine of a mask feature to its own name: " << own_cosine << "\n";
 }
 
 TEST_F(SyntheticScene, AmodalMasksContainVisibleMasks) {
