@@ -1,10 +1,12 @@
 #include "core/dataset.h"
 
 #include <algorithm>
+#include <opencv2/imgproc.hpp>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
+#include "core/config/config.h"
 #include "core/error.h"
 #include "core/io/blender.h"
 #include "core/io/colmap.h"
@@ -18,13 +20,25 @@ namespace {
 
 std::string Stem(const std::string& name) { return fs::path(name).stem().string(); }
 
+fs::path Under(const fs::path& root, const fs::path& p) { return p.is_absolute() ? p : root / p; }
+
+// Shrinks an image (area filter) and its camera by the integer factor, as 3DGS's -r option does.
+void Downscale(View* view, int factor) {
+  if (factor == 1) return;
+  const int w = std::max(1, (view->camera.width + factor / 2) / factor);
+  const int h = std::max(1, (view->camera.height + factor / 2) / factor);
+  view->camera = view->camera.Resized(w, h);
+  if (!view->rgb.empty()) cv::resize(view->rgb, view->rgb, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  if (!view->alpha.empty()) cv::resize(view->alpha, view->alpha, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+}
+
 void LoadColmap(const fs::path& root, const DatasetOptions& options, Dataset* d) {
   const fs::path sparse = fs::is_directory(root / "sparse" / "0") ? root / "sparse" / "0" : root / "sparse";
   const ColmapModel model = ReadColmapModel(sparse);
   const bool binary = fs::exists(sparse / "cameras.bin") && fs::exists(sparse / "images.bin") &&
                       fs::exists(sparse / "points3D.bin");
   const std::string cameras_file = (sparse / (binary ? "cameras.bin" : "cameras.txt")).string();
-  const fs::path images = root / "images";
+  const fs::path images = Under(root, options.images);
   if (!fs::is_directory(images)) throw Error(images, "image folder not found");
   for (const auto& [id, image] : model.images) {
     View view;
@@ -44,6 +58,7 @@ void LoadColmap(const fs::path& root, const DatasetOptions& options, Dataset* d)
     } else if (!fs::exists(view.image_path)) {
       throw Error(view.image_path, "image listed in the COLMAP model not found");
     }
+    Downscale(&view, options.image_downscale);
     d->views.push_back(std::move(view));
   }
   // COLMAP's order is by image id; sort by name so splits are stable, as 3DGS does.
@@ -60,11 +75,13 @@ void LoadBlender(const fs::path& root, const DatasetOptions& options, Dataset* d
   bo.background = options.background;
   bo.load_images = options.load_images;
   for (View& v : ReadBlenderTransforms(root / "transforms_train.json", bo)) {
+    Downscale(&v, options.image_downscale);
     d->train.push_back(static_cast<int>(d->views.size()));
     d->views.push_back(std::move(v));
   }
   if (fs::exists(root / "transforms_test.json")) {
     for (View& v : ReadBlenderTransforms(root / "transforms_test.json", bo)) {
+      Downscale(&v, options.image_downscale);
       v.name = "test/" + v.name;  // train and test both have r_0, r_1, ...
       d->test.push_back(static_cast<int>(d->views.size()));
       d->views.push_back(std::move(v));
@@ -93,6 +110,23 @@ void ReadSplit(const fs::path& path, Dataset* d) {
 
 }  // namespace
 
+DatasetOptions DatasetOptions::FromConfig(const Config& config) {
+  DatasetOptions o;
+  o.format = config.GetString("scene.format");
+  o.images = config.GetString("scene.images");
+  o.language_features = config.GetString("scene.language_features");
+  o.text_features = config.GetString("scene.text_features");
+  o.labels = config.GetString("scene.labels");
+  o.semantic = config.GetString("scene.semantic");
+  o.split_file = config.GetString("scene.split_file");
+  const std::vector<double> bg = config.GetDoubleList("scene.background");
+  o.background = Eigen::Vector3f(static_cast<float>(bg[0]), static_cast<float>(bg[1]),
+                                 static_cast<float>(bg[2]));
+  o.image_downscale = static_cast<int>(config.GetInt("scene.image_downscale"));
+  o.test_every = static_cast<int>(config.GetInt("scene.test_every"));
+  return o;
+}
+
 int Dataset::FindView(const std::string& name) const {
   for (size_t i = 0; i < views.size(); ++i)
     if (views[i].name == name) return static_cast<int>(i);
@@ -103,6 +137,13 @@ LanguageMasks Dataset::LanguageFor(int view) const {
   if (!has_language()) throw Error(root, "scene has no language_features folder");
   const View& v = views.at(view);
   LanguageMasks masks = ReadLangSplatFeatures(language_dir, v.name);
+  if (image_downscale > 1 && (masks.width() != v.camera.width || masks.height() != v.camera.height)) {
+    const int w = std::max(1, (masks.width() + image_downscale / 2) / image_downscale);
+    const int h = std::max(1, (masks.height() + image_downscale / 2) / image_downscale);
+    if (w == v.camera.width && h == v.camera.height)
+      for (cv::Mat& level : masks.levels)
+        cv::resize(level, level, cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
+  }
   if (masks.width() != v.camera.width || masks.height() != v.camera.height)
     throw Error(language_dir / (v.name + "_s.npy"),
                 "masks are " + std::to_string(masks.width()) + "x" + std::to_string(masks.height()) +
@@ -122,21 +163,29 @@ cv::Mat Dataset::SemanticFor(int view) const {
 
 Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
   if (!fs::is_directory(root)) throw Error(root, "scene folder not found");
+  if (options.image_downscale < 1) throw Error("scene.image_downscale", "must be at least 1");
   Dataset d;
   d.root = root;
-  if (fs::exists(root / "transforms_train.json")) {
+  d.image_downscale = options.image_downscale;
+  const bool blender = fs::exists(root / "transforms_train.json");
+  const bool colmap = fs::is_directory(root / "sparse");
+  if (options.format == "blender" || (options.format == "auto" && blender)) {
     d.format = "blender";
     LoadBlender(root, options, &d);
-  } else if (fs::is_directory(root / "sparse")) {
+  } else if (options.format == "colmap" || (options.format == "auto" && colmap)) {
     d.format = "colmap";
     LoadColmap(root, options, &d);
+  } else if (options.format != "auto") {
+    throw Error("scene.format", "unknown format '" + options.format + "' (valid: auto, colmap, blender)");
   } else {
     throw Error(root, "neither a COLMAP scene (sparse/, images/) nor a Blender scene "
                       "(transforms_train.json)");
   }
   if (d.views.empty()) throw Error(root, "scene has no views");
 
-  const fs::path labels_dir = options.labels_dir.empty() ? root / "label" : options.labels_dir;
+  const fs::path labels_dir = options.labels.empty() ? root / "label" : Under(root, options.labels);
+  if (!options.labels.empty() && !fs::is_directory(labels_dir))
+    throw Error(labels_dir, "label folder not found");
   if (fs::is_directory(labels_dir)) {
     for (const auto& entry : fs::directory_iterator(labels_dir)) {
       if (entry.path().extension() != ".json") continue;
@@ -148,8 +197,10 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
   }
 
   if (d.format == "colmap") {
-    if (fs::exists(root / "split.json")) {
-      ReadSplit(root / "split.json", &d);
+    const fs::path split = options.split_file.empty() ? root / "split.json" : Under(root, options.split_file);
+    if (!options.split_file.empty() && !fs::exists(split)) throw Error(split, "split file not found");
+    if (fs::exists(split)) {
+      ReadSplit(split, &d);
     } else {
       for (size_t v = 0; v < d.views.size(); ++v) {
         const bool held_out = d.labels.empty() ? options.test_every > 0 && v % options.test_every == 0
@@ -160,18 +211,19 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
   }
   if (d.train.empty()) throw Error(root, "no training views");
 
-  if (fs::is_directory(root / "language_features")) {
-    d.language_dir = root / "language_features";
+  if (fs::is_directory(Under(root, options.language_features))) {
+    d.language_dir = Under(root, options.language_features);
     for (int v : d.train) {
       const fs::path s = d.language_dir / (d.views[v].name + "_s.npy");
       if (!fs::exists(s)) throw Error(s, "masks missing for training view '" + d.views[v].name + "'");
     }
   }
-  if (fs::exists(root / "text_features.json"))
-    d.text_features = ReadTextFeaturesJson(root / "text_features.json");
-  if (fs::exists(root / "semantic" / "classes.json")) {
-    d.class_map = ReadClassMap(root / "semantic" / "classes.json");
-    d.semantic_dir = root / "semantic";
+  if (fs::exists(Under(root, options.text_features)))
+    d.text_features = ReadTextFeaturesJson(Under(root, options.text_features));
+  const fs::path semantic = Under(root, options.semantic);
+  if (fs::exists(semantic / "classes.json")) {
+    d.class_map = ReadClassMap(semantic / "classes.json");
+    d.semantic_dir = semantic;
   }
   return d;
 }

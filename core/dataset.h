@@ -18,17 +18,31 @@
 
 namespace sg {
 
+class Config;
+
+// Where the parts of a scene are and how to read them; the config's `scene.*` keys (documented in
+// core/config/default_schema.cc) fill it, and relative paths are relative to the scene folder.
 struct DatasetOptions {
-  Eigen::Vector3f background{1, 1, 1};  // for RGBA images
-  bool load_images = true;
+  std::string format = "auto";  // auto, colmap or blender
+  std::filesystem::path images = "images";
+  std::filesystem::path language_features = "language_features";
+  std::filesystem::path text_features = "text_features.json";
   // LERF-OVS keeps labels outside the scene folder (label/<scene>/); empty: <root>/label.
-  std::filesystem::path labels_dir;
-  int test_every = 8;  // without split.json or labels, every n-th view is held out (LLFF style)
+  std::filesystem::path labels;
+  std::filesystem::path semantic = "semantic";
+  std::filesystem::path split_file;  // empty: <root>/split.json when present
+  Eigen::Vector3f background{1, 1, 1};  // for RGBA images
+  int image_downscale = 1;
+  int test_every = 0;  // without a split file or labels, hold out every n-th view (0: none)
+  bool load_images = true;
+
+  static DatasetOptions FromConfig(const Config& config);
 };
 
 struct Dataset {
   std::filesystem::path root;
   std::string format;  // "colmap" or "blender"
+  int image_downscale = 1;
   std::vector<View> views;
   std::vector<int> train, test;  // indices into views
   std::vector<Eigen::Vector3f> seed_points, seed_colors;  // COLMAP points3D (colours in [0, 1])
@@ -42,7 +56,7 @@ struct Dataset {
   bool has_language() const { return !language_dir.empty(); }
   int FindView(const std::string& name) const;  // -1 when absent
   // Masks and features of one view, read on demand (they are large for real scenes) and checked
-  // against the view's image size.
+  // against the view's image size; masks at the full size of a downscaled image are downscaled.
   LanguageMasks LanguageFor(int view) const;
   cv::Mat SemanticFor(int view) const;  // CV_32S labels of the class map
 };

@@ -76,17 +76,23 @@ void AddScene(SchemaBuilder& b) {
   b.String("scene.text_features", "text_features.json",
            "text query embeddings, OpenGaussian text_features.json style; relative to the scene");
   b.String("scene.labels", "",
-           "ground truth: LERF-OVS label/<scene> JSON folder or per-pixel semantic label folder; "
-           "empty: none (no evaluation)");
+           "LERF-OVS label JSON folder (the real dataset keeps them in label/<scene>/); empty: "
+           "<scene>/label when present");
+  b.String("scene.semantic", "semantic",
+           "folder of per-pixel semantic label PNGs and classes.json inside the scene (ScanNet "
+           "protocol); absent folder: no semantic ground truth");
   b.DoubleList("scene.background", "[1, 1, 1]", 0.0, 1.0, 3,
                "RGB composited behind RGBA images and behind renders (3DGS/NeRF-synthetic white)");
   b.Int("scene.image_downscale", 1, 1, 64,
-        "integer image downscale factor (3DGS -r option; 1 = full resolution)");
+        "integer image downscale factor (3DGS -r option; 1 = full resolution); masks at the "
+        "full resolution are downscaled to match by nearest neighbour");
   b.Int("scene.test_every", 0, 0, 1e6,
-        "hold out every n-th image for testing (3DGS/Mip-NeRF 360 use 8); 0: all images train, "
-        "as LERF-OVS evaluates on labelled frames (LangSplat, OpenGaussian)");
+        "hold out every n-th image for testing (3DGS/Mip-NeRF 360 use 8); 0: none; ignored when a "
+        "split file or labels exist, as LERF-OVS evaluates on labelled frames (LangSplat, "
+        "OpenGaussian)");
   b.String("scene.split_file", "",
-           "text file of test image names, one a line, overriding test_every; empty: none");
+           "JSON {\"train\": [...], \"test\": [...]} of view names; empty: <scene>/split.json when "
+           "present");
 }
 
 void AddStage1(SchemaBuilder& b) {

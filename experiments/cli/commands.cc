@@ -97,7 +97,7 @@ const std::vector<Command>& Commands() {
        "--out DIR [--seed N] [--preset NAME] [--overwrite]", {"out", "seed", "preset", "overwrite"},
        &RunSynth},
       {"inspect", "load a scene through the readers and describe it",
-       "--data DIR [--labels DIR] [--background R,G,B]", {"data", "labels", "background"},
+       "--data DIR [--config FILE] [--set scene.KEY=VALUE]...", {"data", "config", "set"},
        &RunInspect},
       {"plugins", "list the registered plugins (losses, clustering methods, scene presets)", "", {},
        &RunPlugins},

@@ -14,5 +14,4 @@ DEFINE_int32(view, 0, "view index");
 DEFINE_string(pixel, "", "pixel as X,Y");
 DEFINE_string(level, "instance", "click level: instance or part");
 DEFINE_string(protocol, "lerf-ovs", "evaluation protocol: lerf-ovs or semantic");
-DEFINE_string(labels, "", "LERF-OVS label folder of the scene (default: <data>/label)");
-DEFINE_string(background, "1,1,1", "background colour R,G,B in [0, 1] for RGBA images");
+

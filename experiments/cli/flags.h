@@ -18,5 +18,4 @@ DECLARE_int32(view);
 DECLARE_string(pixel);
 DECLARE_string(level);
 DECLARE_string(protocol);
-DECLARE_string(labels);
-DECLARE_string(background);
+

@@ -135,7 +135,7 @@ TEST_F(Cli, BadCommandsAndOptions) {
   ExpectFailure("synth --text hello --out " + Q(out), {"--text", "not an option"}, out);
   ExpectFailure("synth --out " + Q(out) + " extra", {"extra", "unexpected"}, out);
   ExpectFailure("inspect --data " + Q(scratch_ / "missing"), {"missing", "not found"});
-  ExpectFailure("inspect --data " + Q(*root_ / "scene") + " --background 2,0,0", {"--background"});
+  ExpectFailure("inspect --data " + Q(*root_ / "scene") + " --set scene.background=[2,0,0]", {"scene.background"});
   ExpectFailure("config --set stage1.lamda_ins=1", {"stage1.lamda_ins", "lambda_ins"});
   ExpectFailure("config --set stage2.num_superg=abc", {"stage2.num_superg"});
   ExpectFailure("config --set stage2.num_superg", {"stage2.num_superg"});

@@ -1,0 +1,73 @@
+#include "core/io/image.h"
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/io/file.h"
+#include "tests/test_paths.h"
+
+namespace sg {
+namespace {
+
+TEST(Image, CompositesRgbaOnTheBackground) {
+  const auto path = testing::FixtureDir() / "rgba_3x2.png";
+  const RgbImage white = ReadRgbImage(path), black = ReadRgbImage(path, Eigen::Vector3f::Zero());
+  ASSERT_EQ(white.rgb.cols, 3);
+  ASSERT_EQ(white.rgb.rows, 2);
+  ASSERT_FALSE(white.alpha.empty());
+  EXPECT_EQ(white.rgb.at<cv::Vec3f>(0, 0), cv::Vec3f(1, 0, 0));   // opaque red
+  EXPECT_EQ(white.rgb.at<cv::Vec3f>(0, 2), cv::Vec3f(1, 1, 1));   // transparent: background
+  EXPECT_EQ(black.rgb.at<cv::Vec3f>(0, 2), cv::Vec3f(0, 0, 0));
+  const float a = 128.0f / 255.0f;
+  EXPECT_NEAR(black.rgb.at<cv::Vec3f>(0, 1)[1], a, 1e-6);          // half green on black
+  EXPECT_NEAR(white.rgb.at<cv::Vec3f>(0, 1)[0], 1 - a, 1e-6);      // white shows through
+  EXPECT_NEAR(white.rgb.at<cv::Vec3f>(1, 2)[2], 90.0f / 255.0f, 1e-6);
+}
+
+TEST(Image, PngRoundTripsColourAndLabels) {
+  const auto dir = testing::MakeTempDir("image");
+  cv::Mat rgb(4, 5, CV_32FC3);
+  cv::randu(rgb, 0.0, 1.0);
+  WritePng(dir / "rgb.png", rgb);
+  const RgbImage back = ReadRgbImage(dir / "rgb.png");
+  EXPECT_TRUE(back.alpha.empty());
+  EXPECT_LE(cv::norm(back.rgb, rgb, cv::NORM_INF), 0.5 / 255 + 1e-6);
+  cv::Mat labels(3, 3, CV_32S);
+  for (int k = 0; k < 9; ++k) labels.ptr<int>()[k] = k * 1000;  // needs 16 bits
+  WritePng(dir / "labels.png", labels);
+  EXPECT_EQ(cv::norm(ReadLabelImage(dir / "labels.png"), labels, cv::NORM_INF), 0.0);
+  cv::Mat negative(2, 2, CV_32S, cv::Scalar(-1));
+  EXPECT_THROW(WritePng(dir / "negative.png", negative), Error);
+  EXPECT_FALSE(std::filesystem::exists(dir / "negative.png"));
+  EXPECT_THROW(ReadLabelImage(dir / "rgb.png"), Error);
+  WriteFileAtomic(dir / "broken.png", "\x89PNG not really");
+  EXPECT_THROW(ReadRgbImage(dir / "broken.png"), Error);
+  EXPECT_THROW(ReadRgbImage(dir / "missing.png"), Error);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(File, StagedDirectoryAppearsOnlyOnCommit) {
+  const auto dir = testing::MakeTempDir("staged");
+  {
+    StagedDirectory staged(dir / "out");
+    WriteFileAtomic(staged.path() / "a.txt", "a");
+    EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+  }  // destroyed uncommitted: nothing remains
+  EXPECT_TRUE(std::filesystem::is_empty(dir));
+  {
+    StagedDirectory staged(dir / "out");
+    WriteFileAtomic(staged.path() / "a.txt", "a");
+    staged.Commit();
+  }
+  EXPECT_EQ(ReadFileBytes(dir / "out" / "a.txt"), "a");
+  EXPECT_THROW(StagedDirectory(dir / "out"), Error);  // non-empty, not overwriting
+  StagedDirectory again(dir / "out", /*overwrite=*/true);
+  WriteFileAtomic(again.path() / "b.txt", "b");
+  again.Commit();
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "a.txt"));
+  EXPECT_THROW(ReadFileBytes(dir / "out"), Error);  // a folder, not a file
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace sg
