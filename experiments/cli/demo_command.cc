@@ -2,6 +2,7 @@
 // same readers real data goes through, and writes what there is to look at; the training stages
 // extend it as they land.
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -12,6 +13,7 @@
 #include "core/io/file.h"
 #include "core/io/image.h"
 #include "core/io/npy.h"
+#include "core/io/ply.h"
 #include "core/mask_hierarchy.h"
 #include "core/synthetic/scene_writer.h"
 #include "core/visualize.h"
@@ -78,6 +80,22 @@ cv::Mat ViewSheet(const Dataset& d, int v, int hidden_object, const MaskHierarch
   return TileImages(panels, static_cast<int>(panels.size()));
 }
 
+// The seed points as small opaque Gaussians, a 3DGS PLY that opens in the usual splat viewers.
+GaussianCloud SeedPointCloud(const Dataset& d) {
+  GaussianCloud cloud;
+  for (size_t i = 0; i < d.seed_points.size(); ++i) {
+    for (int k = 0; k < 3; ++k) {
+      cloud.positions.push_back(d.seed_points[i][k]);
+      cloud.normals.push_back(0.0f);
+      cloud.sh_dc.push_back(RgbToShDc(d.seed_colors[i][k]));
+      cloud.log_scales.push_back(std::log(0.008f));
+    }
+    cloud.opacity_logits.push_back(3.0f);
+    for (float q : {1.0f, 0.0f, 0.0f, 0.0f}) cloud.rotations.push_back(q);
+  }
+  return cloud;
+}
+
 }  // namespace
 
 int RunDemo(const Invocation& invocation) {
@@ -128,6 +146,7 @@ int RunDemo(const Invocation& invocation) {
     WritePng(previews / file, ViewSheet(d, v, hidden, hierarchy));
     sheets.push_back(file);
   }
+  WriteGaussianPly(previews / "seed_points.ply", SeedPointCloud(d));
   config.Save(run.path() / "config.yaml");
 
   std::ostringstream md;
@@ -139,6 +158,7 @@ int RunDemo(const Invocation& invocation) {
         "at level s, the part patches of the mask hierarchy, ground-truth semantic classes, and "
         "the partly hidden object (green: visible, red: hidden part of its amodal mask).\n\n";
   for (const std::string& file : sheets) md << "![" << file << "](previews/" << file << ")\n\n";
+  md << "`previews/seed_points.ply`: the COLMAP seed points as small Gaussians (3DGS PLY).\n\n";
   md << "Training stages are not built yet: `supergseg train` says so.\n";
   WriteFileAtomic(run.path() / "summary.md", md.str());
   run.Commit();
