@@ -8,6 +8,7 @@
 
 #include "core/config/config.h"
 #include "core/error.h"
+#include "core/io/json_file.h"
 #include "core/io/blender.h"
 #include "core/io/colmap.h"
 #include "core/io/file.h"
@@ -90,12 +91,7 @@ void LoadBlender(const fs::path& root, const DatasetOptions& options, Dataset* d
 }
 
 void ReadSplit(const fs::path& path, Dataset* d) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(ReadFileBytes(path));
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(path, std::string("bad JSON: ") + e.what());
-  }
+  const nlohmann::json j = ReadJsonFile(path);
   for (const char* key : {"train", "test"}) {
     if (!j.contains(key) || !j[key].is_array())
       throw Error(path, std::string("expected an array '") + key + "' of view names");

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/io/json_file.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
 
@@ -114,17 +115,7 @@ struct FrameInfo {
 
 std::vector<View> ReadBlenderTransforms(const fs::path& json_path, const BlenderOptions& options) {
   const std::string where = json_path.string();
-  const std::string bytes = ReadFileBytes(json_path);
-  json top;
-  try {
-    top = json::parse(bytes);
-  } catch (const json::exception& e) {
-    // e.what() is e.g. "[json.exception.parse_error.101] parse error at line L, column C: ...".
-    std::string message = e.what();
-    const size_t bracket = message.find("] ");
-    if (bracket != std::string::npos) message = message.substr(bracket + 2);
-    throw Error(where, "invalid JSON: " + message);
-  }
+  const json top = ReadJsonFile(json_path);
   if (!top.is_object()) throw Error(where, "expected a JSON object at the top level");
   if (!top.contains("frames")) throw Error(where, "missing key 'frames'");
   const json& frames = top["frames"];

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/io/json_file.h"
 #include "core/io/file.h"
 
 namespace fs = std::filesystem;
@@ -143,12 +144,7 @@ std::vector<std::string> LerfFrameLabel::Categories() const {
 
 LerfFrameLabel ReadLerfLabel(const fs::path& path) {
   const std::string where = path.string();
-  json root;
-  try {
-    root = json::parse(ReadFileBytes(path));
-  } catch (const json::exception& e) {
-    throw Error(where, std::string("invalid JSON: ") + e.what());
-  }
+  const json root = ReadJsonFile(path);
   if (!root.is_object()) throw Error(where, "expected a JSON object with 'info' and 'objects'");
   LerfFrameLabel label;
   try {

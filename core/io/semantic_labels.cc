@@ -6,6 +6,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/io/json_file.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
 
@@ -60,12 +61,7 @@ int ClassMap::Find(const std::string& name) const {
 
 ClassMap ReadClassMap(const fs::path& path) {
   const std::string where = path.string();
-  ordered_json root;
-  try {
-    root = ordered_json::parse(ReadFileBytes(path));
-  } catch (const ordered_json::exception& e) {
-    throw Error(where, std::string("invalid JSON: ") + e.what());
-  }
+  const ordered_json root = ReadJsonFile<ordered_json>(path);
   if (!root.is_object()) throw Error(where, "expected an object with 'classes' and 'ignore_label'");
   ClassMap map;
   const auto classes = root.find("classes");

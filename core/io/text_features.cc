@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/io/json_file.h"
 #include "core/io/file.h"
 #include "core/io/npy.h"
 
@@ -100,12 +101,7 @@ TextFeatures ParseTextFeaturesJson(const std::string& text, const std::string& w
       repeated = parsed.get<std::string>();
     return true;
   };
-  ordered_json root;
-  try {
-    root = ordered_json::parse(text, callback);
-  } catch (const ordered_json::exception& e) {
-    throw Error(where, std::string("invalid JSON: ") + e.what());
-  }
+  const ordered_json root = ParseJson<ordered_json>(text, where, callback);
   if (!repeated.empty()) throw Error(where, "name " + Quoted(repeated) + " appears twice");
   if (!root.is_object())
     throw Error(where, "expected a JSON object mapping each query to its embedding");

@@ -12,6 +12,7 @@
 #include "core/dataset.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
+#include "core/io/json_file.h"
 #include "core/io/npy.h"
 #include "core/io/ply.h"
 #include "core/mask_hierarchy.h"
@@ -135,7 +136,7 @@ int RunDemo(const Invocation& invocation) {
   std::cout << "  " << hierarchy_line.str() << "\n";
 
   std::cout << "[demo 3/3] previews\n";
-  const nlohmann::json scene = nlohmann::json::parse(ReadFileBytes(scene_dir / "scene.json"));
+  const nlohmann::json scene = ReadJsonFile(scene_dir / "scene.json");
   const int hidden = scene.value("partly_hidden_object", -1);
   const fs::path previews = run.path() / "previews";
   std::vector<std::string> sheets;

@@ -7,12 +7,15 @@
 #include "core/io/colmap.h"
 #include "core/io/file.h"
 #include "core/synthetic/scene_writer.h"
+#include "tests/expect_error.h"
 #include "tests/test_paths.h"
 
 namespace fs = std::filesystem;
 
 namespace sg {
 namespace {
+
+using testing::ExpectError;
 
 class DatasetOnTinyScene : public ::testing::Test {
  protected:
@@ -32,14 +35,6 @@ class DatasetOnTinyScene : public ::testing::Test {
     fs::remove_all(dst);
     fs::copy(*root_ / "scene", dst, fs::copy_options::recursive);
     return dst;
-  }
-  static void ExpectError(const std::function<void()>& f, const std::string& fragment) {
-    try {
-      f();
-      ADD_FAILURE() << "no error, expected one containing '" << fragment << "'";
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
-    }
   }
   static fs::path* root_;
 };

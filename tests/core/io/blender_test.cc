@@ -12,24 +12,16 @@
 #include "core/error.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
+#include "tests/expect_error.h"
 #include "tests/test_paths.h"
 
 namespace sg {
 namespace {
 
+using testing::ExpectError;
+
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-void ExpectError(const std::function<void()>& fn, const std::string& where,
-                 const std::string& fragment) {
-  try {
-    fn();
-    ADD_FAILURE() << "no error; expected one naming " << where << " with '" << fragment << "'";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find(where), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
-  }
-}
 
 // Camera-to-world, OpenGL axes, as Blender stores it.
 json Matrix(const Eigen::Matrix4d& m) {

@@ -9,10 +9,13 @@
 
 #include "core/error.h"
 #include "core/io/file.h"
+#include "tests/expect_error.h"
 #include "tests/test_paths.h"
 
 namespace sg {
 namespace {
+
+using testing::ExpectError;
 
 namespace fs = std::filesystem;
 
@@ -102,18 +105,6 @@ void ExpectSameModel(const ColmapModel& a, const ColmapModel& b) {
     EXPECT_EQ(p.rgb, q.rgb);
     EXPECT_EQ(p.error, q.error);
     EXPECT_EQ(p.track, q.track);
-  }
-}
-
-// Runs `fn`, which must throw an sg::Error whose message names `file` and contains `fragment`.
-void ExpectError(const std::function<void()>& fn, const std::string& file,
-                 const std::string& fragment) {
-  try {
-    fn();
-    ADD_FAILURE() << "no error; expected one naming " << file << " with '" << fragment << "'";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
   }
 }
 

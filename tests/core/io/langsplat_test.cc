@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/io/npy.h"
+#include "tests/expect_error.h"
 #include "tests/test_paths.h"
 
 namespace sg {
@@ -66,12 +67,7 @@ class LangSplatTest : public ::testing::Test {
 
   // Expects reading to fail with a reason containing `fragment`.
   void ExpectError(const std::string& fragment) const {
-    try {
-      Read();
-      ADD_FAILURE() << "no error, expected one containing '" << fragment << "'";
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
-    }
+    testing::ExpectError([&] { Read(); }, fragment);
   }
 
   fs::path dir_;

@@ -13,6 +13,7 @@
 
 #include "core/error.h"
 #include "core/io/file.h"
+#include "tests/expect_error.h"
 #include "tests/test_paths.h"
 
 namespace sg {
@@ -40,13 +41,7 @@ class LerfLabelsTest : public ::testing::Test {
   void ExpectError(const std::string& text, const std::string& fragment) const {
     const fs::path path = dir_ / "bad.json";
     WriteFileAtomic(path, text);
-    try {
-      ReadLerfLabel(path);
-      ADD_FAILURE() << "no error, expected one containing '" << fragment << "'";
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
-      EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos) << e.what();
-    }
+    testing::ExpectError([&] { ReadLerfLabel(path); }, fragment, "bad.json");
   }
 
   fs::path dir_;

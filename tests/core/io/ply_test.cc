@@ -11,10 +11,13 @@
 
 #include "core/error.h"
 #include "core/io/file.h"
+#include "tests/expect_error.h"
 #include "tests/test_paths.h"
 
 namespace sg {
 namespace {
+
+using testing::ExpectError;
 
 namespace fs = std::filesystem;
 
@@ -92,17 +95,6 @@ std::string HandMadePly(const GaussianCloud& c, const std::vector<std::string>& 
       out.append(reinterpret_cast<const char*>(&value), 4);
     }
   return out;
-}
-
-void ExpectError(const std::function<void()>& fn, const std::string& where,
-                 const std::string& fragment) {
-  try {
-    fn();
-    ADD_FAILURE() << "no error; expected one naming " << where << " with '" << fragment << "'";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find(where), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
-  }
 }
 
 class PlyTest : public ::testing::Test {
