@@ -20,7 +20,7 @@
 #include "core/visualize.h"
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
-#include "experiments/cli/progress.h"
+#include "core/progress.h"
 #include "experiments/cli/run_config.h"
 
 namespace fs = std::filesystem;

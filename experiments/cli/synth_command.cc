@@ -5,7 +5,7 @@
 #include "core/synthetic/scene_writer.h"
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
-#include "experiments/cli/progress.h"
+#include "core/progress.h"
 
 namespace sg::cli {
 

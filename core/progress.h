@@ -1,10 +1,11 @@
-// A one-line progress report with rate and ETA, rewritten in place on a terminal.
+// A one-line progress report (stage, count, rate, ETA and any detail such as the loss), rewritten
+// in place on a terminal and one line per update otherwise.
 #pragma once
 
 #include <chrono>
 #include <string>
 
-namespace sg::cli {
+namespace sg {
 
 class Progress {
  public:
@@ -18,4 +19,4 @@ class Progress {
   Clock::time_point start_;
 };
 
-}  // namespace sg::cli
+}  // namespace sg
