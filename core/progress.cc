@@ -23,6 +23,9 @@ void Progress::Update(int done, int total, const std::string& detail) {
   const double rate = elapsed > 0 ? done / elapsed : 0;
   const double eta = rate > 0 ? (total - done) / rate : 0;
   const bool tty = ::isatty(::fileno(stderr));
+  const auto now = Clock::now();
+  if (!tty && done < total && now - last_line_ < std::chrono::seconds(5)) return;
+  last_line_ = now;
   std::fprintf(stderr, "%s%s %d/%d [%.1f/s, ETA %s]%s%s%s", tty ? "\r" : "", stage_.c_str(), done,
                total, rate, Duration(eta).c_str(), detail.empty() ? "" : " ", detail.c_str(),
                tty && done < total ? "\033[K" : "\n");

@@ -1,5 +1,5 @@
 // A one-line progress report (stage, count, rate, ETA and any detail such as the loss), rewritten
-// in place on a terminal and one line per update otherwise.
+// in place on a terminal; elsewhere (logs, CI) one line at most every few seconds, and the last.
 #pragma once
 
 #include <chrono>
@@ -17,6 +17,7 @@ class Progress {
   using Clock = std::chrono::steady_clock;
   std::string stage_;
   Clock::time_point start_;
+  Clock::time_point last_line_{};
 };
 
 }  // namespace sg

@@ -146,7 +146,7 @@ SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const SynthOptions&
   SynthSummary summary;
   summary.width = preset.width;
   summary.height = preset.height;
-  summary.objects = static_cast<int>(layout.objects.size());
+  for (const SceneObject& o : layout.objects) (o.stuff ? summary.stuff : summary.objects)++;
   summary.parts = static_cast<int>(layout.parts.size());
 
   ColmapModel model;

@@ -23,7 +23,8 @@ struct SynthOptions {
 };
 
 struct SynthSummary {
-  int train_views = 0, test_views = 0, objects = 0, parts = 0, masks = 0, points = 0;
+  int train_views = 0, test_views = 0, masks = 0, points = 0;
+  int objects = 0, stuff = 0, parts = 0;  // stuff: floor and wall
   int width = 0, height = 0;
 };
 

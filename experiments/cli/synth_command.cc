@@ -21,7 +21,7 @@ int RunSynth(const Invocation&) {
   const synthetic::SynthSummary s = synthetic::GenerateSyntheticScene(FLAGS_out, options);
   std::cout << "wrote " << FLAGS_out << ": " << s.train_views << " train + " << s.test_views
             << " test views at " << s.width << "x" << s.height << ", " << s.objects
-            << " objects (" << s.parts << " parts), " << s.masks << " SAM masks, " << s.points
+            << " objects and " << s.stuff << " stuff classes (" << s.parts << " parts), " << s.masks << " SAM masks, " << s.points
             << " seed points\n";
   return 0;
 }
