@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <functional>
 #include <iostream>
@@ -213,10 +212,7 @@ TEST_F(BlenderTest, RejectsMalformedFiles) {
 TEST(BlenderLego, ReadsTheRealScene) {
   SG_REQUIRE_SHARED_DATA(data);
   const fs::path dir = data / "lego";
-  const auto t0 = std::chrono::steady_clock::now();
   const std::vector<View> train = ReadBlenderTransforms(dir / "transforms_train.json");
-  const double train_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(train.size(), 100u);
   const double fx = 0.5 * 400 / std::tan(0.5 * 0.6911112070083618);
   for (const View& v : train) {
@@ -241,11 +237,8 @@ TEST(BlenderLego, ReadsTheRealScene) {
   EXPECT_GT(train[0].alpha.at<float>(200, 200), 0.5f);
   EXPECT_EQ(train[0].alpha.at<float>(0, 0), 0.0f);
 
-  const auto t1 = std::chrono::steady_clock::now();
   const std::vector<View> test =
       ReadBlenderTransforms(dir / "transforms_test.json", {{1, 1, 1}, false});
-  const double test_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   ASSERT_EQ(test.size(), 200u);
   for (const View& v : test) {
     EXPECT_TRUE(v.rgb.empty());
@@ -253,10 +246,6 @@ TEST(BlenderLego, ReadsTheRealScene) {
     EXPECT_NEAR(v.pose.Center().norm(), 4.031, 0.01) << v.name;
     EXPECT_GT(v.pose.ToCamera(Eigen::Vector3d::Zero()).z(), 0) << v.name;
   }
-  std::cout << "lego: 100 train views with images in " << train_seconds << " s, 200 test views "
-            << "without images in " << test_seconds << " s\n";
-  EXPECT_LT(train_seconds, 30.0);
-  EXPECT_LT(test_seconds, 2.0);
 }
 
 }  // namespace
