@@ -1,0 +1,34 @@
+// EWA projection of one 3D Gaussian to the image (3DGS: clamped-Jacobian 2D covariance plus the
+// 0.3 px low-pass), and its exact backward.
+#pragma once
+
+#include "rasterizer/rasterizer.h"
+
+namespace sg::raster {
+
+struct Projection {
+  bool visible = false;  // in front of the near plane, valid footprint, opacity able to reach 1/255
+  float u = 0, v = 0;    // projected mean in pixels (pixel centres at +0.5)
+  float conic[3] = {0, 0, 0};  // inverse 2D covariance [A B; B C] as (A, B, C)
+  float opacity = 0;
+  float depth = 0;  // camera z
+  // Where alpha can reach 1/255: Mahalanobis radius² and its bounding box half-sizes in pixels.
+  float extent2 = 0, half_width = 0, half_height = 0;
+};
+
+// Gradients of a loss with respect to the projected quantities of one Gaussian.
+struct ProjectionGradient {
+  float u = 0, v = 0;
+  float conic[3] = {0, 0, 0};
+  float opacity = 0;  // with respect to the opacity (not the logit)
+  float depth = 0;    // with respect to camera z as rendered in the depth map
+};
+
+Projection Project(const RasterCamera& camera, const GaussianInputs& gaussians, int index);
+
+// Chains `g` back to the Gaussian's parameters; adds nothing where it was not visible.
+void ProjectBackward(const RasterCamera& camera, const GaussianInputs& gaussians, int index,
+                     const ProjectionGradient& g, float* d_mean, float* d_log_scale,
+                     float* d_rotation, float* d_opacity_logit);
+
+}  // namespace sg::raster

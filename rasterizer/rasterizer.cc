@@ -1,0 +1,347 @@
+#include "rasterizer/rasterizer.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+#include "rasterizer/blend_math.h"
+#include "rasterizer/projection.h"
+
+namespace sg::raster {
+namespace {
+
+constexpr int kTile = Rasterizer::kTileSize;
+constexpr int kTilePixels = kTile * kTile;
+// Per-Gaussian record of the forward kept for the per-tile passes.
+enum Field { kU, kV, kA, kB, kC, kOpacity, kDepth, kFields };
+
+// Minimum over the rectangle [x0, x1] x [y0, y1] (offsets from the mean) of the quadratic form
+// A x² + 2 B x y + C y² of a positive definite conic.
+float MinQuadratic(float A, float B, float C, float x0, float x1, float y0, float y1) {
+  if (x0 <= 0 && 0 <= x1 && y0 <= 0 && 0 <= y1) return 0;
+  auto q = [&](float x, float y) { return A * x * x + 2 * B * x * y + C * y * y; };
+  float best = INFINITY;
+  for (float x : {x0, x1}) best = std::min(best, q(x, std::clamp(-B * x / C, y0, y1)));
+  for (float y : {y0, y1}) best = std::min(best, q(std::clamp(-B * y / A, x0, x1), y));
+  return best;
+}
+
+struct TileGrid {
+  int cols, rows;
+  explicit TileGrid(const RasterCamera& c)
+      : cols((c.width + kTile - 1) / kTile), rows((c.height + kTile - 1) / kTile) {}
+  int count() const { return cols * rows; }
+};
+
+// Calls f(tile) for every tile whose pixel centres the Gaussian can reach with alpha >= 1/255.
+template <typename F>
+void ForEachTile(const Projection& p, const TileGrid& grid, const RasterCamera& cam, F&& f) {
+  // Pixel centres i + 0.5 within the extent's bounding box (clamped before the integer cast, as
+  // footprints can be huge).
+  auto first = [](float lo, int n) { return static_cast<int>(std::clamp(std::ceil(lo - 0.5f), 0.0f, float(n))); };
+  auto last = [](float hi, int n) { return static_cast<int>(std::clamp(std::floor(hi - 0.5f), -1.0f, float(n - 1))); };
+  const int x_lo = first(p.u - p.half_width, cam.width), x_hi = last(p.u + p.half_width, cam.width);
+  const int y_lo = first(p.v - p.half_height, cam.height), y_hi = last(p.v + p.half_height, cam.height);
+  if (x_lo > x_hi || y_lo > y_hi) return;
+  for (int ty = y_lo / kTile; ty <= y_hi / kTile; ++ty) {
+    for (int tx = x_lo / kTile; tx <= x_hi / kTile; ++tx) {
+      // Exact ellipse-rectangle test over the tile's pixel centres.
+      const float x0 = std::max(tx * kTile, x_lo) + 0.5f - p.u;
+      const float x1 = std::min(tx * kTile + kTile - 1, x_hi) + 0.5f - p.u;
+      const float y0 = std::max(ty * kTile, y_lo) + 0.5f - p.v;
+      const float y1 = std::min(ty * kTile + kTile - 1, y_hi) + 0.5f - p.v;
+      if (MinQuadratic(p.conic[0], p.conic[1], p.conic[2], x0, x1, y0, y1) <= p.extent2)
+        f(ty * grid.cols + tx);
+    }
+  }
+}
+
+}  // namespace
+
+void Rasterizer::Forward(const RasterCamera& camera, const GaussianInputs& gaussians,
+                         const RenderOptions& options, RenderOutput* output) {
+  if (camera.width <= 0 || camera.height <= 0) throw std::invalid_argument("empty image");
+  if (gaussians.channels <= 0) throw std::invalid_argument("no channels");
+  camera_ = camera;
+  gaussians_ = gaussians;
+  options_ = options;
+  const int N = gaussians.count, C = gaussians.channels;
+  const TileGrid grid(camera);
+  const int W = camera.width, H = camera.height;
+
+  // 1. Project every Gaussian (independent, parallel).
+  std::vector<Projection> projections(static_cast<size_t>(N));
+  projected_.assign(static_cast<size_t>(N) * kFields, 0.0f);
+  tbb::parallel_for(tbb::blocked_range<int>(0, N, 1024), [&](const tbb::blocked_range<int>& r) {
+    for (int i = r.begin(); i < r.end(); ++i) {
+      Projection& p = projections[i];
+      p = Project(camera, gaussians, i);
+      float* rec = &projected_[static_cast<size_t>(i) * kFields];
+      rec[kU] = p.u;
+      rec[kV] = p.v;
+      rec[kA] = p.conic[0];
+      rec[kB] = p.conic[1];
+      rec[kC] = p.conic[2];
+      rec[kOpacity] = p.visible ? p.opacity : 0.0f;
+      rec[kDepth] = p.depth;
+    }
+  });
+
+  // 2. Bin into tiles: counts per Gaussian, offsets, pairs in Gaussian order, then a stable
+  // counting sort by tile and a depth sort within each tile (ties by index): deterministic.
+  std::vector<uint32_t> counts(static_cast<size_t>(N) + 1, 0);
+  tbb::parallel_for(tbb::blocked_range<int>(0, N, 1024), [&](const tbb::blocked_range<int>& r) {
+    for (int i = r.begin(); i < r.end(); ++i) {
+      if (!projections[i].visible) continue;
+      uint32_t n = 0;
+      ForEachTile(projections[i], grid, camera, [&](int) { ++n; });
+      counts[i + 1] = n;
+    }
+  });
+  std::partial_sum(counts.begin(), counts.end(), counts.begin());
+  const uint32_t num_pairs = counts[N];
+  std::vector<uint32_t> pair_tile(num_pairs);
+  tbb::parallel_for(tbb::blocked_range<int>(0, N, 1024), [&](const tbb::blocked_range<int>& r) {
+    for (int i = r.begin(); i < r.end(); ++i) {
+      if (!projections[i].visible) continue;
+      uint32_t at = counts[i];
+      ForEachTile(projections[i], grid, camera, [&](int t) { pair_tile[at++] = static_cast<uint32_t>(t); });
+    }
+  });
+  tile_ranges_.assign(static_cast<size_t>(grid.count()) + 1, 0);
+  for (uint32_t k = 0; k < num_pairs; ++k) ++tile_ranges_[pair_tile[k] + 1];
+  std::partial_sum(tile_ranges_.begin(), tile_ranges_.end(), tile_ranges_.begin());
+  pair_gaussian_.resize(num_pairs);
+  {
+    std::vector<uint32_t> fill(tile_ranges_.begin(), tile_ranges_.end() - 1);
+    for (int i = 0; i < N; ++i)
+      for (uint32_t k = counts[i]; k < counts[i + 1]; ++k) pair_gaussian_[fill[pair_tile[k]]++] = i;
+  }
+  tbb::parallel_for(0, grid.count(), [&](int t) {
+    std::stable_sort(pair_gaussian_.begin() + tile_ranges_[t], pair_gaussian_.begin() + tile_ranges_[t + 1],
+                     [&](uint32_t a, uint32_t b) { return projections[a].depth < projections[b].depth; });
+  });
+
+  // 3. Blend front to back, tile by tile (each tile writes only its own pixels).
+  output->image.assign(static_cast<size_t>(C) * W * H, 0.0f);
+  output->alpha.assign(static_cast<size_t>(W) * H, 0.0f);
+  output->depth.assign(options.depth ? static_cast<size_t>(W) * H : 0, 0.0f);
+  final_transmittance_.assign(static_cast<size_t>(W) * H, 1.0f);
+  last_contributor_.assign(static_cast<size_t>(W) * H, 0);
+  std::vector<int64_t> tile_evaluations(grid.count(), 0);
+  tbb::parallel_for(0, grid.count(), [&](int t) {
+    const int x0 = (t % grid.cols) * kTile, y0 = (t / grid.cols) * kTile;
+    std::array<float, kTilePixels> T, px, py, weight, depth_acc{};
+    std::array<uint32_t, kTilePixels> last{};
+    std::array<bool, kTilePixels> done;
+    std::vector<float> acc(static_cast<size_t>(C) * kTilePixels, 0.0f);
+    int active = 0;
+    for (int k = 0; k < kTilePixels; ++k) {
+      const int x = x0 + k % kTile, y = y0 + k / kTile;
+      px[k] = x + 0.5f;
+      py[k] = y + 0.5f;
+      T[k] = 1.0f;
+      done[k] = x >= W || y >= H;
+      active += !done[k];
+    }
+    int64_t evaluations = 0;
+    for (uint32_t j = tile_ranges_[t]; j < tile_ranges_[t + 1] && active > 0; ++j) {
+      const uint32_t g = pair_gaussian_[j];
+      const float* rec = &projected_[static_cast<size_t>(g) * kFields];
+      bool any = false;
+      for (int k = 0; k < kTilePixels; ++k) {
+        weight[k] = 0;
+        if (done[k]) continue;
+        ++evaluations;
+        const float power = Power(rec[kA], rec[kB], rec[kC], px[k] - rec[kU], py[k] - rec[kV]);
+        if (power > 0) continue;
+        const float alpha = std::min(kMaxAlpha, rec[kOpacity] * std::exp(power));
+        if (alpha < kMinAlpha) continue;
+        const float next_T = T[k] * (1 - alpha);
+        if (next_T < kMinTransmittance) {
+          done[k] = true;
+          --active;
+          continue;
+        }
+        weight[k] = alpha * T[k];
+        T[k] = next_T;
+        last[k] = j - tile_ranges_[t] + 1;
+        any = true;
+      }
+      if (!any) continue;
+      const float* values = gaussians.values + static_cast<size_t>(g) * C;
+      for (int c = 0; c < C; ++c) {
+        float* a = &acc[static_cast<size_t>(c) * kTilePixels];
+        const float value = values[c];
+        for (int k = 0; k < kTilePixels; ++k) a[k] += value * weight[k];
+      }
+      if (options.depth)
+        for (int k = 0; k < kTilePixels; ++k) depth_acc[k] += rec[kDepth] * weight[k];
+    }
+    tile_evaluations[t] = evaluations;
+    for (int k = 0; k < kTilePixels; ++k) {
+      const int x = x0 + k % kTile, y = y0 + k / kTile;
+      if (x >= W || y >= H) continue;
+      const size_t pixel = static_cast<size_t>(y) * W + x;
+      for (int c = 0; c < C; ++c)
+        output->image[static_cast<size_t>(c) * W * H + pixel] =
+            acc[static_cast<size_t>(c) * kTilePixels + k] + T[k] * (options.background ? options.background[c] : 0.0f);
+      output->alpha[pixel] = 1 - T[k];
+      if (options.depth) output->depth[pixel] = depth_acc[k];
+      final_transmittance_[pixel] = T[k];
+      last_contributor_[pixel] = last[k];
+    }
+  });
+
+  stats_ = RenderStats{};
+  for (int i = 0; i < N; ++i) stats_.visible_gaussians += projections[i].visible;
+  stats_.tile_pairs = num_pairs;
+  stats_.evaluations = std::accumulate(tile_evaluations.begin(), tile_evaluations.end(), int64_t{0});
+}
+
+void Rasterizer::Backward(const float* grad_image, const float* grad_alpha, const float* grad_depth,
+                          GaussianGradients* out) {
+  const RasterCamera& camera = camera_;
+  const GaussianInputs& gaussians = gaussians_;
+  const int N = gaussians.count, C = gaussians.channels, W = camera.width, H = camera.height;
+  const TileGrid grid(camera);
+  const uint32_t num_pairs = static_cast<uint32_t>(pair_gaussian_.size());
+
+  // Per pair: gradients of the 2D mean, conic, opacity and depth from that tile's pixels. Per
+  // Gaussian channel gradients go to one of two accumulators by tile colour (checkerboard), each
+  // filled by its tiles in order, then added in a fixed order: results do not depend on threads.
+  enum PairField { kGu, kGv, kGA, kGB, kGC, kGOpacity, kGDepth, kPairFields };
+  std::vector<float> pair_grads(static_cast<size_t>(num_pairs) * kPairFields, 0.0f);
+  std::array<std::vector<float>, 2> lane_values;
+  for (auto& lane : lane_values) lane.assign(static_cast<size_t>(N) * C, 0.0f);
+  const float* background = options_.background;
+
+  tbb::parallel_for(0, 2, [&](int lane) {
+    std::vector<float> g_pixel(static_cast<size_t>(C) * kTilePixels);  // upstream, per tile
+    std::vector<float> rec_color(static_cast<size_t>(C) * kTilePixels);  // colour behind
+    std::array<float, kTilePixels> T, T_final, g_alpha, g_depth, rec_depth, bg_dot, px, py;
+    std::array<uint32_t, kTilePixels> last;
+    for (int t = 0; t < grid.count(); ++t) {
+      const int tx = t % grid.cols, ty = t / grid.cols;
+      if ((tx + ty) % 2 != lane) continue;
+      const uint32_t begin = tile_ranges_[t], end = tile_ranges_[t + 1];
+      if (begin == end) continue;
+      const int x0 = tx * kTile, y0 = ty * kTile;
+      uint32_t max_last = 0;
+      for (int k = 0; k < kTilePixels; ++k) {
+        const int x = x0 + k % kTile, y = y0 + k / kTile;
+        px[k] = x + 0.5f;
+        py[k] = y + 0.5f;
+        const bool inside = x < W && y < H;
+        const size_t pixel = static_cast<size_t>(y) * W + x;
+        last[k] = inside ? last_contributor_[pixel] : 0;
+        max_last = std::max(max_last, last[k]);
+        T_final[k] = T[k] = inside ? final_transmittance_[pixel] : 1.0f;
+        g_alpha[k] = inside && grad_alpha ? grad_alpha[pixel] : 0.0f;
+        g_depth[k] = inside && grad_depth ? grad_depth[pixel] : 0.0f;
+        rec_depth[k] = 0;
+        float dot = 0;
+        for (int c = 0; c < C; ++c) {
+          const float g = inside ? grad_image[static_cast<size_t>(c) * W * H + pixel] : 0.0f;
+          g_pixel[static_cast<size_t>(c) * kTilePixels + k] = g;
+          rec_color[static_cast<size_t>(c) * kTilePixels + k] = 0;
+          if (background) dot += background[c] * g;
+        }
+        bg_dot[k] = dot;
+      }
+      // Back to front over the pairs that some pixel of the tile blended.
+      for (uint32_t j = begin + max_last; j-- > begin;) {
+        const uint32_t g = pair_gaussian_[j];
+        const float* rec = &projected_[static_cast<size_t>(g) * kFields];
+        const float* values = gaussians.values + static_cast<size_t>(g) * C;
+        float* lane_g = &lane_values[lane][static_cast<size_t>(g) * C];
+        float* pg = &pair_grads[static_cast<size_t>(j) * kPairFields];
+        const uint32_t rank = j - begin + 1;
+        for (int k = 0; k < kTilePixels; ++k) {
+          if (rank > last[k]) continue;
+          const float dx = px[k] - rec[kU], dy = py[k] - rec[kV];
+          const float power = Power(rec[kA], rec[kB], rec[kC], dx, dy);
+          if (power > 0) continue;
+          const float G = std::exp(power);
+          const float raw_alpha = rec[kOpacity] * G;
+          const float alpha = std::min(kMaxAlpha, raw_alpha);
+          if (alpha < kMinAlpha) continue;
+          T[k] /= (1 - alpha);  // transmittance in front of this Gaussian
+          const float w = alpha * T[k];
+          // d pixel / d alpha: own colour minus what shows through from behind, scaled by T.
+          float d_alpha = 0;
+          for (int c = 0; c < C; ++c) {
+            const size_t at = static_cast<size_t>(c) * kTilePixels + k;
+            const float gp = g_pixel[at];
+            lane_g[c] += w * gp;
+            d_alpha += (values[c] - rec_color[at]) * gp;
+            rec_color[at] = alpha * values[c] + (1 - alpha) * rec_color[at];
+          }
+          d_alpha *= T[k];
+          // The background and the alpha output see the final transmittance.
+          d_alpha += (-bg_dot[k] + g_alpha[k]) * T_final[k] / (1 - alpha);
+          if (grad_depth) {
+            d_alpha += (rec[kDepth] - rec_depth[k]) * T[k] * g_depth[k];
+            rec_depth[k] = alpha * rec[kDepth] + (1 - alpha) * rec_depth[k];
+            pg[kGDepth] += w * g_depth[k];
+          }
+          if (raw_alpha > kMaxAlpha) continue;  // clamped: alpha does not move
+          const float d_G = rec[kOpacity] * d_alpha;
+          const float d_power = G * d_G;
+          pg[kGOpacity] += G * d_alpha;
+          pg[kGu] += d_power * (rec[kA] * dx + rec[kB] * dy);
+          pg[kGv] += d_power * (rec[kC] * dy + rec[kB] * dx);
+          pg[kGA] += d_power * (-0.5f * dx * dx);
+          pg[kGB] += d_power * (-dx * dy);
+          pg[kGC] += d_power * (-0.5f * dy * dy);
+        }
+      }
+    }
+  });
+
+  // Pairs of each Gaussian in tile order, so the per-Gaussian sums have a fixed order.
+  std::vector<uint32_t> offsets(static_cast<size_t>(N) + 1, 0);
+  for (uint32_t j = 0; j < num_pairs; ++j) ++offsets[pair_gaussian_[j] + 1];
+  std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
+  std::vector<uint32_t> pairs_of(num_pairs);
+  {
+    std::vector<uint32_t> fill(offsets.begin(), offsets.end() - 1);
+    for (uint32_t j = 0; j < num_pairs; ++j) pairs_of[fill[pair_gaussian_[j]]++] = j;
+  }
+
+  out->means.assign(static_cast<size_t>(N) * 3, 0.0f);
+  out->log_scales.assign(static_cast<size_t>(N) * 3, 0.0f);
+  out->rotations.assign(static_cast<size_t>(N) * 4, 0.0f);
+  out->opacity_logits.assign(static_cast<size_t>(N), 0.0f);
+  out->values.resize(static_cast<size_t>(N) * C);
+  out->mean2d_norm.assign(static_cast<size_t>(N), 0.0f);
+  tbb::parallel_for(tbb::blocked_range<int>(0, N, 256), [&](const tbb::blocked_range<int>& r) {
+    for (int i = r.begin(); i < r.end(); ++i) {
+      for (int c = 0; c < C; ++c) {
+        const size_t at = static_cast<size_t>(i) * C + c;
+        out->values[at] = lane_values[0][at] + lane_values[1][at];
+      }
+      if (offsets[i] == offsets[i + 1]) continue;
+      ProjectionGradient pg{};
+      for (uint32_t k = offsets[i]; k < offsets[i + 1]; ++k) {
+        const float* p = &pair_grads[static_cast<size_t>(pairs_of[k]) * kPairFields];
+        pg.u += p[kGu];
+        pg.v += p[kGv];
+        pg.conic[0] += p[kGA];
+        pg.conic[1] += p[kGB];
+        pg.conic[2] += p[kGC];
+        pg.opacity += p[kGOpacity];
+        pg.depth += p[kGDepth];
+      }
+      out->mean2d_norm[i] = std::sqrt(pg.u * pg.u + pg.v * pg.v);
+      ProjectBackward(camera, gaussians, i, pg, &out->means[3 * i], &out->log_scales[3 * i],
+                      &out->rotations[4 * i], &out->opacity_logits[i]);
+    }
+  });
+}
+
+}  // namespace sg::raster

@@ -1,0 +1,85 @@
+// CPU tile-based EWA splatting of 3D Gaussians (the 3DGS rasterizer's conventions): forward
+// rendering of any number of channels with alpha and depth, and the analytic backward.
+// Plain functions on float arrays: no Ceres, no I/O.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+namespace sg::raster {
+
+// Pinhole camera with a world-to-camera pose, OpenCV axes (x right, y down, z forward); pixel
+// (i, j) is centred at (i + 0.5, j + 0.5).
+struct RasterCamera {
+  int width = 0, height = 0;
+  float fx = 0, fy = 0, cx = 0, cy = 0;
+  float R[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};  // row-major, x_cam = R x_world + t
+  float t[3] = {0, 0, 0};
+  float near_plane = 0.2f;  // Gaussians with camera z at or below are culled (3DGS)
+};
+
+// Per-Gaussian inputs, N rows each. Channel values are final (colour after SH evaluation, or a
+// feature field); the rasterizer blends them.
+struct GaussianInputs {
+  int count = 0;
+  int channels = 3;
+  const float* means = nullptr;           // N x 3, world
+  const float* log_scales = nullptr;      // N x 3
+  const float* rotations = nullptr;       // N x 4 quaternions (w, x, y, z), normalised inside
+  const float* opacity_logits = nullptr;  // N, opacity = sigmoid
+  const float* values = nullptr;          // N x channels
+};
+
+struct RenderOptions {
+  const float* background = nullptr;  // `channels` values added with the final transmittance
+  bool depth = false;                 // also render the alpha-blended camera z
+};
+
+// Planar outputs: image is channels x H x W; alpha and depth H x W.
+struct RenderOutput {
+  std::vector<float> image, alpha, depth;
+};
+
+struct GaussianGradients {
+  std::vector<float> means, log_scales, rotations, opacity_logits, values;  // same shapes as inputs
+  // |d loss / d projected 2D mean| per Gaussian, in pixels: the view-space gradient 3DGS
+  // densification accumulates.
+  std::vector<float> mean2d_norm;
+};
+
+// Counts of the last forward, for benchmarks and tests.
+struct RenderStats {
+  int64_t visible_gaussians = 0;  // in front of the camera and on screen
+  int64_t tile_pairs = 0;         // Gaussian-tile pairs after binning
+  int64_t evaluations = 0;        // pixel-Gaussian evaluations of the forward
+};
+
+// Holds the state of one forward (projection, tile lists, final transmittance) for its backward.
+// Results are bit-identical whatever the number of threads.
+class Rasterizer {
+ public:
+  static constexpr int kTileSize = 16;
+
+  void Forward(const RasterCamera& camera, const GaussianInputs& gaussians,
+               const RenderOptions& options, RenderOutput* output);
+  // Gradients of a loss given its gradients with respect to the outputs of the last Forward
+  // (grad_alpha and grad_depth may be null). The inputs of that Forward must still be alive.
+  void Backward(const float* grad_image, const float* grad_alpha, const float* grad_depth,
+                GaussianGradients* gradients);
+
+  const RenderStats& stats() const { return stats_; }
+
+ private:
+  struct Projected;
+  RasterCamera camera_;
+  GaussianInputs gaussians_;
+  RenderOptions options_;
+  RenderStats stats_;
+  std::vector<float> projected_;        // per Gaussian: packed projection (see rasterizer.cc)
+  std::vector<uint32_t> tile_ranges_;   // per tile: [begin, end) into pair_gaussian_
+  std::vector<uint32_t> pair_gaussian_; // Gaussian of each pair, tiles in order, depth sorted
+  std::vector<float> final_transmittance_;  // per pixel
+  std::vector<uint32_t> last_contributor_;  // per pixel: index past the last pair it blended
+};
+
+}  // namespace sg::raster

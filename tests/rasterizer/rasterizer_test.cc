@@ -1,0 +1,283 @@
+// The fast rasterizer against the reference renderer: forward images within 1e-5, gradients
+// (exact derivatives of the reference through ceres::Jet) within 1e-3 relative, on random scenes
+// with Gaussians behind the camera, across tile borders, nearly degenerate, huge, off to the side
+// and nearly opaque; and bit-identical with 1 and 2 threads.
+#include "rasterizer/rasterizer.h"
+
+#include <ceres/jet.h>
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <random>
+
+#include "tests/rasterizer/reference_renderer.h"
+
+namespace sg::raster {
+namespace {
+
+using testing::RefGaussian;
+
+struct Scene {
+  RasterCamera camera;
+  int channels = 4;
+  std::vector<float> means, log_scales, rotations, opacity_logits, values;
+  int count() const { return static_cast<int>(opacity_logits.size()); }
+  GaussianInputs Inputs() const {
+    return {count(), channels, means.data(), log_scales.data(), rotations.data(), opacity_logits.data(),
+            values.data()};
+  }
+  void Add(float x, float y, float z, float log_scale, float logit, std::mt19937& rng,
+           float anisotropy = 0.5f) {
+    std::normal_distribution<float> n(0, 1);
+    std::uniform_real_distribution<float> u(0, 1);
+    for (float m : {x, y, z}) means.push_back(m);
+    for (int k = 0; k < 3; ++k) log_scales.push_back(log_scale + anisotropy * n(rng));
+    for (int k = 0; k < 4; ++k) rotations.push_back(n(rng));
+    opacity_logits.push_back(logit);
+    for (int c = 0; c < channels; ++c) values.push_back(u(rng));
+  }
+};
+
+RasterCamera MakeCamera(int width, int height) {
+  RasterCamera c;
+  c.width = width;
+  c.height = height;
+  c.fx = c.fy = 0.5f * width / std::tan(0.5f * 0.9f);
+  c.cx = 0.5f * width;
+  c.cy = 0.5f * height;
+  // A slightly rotated camera, so that world and camera axes differ.
+  const double a = 0.2, b = -0.15;
+  const double Rz[9] = {std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1};
+  const double Rx[9] = {1, 0, 0, 0, std::cos(b), -std::sin(b), 0, std::sin(b), std::cos(b)};
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k) {
+      double s = 0;
+      for (int m = 0; m < 3; ++m) s += Rz[3 * r + m] * Rx[3 * m + k];
+      c.R[3 * r + k] = static_cast<float>(s);
+    }
+  c.t[0] = 0.1f;
+  c.t[1] = -0.05f;
+  c.t[2] = 0.3f;
+  return c;
+}
+
+// World point that lands at camera-space (x, y, z).
+std::array<float, 3> WorldAt(const RasterCamera& c, float x, float y, float z) {
+  const float p[3] = {x - c.t[0], y - c.t[1], z - c.t[2]};
+  std::array<float, 3> w{};
+  for (int k = 0; k < 3; ++k) w[k] = c.R[k] * p[0] + c.R[3 + k] * p[1] + c.R[6 + k] * p[2];
+  return w;
+}
+
+Scene RandomScene(unsigned seed) {
+  std::mt19937 rng(seed);
+  Scene s;
+  s.camera = MakeCamera(45, 37);  // 3 x 3 tiles, partial at the right and bottom
+  std::uniform_real_distribution<float> u(-1, 1), depth(2, 4), logit(-1, 3);
+  auto add = [&](float x, float y, float z, float ls, float lg, float aniso = 0.5f) {
+    const auto w = WorldAt(s.camera, x, y, z);
+    s.Add(w[0], w[1], w[2], ls, lg, rng, aniso);
+  };
+  for (int i = 0; i < 14; ++i) add(1.2f * u(rng), 1.0f * u(rng), depth(rng), std::log(0.12f), logit(rng));
+  add(0.0f, 0.0f, -1.0f, std::log(0.3f), 2.0f);         // behind the camera
+  add(0.1f, 0.0f, 0.1f, std::log(0.3f), 2.0f);          // in front, but before the near plane
+  add(0.35f, 0.2f, 3.0f, std::log(1e-4f), 3.0f, 0.0f);  // nearly degenerate: a point
+  {
+    add(-0.2f, 0.3f, 3.5f, std::log(0.15f), 2.5f, 0.0f);  // a needle: two tiny axes, one long
+    const int i = s.count() - 1;
+    s.log_scales[3 * i] = std::log(0.6f);
+    s.log_scales[3 * i + 1] = s.log_scales[3 * i + 2] = std::log(2e-4f);
+  }
+  add(0.0f, 0.0f, 5.0f, std::log(3.0f), -1.0f, 0.1f);  // a huge footprint over the whole image
+  add(4.5f, 0.2f, 3.0f, std::log(1.2f), 1.0f, 0.1f);   // centre far to the side: clamped Jacobian
+  add(0.5f, -0.3f, 2.5f, std::log(0.2f), 8.0f);        // nearly opaque: alpha clamp, early stop
+  add(0.45f, -0.25f, 2.6f, std::log(0.2f), 8.0f);
+  return s;
+}
+
+struct Upstream {
+  std::vector<float> image, alpha, depth;
+};
+
+Upstream RandomUpstream(const Scene& s, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> n(0, 1);
+  const size_t pixels = static_cast<size_t>(s.camera.width) * s.camera.height;
+  Upstream up;
+  for (size_t k = 0; k < pixels * s.channels; ++k) up.image.push_back(n(rng));
+  for (size_t k = 0; k < pixels; ++k) up.alpha.push_back(n(rng));
+  for (size_t k = 0; k < pixels; ++k) up.depth.push_back(0.1f * n(rng));
+  return up;
+}
+
+const float kBackground[4] = {0.2f, 0.5f, 0.9f, 0.1f};
+
+TEST(Rasterizer, ForwardMatchesTheReference) {
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const Scene s = RandomScene(seed);
+    Rasterizer r;
+    RenderOutput out;
+    r.Forward(s.camera, s.Inputs(), {kBackground, true}, &out);
+    std::vector<RefGaussian<double>> ref(s.count());
+    for (int i = 0; i < s.count(); ++i) {
+      for (int k = 0; k < 3; ++k) ref[i].mean[k] = s.means[3 * i + k], ref[i].log_scale[k] = s.log_scales[3 * i + k];
+      for (int k = 0; k < 4; ++k) ref[i].rotation[k] = s.rotations[4 * i + k];
+      ref[i].opacity_logit = s.opacity_logits[i];
+      ref[i].values.assign(s.values.begin() + i * s.channels, s.values.begin() + (i + 1) * s.channels);
+    }
+    std::vector<double> image, alpha, depth;
+    testing::RefRender(s.camera, ref, s.channels, kBackground, &image, &alpha, &depth);
+    ASSERT_EQ(out.image.size(), image.size());
+    double worst = 0;
+    for (size_t k = 0; k < image.size(); ++k) worst = std::max(worst, std::abs(out.image[k] - image[k]));
+    for (size_t k = 0; k < alpha.size(); ++k) worst = std::max(worst, std::abs(out.alpha[k] - alpha[k]));
+    double worst_depth = 0;
+    for (size_t k = 0; k < depth.size(); ++k)
+      worst_depth = std::max(worst_depth, std::abs(out.depth[k] - depth[k]) / std::max(1.0, std::abs(depth[k])));
+    EXPECT_LT(worst, 1e-5) << "seed " << seed;
+    EXPECT_LT(worst_depth, 1e-5) << "seed " << seed;
+    EXPECT_GT(r.stats().tile_pairs, 0);
+    // The image is not trivially empty or saturated.
+    double mean_alpha = 0;
+    for (float a : out.alpha) mean_alpha += a;
+    mean_alpha /= out.alpha.size();
+    EXPECT_GT(mean_alpha, 0.2);
+    EXPECT_LT(mean_alpha, 0.999);
+  }
+}
+
+// Reference gradients of L = <up.image, image> + <up.alpha, alpha> + <up.depth, depth> with
+// respect to every parameter, by forward-mode Jets in chunks of kChunk parameters.
+constexpr int kChunk = 8;
+using Jet = ceres::Jet<double, kChunk>;
+
+std::vector<double> ReferenceGradient(const Scene& s, const Upstream& up) {
+  const int per = 11 + s.channels;
+  const int total = s.count() * per;
+  std::vector<double> grad(total, 0.0);
+  for (int start = 0; start < total; start += kChunk) {
+    std::vector<RefGaussian<Jet>> gs(s.count());
+    int index = 0;
+    auto make = [&](float value) {
+      Jet j(value);
+      if (index >= start && index < start + kChunk) j.v[index - start] = 1;
+      ++index;
+      return j;
+    };
+    for (int i = 0; i < s.count(); ++i) {
+      for (int k = 0; k < 3; ++k) gs[i].mean[k] = make(s.means[3 * i + k]);
+      for (int k = 0; k < 3; ++k) gs[i].log_scale[k] = make(s.log_scales[3 * i + k]);
+      for (int k = 0; k < 4; ++k) gs[i].rotation[k] = make(s.rotations[4 * i + k]);
+      gs[i].opacity_logit = make(s.opacity_logits[i]);
+      for (int c = 0; c < s.channels; ++c) gs[i].values.push_back(make(s.values[i * s.channels + c]));
+    }
+    std::vector<Jet> image, alpha, depth;
+    testing::RefRender(s.camera, gs, s.channels, kBackground, &image, &alpha, &depth);
+    Jet loss(0);
+    for (size_t k = 0; k < image.size(); ++k) loss += Jet(up.image[k]) * image[k];
+    for (size_t k = 0; k < alpha.size(); ++k) loss += Jet(up.alpha[k]) * alpha[k] + Jet(up.depth[k]) * depth[k];
+    for (int k = 0; k < kChunk && start + k < total; ++k) grad[start + k] = loss.v[k];
+  }
+  return grad;
+}
+
+std::vector<double> FastGradient(const Scene& s, const Upstream& up, GaussianGradients* g = nullptr) {
+  Rasterizer r;
+  RenderOutput out;
+  r.Forward(s.camera, s.Inputs(), {kBackground, true}, &out);
+  GaussianGradients grads;
+  r.Backward(up.image.data(), up.alpha.data(), up.depth.data(), &grads);
+  std::vector<double> flat;
+  for (int i = 0; i < s.count(); ++i) {
+    for (int k = 0; k < 3; ++k) flat.push_back(grads.means[3 * i + k]);
+    for (int k = 0; k < 3; ++k) flat.push_back(grads.log_scales[3 * i + k]);
+    for (int k = 0; k < 4; ++k) flat.push_back(grads.rotations[4 * i + k]);
+    flat.push_back(grads.opacity_logits[i]);
+    for (int c = 0; c < s.channels; ++c) flat.push_back(grads.values[i * s.channels + c]);
+  }
+  if (g) *g = grads;
+  return flat;
+}
+
+TEST(Rasterizer, BackwardMatchesTheReferenceDerivatives) {
+  const char* names[] = {"mean.x", "mean.y", "mean.z", "log_scale.0", "log_scale.1", "log_scale.2",
+                         "rot.w", "rot.x", "rot.y", "rot.z", "opacity_logit"};
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const Scene s = RandomScene(seed);
+    const Upstream up = RandomUpstream(s, seed + 100);
+    const std::vector<double> ref = ReferenceGradient(s, up), fast = FastGradient(s, up);
+    const int per = 11 + s.channels;
+    // Relative to each parameter kind's largest gradient, so that near-zero entries are judged on
+    // the scale of the rest.
+    for (int kind = 0; kind < per; ++kind) {
+      double scale = 0;
+      for (int i = 0; i < s.count(); ++i) scale = std::max(scale, std::abs(ref[i * per + kind]));
+      for (int i = 0; i < s.count(); ++i) {
+        const double a = fast[i * per + kind], b = ref[i * per + kind];
+        EXPECT_LE(std::abs(a - b), 1e-3 * std::max(std::abs(b), 1e-2 * scale) + 1e-9)
+            << "seed " << seed << " gaussian " << i << " " << (kind < 11 ? names[kind] : "value")
+            << ": fast " << a << " reference " << b;
+      }
+    }
+    // Culled Gaussians (behind the camera, before the near plane) get no gradient.
+    for (int i : {14, 15})
+      for (int k = 0; k < per; ++k) EXPECT_EQ(fast[i * per + k], 0.0) << i;
+  }
+}
+
+TEST(Rasterizer, BitIdenticalWithOneAndTwoThreads) {
+  const Scene s = RandomScene(7);
+  const Upstream up = RandomUpstream(s, 8);
+  auto run = [&](int threads, RenderOutput* out, GaussianGradients* g) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+    Rasterizer r;
+    r.Forward(s.camera, s.Inputs(), {kBackground, true}, out);
+    r.Backward(up.image.data(), up.alpha.data(), up.depth.data(), g);
+  };
+  RenderOutput o1, o2;
+  GaussianGradients g1, g2;
+  run(1, &o1, &g1);
+  run(2, &o2, &g2);
+  EXPECT_EQ(o1.image, o2.image);
+  EXPECT_EQ(o1.alpha, o2.alpha);
+  EXPECT_EQ(o1.depth, o2.depth);
+  EXPECT_EQ(g1.means, g2.means);
+  EXPECT_EQ(g1.log_scales, g2.log_scales);
+  EXPECT_EQ(g1.rotations, g2.rotations);
+  EXPECT_EQ(g1.opacity_logits, g2.opacity_logits);
+  EXPECT_EQ(g1.values, g2.values);
+}
+
+TEST(Rasterizer, EmptySceneRendersTheBackground) {
+  Scene s;
+  s.camera = MakeCamera(20, 10);
+  Rasterizer r;
+  RenderOutput out;
+  r.Forward(s.camera, s.Inputs(), {kBackground, false}, &out);
+  for (int c = 0; c < s.channels; ++c)
+    for (int k = 0; k < 200; ++k) ASSERT_EQ(out.image[c * 200 + k], kBackground[c]);
+  EXPECT_TRUE(out.depth.empty());
+  GaussianGradients g;
+  r.Backward(out.image.data(), nullptr, nullptr, &g);
+  EXPECT_TRUE(g.means.empty());
+}
+
+TEST(Rasterizer, ManyChannels) {
+  std::mt19937 rng(3);
+  Scene s;
+  s.channels = 35;
+  s.camera = MakeCamera(33, 18);
+  for (int i = 0; i < 6; ++i) {
+    const auto w = WorldAt(s.camera, 0.3f * i - 0.8f, 0.1f * i - 0.3f, 3.0f);
+    s.Add(w[0], w[1], w[2], std::log(0.2f), 1.0f, rng);
+  }
+  const Upstream up = RandomUpstream(s, 4);
+  const std::vector<double> ref = ReferenceGradient(s, up), fast = FastGradient(s, up);
+  double scale = 0;
+  for (double v : ref) scale = std::max(scale, std::abs(v));
+  for (size_t k = 0; k < ref.size(); ++k)
+    EXPECT_LE(std::abs(fast[k] - ref[k]), 1e-3 * std::max(std::abs(ref[k]), 1e-3 * scale)) << k;
+}
+
+}  // namespace
+}  // namespace sg::raster
