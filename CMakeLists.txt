@@ -13,6 +13,7 @@ option(SG_WERROR "Treat warnings in the project's own code as errors" ON)
 option(SG_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SG_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 set(SG_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+option(SG_NATIVE "Compile the rasterizer for the build machine's CPU (-march=native)" ON)
 
 if(SG_SANITIZE)
   add_compile_options(-fsanitize=${SG_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)

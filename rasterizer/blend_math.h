@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 namespace sg::raster {
 
@@ -18,6 +20,31 @@ constexpr float kFrustumSlack = 1.3f;       // 3DGS: Jacobian clamp at 1.3 tan(f
 template <typename T>
 inline T Power(T A, T B, T C, T dx, T dy) {
   return T(-0.5) * (A * dx * dx + C * dy * dy) - B * dx * dy;
+}
+
+// exp(x) to about 2 ulp for x <= 0, written so that loops over pixels vectorise: Cody-Waite
+// range reduction to |r| <= ln2 / 2, the Cephes expf polynomial, and the exponent set by bits.
+// Value selects (not std::min/max, which return references): these become SIMD min/max.
+inline float MinOf(float a, float b) { return a < b ? a : b; }
+inline float MaxOf(float a, float b) { return a > b ? a : b; }
+
+inline float FastExp(float x) {
+  x = MaxOf(x, -87.0f);
+  x = MinOf(x, 0.0f);  // callers only need x <= 0; larger values are rejected before use
+  // Round x / ln2 to the nearest integer with the float magic-number trick (no rounding call).
+  const float n = (x * 1.44269504088896341f + 12582912.0f) - 12582912.0f;
+  const float r = (x - n * 0.693359375f) + n * 2.12194440e-4f;
+  float p = 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  const float e = p * r * r + r + 1.0f;
+  const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
+  float scale;
+  std::memcpy(&scale, &bits, sizeof(scale));
+  return e * scale;
 }
 
 }  // namespace sg::raster

@@ -17,7 +17,23 @@ namespace {
 constexpr int kTile = Rasterizer::kTileSize;
 constexpr int kTilePixels = kTile * kTile;
 // Per-Gaussian record of the forward kept for the per-tile passes.
-enum Field { kU, kV, kA, kB, kC, kOpacity, kDepth, kFields };
+enum Field { kU, kV, kA, kB, kC, kOpacity, kDepth, kHalfWidth, kHalfHeight, kFields };
+
+// The pixels of a tile (local columns and rows, inclusive) that a Gaussian's extent reaches.
+struct SubRect {
+  int x0, x1, y0, y1;
+  bool empty() const { return x0 > x1 || y0 > y1; }
+};
+inline SubRect Reach(const float* rec, int tile_x0, int tile_y0) {
+  auto lo = [](float edge, int origin) {
+    return static_cast<int>(std::clamp(std::ceil(edge - 0.5f) - origin, 0.0f, float(kTile)));
+  };
+  auto hi = [](float edge, int origin) {
+    return static_cast<int>(std::clamp(std::floor(edge - 0.5f) - origin, -1.0f, float(kTile - 1)));
+  };
+  return {lo(rec[kU] - rec[kHalfWidth], tile_x0), hi(rec[kU] + rec[kHalfWidth], tile_x0),
+          lo(rec[kV] - rec[kHalfHeight], tile_y0), hi(rec[kV] + rec[kHalfHeight], tile_y0)};
+}
 
 // Minimum over the rectangle [x0, x1] x [y0, y1] (offsets from the mean) of the quadratic form
 // A x² + 2 B x y + C y² of a positive definite conic.
@@ -28,6 +44,32 @@ float MinQuadratic(float A, float B, float C, float x0, float x1, float y0, floa
   for (float x : {x0, x1}) best = std::min(best, q(x, std::clamp(-B * x / C, y0, y1)));
   for (float y : {y0, y1}) best = std::min(best, q(std::clamp(-B * y / A, x0, x1), y));
   return best;
+}
+
+// Blends one Gaussian into pixels [x_begin, x_end) of one image row (pixel columns x, stored at
+// T[x - x_begin] ...). A free function over restrict pointers, so the compiler vectorises it.
+// Returns the number of pixels blended; adds the pixels that stopped to *stopped.
+inline int32_t BlendRow(int x_begin, int x_end, float dy, float u, float A, float B, float C,
+                        float opacity, int32_t rank, float* __restrict T, float* __restrict w,
+                        int32_t* __restrict last, int32_t* __restrict done, int32_t* stopped) {
+  int32_t blended = 0, stops = 0;
+  for (int i = 0; i < x_end - x_begin; ++i) {
+    const float dx = (static_cast<float>(x_begin + i) + 0.5f) - u;
+    const float power = Power(A, B, C, dx, dy);
+    const float alpha = MinOf(opacity * FastExp(power), kMaxAlpha);
+    const int32_t live = (done[i] == 0) & (power <= 0) & (alpha >= kMinAlpha);
+    const float next_T = T[i] * (1 - alpha);
+    const int32_t stop = live & (next_T < kMinTransmittance);
+    const int32_t use = live & !stop;
+    w[i] = use ? alpha * T[i] : 0.0f;
+    T[i] = use ? next_T : T[i];
+    last[i] = use ? rank : last[i];
+    done[i] |= stop;
+    blended += use;
+    stops += stop;
+  }
+  *stopped += stops;
+  return blended;
 }
 
 struct TileGrid {
@@ -88,6 +130,8 @@ void Rasterizer::Forward(const RasterCamera& camera, const GaussianInputs& gauss
       rec[kC] = p.conic[2];
       rec[kOpacity] = p.visible ? p.opacity : 0.0f;
       rec[kDepth] = p.depth;
+      rec[kHalfWidth] = p.half_width;
+      rec[kHalfHeight] = p.half_height;
     }
   });
 
@@ -135,52 +179,50 @@ void Rasterizer::Forward(const RasterCamera& camera, const GaussianInputs& gauss
   std::vector<int64_t> tile_evaluations(grid.count(), 0);
   tbb::parallel_for(0, grid.count(), [&](int t) {
     const int x0 = (t % grid.cols) * kTile, y0 = (t / grid.cols) * kTile;
-    std::array<float, kTilePixels> T, px, py, weight, depth_acc{};
-    std::array<uint32_t, kTilePixels> last{};
-    std::array<bool, kTilePixels> done;
+    // Per pixel of the tile: transmittance, blend weight of the current Gaussian, index past the
+    // last Gaussian blended, and a stop flag (int, so the pixel loop vectorises).
+    alignas(64) std::array<float, kTilePixels> T, weight, depth_acc{};
+    alignas(64) std::array<int32_t, kTilePixels> last{}, done;
     std::vector<float> acc(static_cast<size_t>(C) * kTilePixels, 0.0f);
     int active = 0;
     for (int k = 0; k < kTilePixels; ++k) {
-      const int x = x0 + k % kTile, y = y0 + k / kTile;
-      px[k] = x + 0.5f;
-      py[k] = y + 0.5f;
       T[k] = 1.0f;
-      done[k] = x >= W || y >= H;
+      weight[k] = 0.0f;
+      done[k] = x0 + k % kTile >= W || y0 + k / kTile >= H;
       active += !done[k];
     }
     int64_t evaluations = 0;
     for (uint32_t j = tile_ranges_[t]; j < tile_ranges_[t + 1] && active > 0; ++j) {
       const uint32_t g = pair_gaussian_[j];
       const float* rec = &projected_[static_cast<size_t>(g) * kFields];
-      bool any = false;
-      for (int k = 0; k < kTilePixels; ++k) {
-        weight[k] = 0;
-        if (done[k]) continue;
-        ++evaluations;
-        const float power = Power(rec[kA], rec[kB], rec[kC], px[k] - rec[kU], py[k] - rec[kV]);
-        if (power > 0) continue;
-        const float alpha = std::min(kMaxAlpha, rec[kOpacity] * std::exp(power));
-        if (alpha < kMinAlpha) continue;
-        const float next_T = T[k] * (1 - alpha);
-        if (next_T < kMinTransmittance) {
-          done[k] = true;
-          --active;
-          continue;
-        }
-        weight[k] = alpha * T[k];
-        T[k] = next_T;
-        last[k] = j - tile_ranges_[t] + 1;
-        any = true;
+      const SubRect box = Reach(rec, x0, y0);
+      if (box.empty()) continue;
+      const float A = rec[kA], B = rec[kB], Cc = rec[kC], opacity = rec[kOpacity];
+      const int32_t rank = static_cast<int32_t>(j - tile_ranges_[t] + 1);
+      int32_t blended = 0, stopped = 0;
+      for (int ly = box.y0; ly <= box.y1; ++ly) {
+        const int at = ly * kTile + box.x0;
+        const float dy = (static_cast<float>(y0 + ly) + 0.5f) - rec[kV];
+        blended += BlendRow(x0 + box.x0, x0 + box.x1 + 1, dy, rec[kU], A, B, Cc, opacity, rank,
+                            &T[at], &weight[at], &last[at], &done[at], &stopped);
       }
-      if (!any) continue;
+      evaluations += (box.x1 - box.x0 + 1) * (box.y1 - box.y0 + 1);
+      active -= stopped;
+      if (blended == 0) continue;
       const float* values = gaussians.values + static_cast<size_t>(g) * C;
       for (int c = 0; c < C; ++c) {
         float* a = &acc[static_cast<size_t>(c) * kTilePixels];
         const float value = values[c];
-        for (int k = 0; k < kTilePixels; ++k) a[k] += value * weight[k];
+        for (int ly = box.y0; ly <= box.y1; ++ly)
+          for (int lx = box.x0; lx <= box.x1; ++lx) a[ly * kTile + lx] += value * weight[ly * kTile + lx];
       }
       if (options.depth)
-        for (int k = 0; k < kTilePixels; ++k) depth_acc[k] += rec[kDepth] * weight[k];
+        for (int ly = box.y0; ly <= box.y1; ++ly)
+          for (int lx = box.x0; lx <= box.x1; ++lx)
+            depth_acc[ly * kTile + lx] += rec[kDepth] * weight[ly * kTile + lx];
+      // Clear the weights written, so the next Gaussian's untouched pixels read zero.
+      for (int ly = box.y0; ly <= box.y1; ++ly)
+        std::fill(&weight[ly * kTile + box.x0], &weight[ly * kTile + box.x1] + 1, 0.0f);
     }
     tile_evaluations[t] = evaluations;
     for (int k = 0; k < kTilePixels; ++k) {
@@ -193,7 +235,7 @@ void Rasterizer::Forward(const RasterCamera& camera, const GaussianInputs& gauss
       output->alpha[pixel] = 1 - T[k];
       if (options.depth) output->depth[pixel] = depth_acc[k];
       final_transmittance_[pixel] = T[k];
-      last_contributor_[pixel] = last[k];
+      last_contributor_[pixel] = static_cast<uint32_t>(last[k]);
     }
   });
 
@@ -261,12 +303,15 @@ void Rasterizer::Backward(const float* grad_image, const float* grad_alpha, cons
         float* lane_g = &lane_values[lane][static_cast<size_t>(g) * C];
         float* pg = &pair_grads[static_cast<size_t>(j) * kPairFields];
         const uint32_t rank = j - begin + 1;
-        for (int k = 0; k < kTilePixels; ++k) {
+        const SubRect box = Reach(rec, x0, y0);
+        for (int ly = box.y0; ly <= box.y1; ++ly)
+        for (int lx = box.x0; lx <= box.x1; ++lx) {
+          const int k = ly * kTile + lx;
           if (rank > last[k]) continue;
           const float dx = px[k] - rec[kU], dy = py[k] - rec[kV];
           const float power = Power(rec[kA], rec[kB], rec[kC], dx, dy);
           if (power > 0) continue;
-          const float G = std::exp(power);
+          const float G = FastExp(power);
           const float raw_alpha = rec[kOpacity] * G;
           const float alpha = std::min(kMaxAlpha, raw_alpha);
           if (alpha < kMinAlpha) continue;
