@@ -25,8 +25,10 @@ inline T Power(T A, T B, T C, T dx, T dy) {
 // exp(x) to about 2 ulp for x <= 0, written so that loops over pixels vectorise: Cody-Waite
 // range reduction to |r| <= ln2 / 2, the Cephes expf polynomial, and the exponent set by bits.
 // Value selects (not std::min/max, which return references): these become SIMD min/max.
-inline float MinOf(float a, float b) { return a < b ? a : b; }
-inline float MaxOf(float a, float b) { return a > b ? a : b; }
+template <typename S>
+inline S MinOf(S a, S b) { return a < b ? a : b; }
+template <typename S>
+inline S MaxOf(S a, S b) { return a > b ? a : b; }
 
 inline float FastExp(float x) {
   x = MaxOf(x, -87.0f);
@@ -46,5 +48,10 @@ inline float FastExp(float x) {
   std::memcpy(&scale, &bits, sizeof(scale));
   return e * scale;
 }
+
+// The exponential of the blend: the polynomial in float, the library's in double (the gradient
+// check path).
+inline float BlendExp(float x) { return FastExp(x); }
+inline double BlendExp(double x) { return std::exp(x < 0 ? x : 0.0); }
 
 }  // namespace sg::raster

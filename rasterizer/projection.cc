@@ -44,21 +44,22 @@ void RotationFromQuaternion(const double q[4], double R[3][3]) {
 }
 
 // False when the Gaussian is behind the near plane or its inputs are not finite.
-bool ComputeGeometry(const RasterCamera& cam, const GaussianInputs& gs, int i, Geometry* g) {
-  const float* mean = gs.means + 3 * static_cast<size_t>(i);
+template <typename S>
+bool ComputeGeometry(const RasterCamera& cam, const BasicGaussianInputs<S>& gs, int i, Geometry* g) {
+  const S* mean = gs.means + 3 * static_cast<size_t>(i);
   for (int r = 0; r < 3; ++r)
     g->pc[r] = cam.R[3 * r] * double(mean[0]) + cam.R[3 * r + 1] * double(mean[1]) +
                cam.R[3 * r + 2] * double(mean[2]) + cam.t[r];
   const double z = g->pc[2];
   if (!(z > cam.near_plane) || !std::isfinite(g->pc[0]) || !std::isfinite(g->pc[1])) return false;
 
-  const float* q = gs.rotations + 4 * static_cast<size_t>(i);
+  const S* q = gs.rotations + 4 * static_cast<size_t>(i);
   g->q_norm = std::sqrt(double(q[0]) * q[0] + double(q[1]) * q[1] + double(q[2]) * q[2] +
                         double(q[3]) * q[3]);
   if (!(g->q_norm > 0) || !std::isfinite(g->q_norm)) return false;
   for (int k = 0; k < 4; ++k) g->qn[k] = q[k] / g->q_norm;
   RotationFromQuaternion(g->qn, g->Rq);
-  const float* ls = gs.log_scales + 3 * static_cast<size_t>(i);
+  const S* ls = gs.log_scales + 3 * static_cast<size_t>(i);
   for (int k = 0; k < 3; ++k) g->s[k] = std::exp(double(ls[k]));
   for (int r = 0; r < 3; ++r)
     for (int k = 0; k < 3; ++k) g->M[r][k] = g->Rq[r][k] * g->s[k];
@@ -100,41 +101,43 @@ bool ComputeGeometry(const RasterCamera& cam, const GaussianInputs& gs, int i, G
 
 }  // namespace
 
-Projection Project(const RasterCamera& cam, const GaussianInputs& gs, int i) {
-  Projection p;
+template <typename S>
+Projection<S> Project(const RasterCamera& cam, const BasicGaussianInputs<S>& gs, int i) {
+  Projection<S> p;
   Geometry g;
   if (!ComputeGeometry(cam, gs, i, &g) || !(g.det > 0)) return p;
   const double logit = gs.opacity_logits[i];
   const double opacity = 1.0 / (1.0 + std::exp(-logit));
-  p.opacity = static_cast<float>(opacity);
+  p.opacity = static_cast<S>(opacity);
   if (!(p.opacity >= kMinAlpha)) return p;  // alpha = opacity * G <= opacity never reaches 1/255
   const double z = g.pc[2];
-  p.u = static_cast<float>(cam.fx * g.pc[0] / z + cam.cx);
-  p.v = static_cast<float>(cam.fy * g.pc[1] / z + cam.cy);
-  p.depth = static_cast<float>(z);
-  p.conic[0] = static_cast<float>(g.c / g.det);
-  p.conic[1] = static_cast<float>(-g.b / g.det);
-  p.conic[2] = static_cast<float>(g.a / g.det);
+  p.u = static_cast<S>(cam.fx * g.pc[0] / z + cam.cx);
+  p.v = static_cast<S>(cam.fy * g.pc[1] / z + cam.cy);
+  p.depth = static_cast<S>(z);
+  p.conic[0] = static_cast<S>(g.c / g.det);
+  p.conic[1] = static_cast<S>(-g.b / g.det);
+  p.conic[2] = static_cast<S>(g.a / g.det);
   // alpha >= 1/255 needs power >= -ln(255 opacity): a Mahalanobis radius² of 2 ln(255 opacity),
   // widened a little so float rounding never drops a pixel the blend would keep.
   const double extent2 = 2.0 * std::log(opacity / kMinAlpha) * (1 + 1e-3) + 1e-3;
-  p.extent2 = static_cast<float>(extent2);
-  p.half_width = static_cast<float>(std::sqrt(extent2 * g.a)) + 1e-3f;
-  p.half_height = static_cast<float>(std::sqrt(extent2 * g.c)) + 1e-3f;
+  p.extent2 = static_cast<S>(extent2);
+  p.half_width = static_cast<S>(std::sqrt(extent2 * g.a) + 1e-3);
+  p.half_height = static_cast<S>(std::sqrt(extent2 * g.c) + 1e-3);
   p.visible = std::isfinite(p.u) && std::isfinite(p.v) && std::isfinite(p.half_width) &&
               std::isfinite(p.half_height) && std::isfinite(p.conic[0]) &&
               std::isfinite(p.conic[1]) && std::isfinite(p.conic[2]);
   return p;
 }
 
-void ProjectBackward(const RasterCamera& cam, const GaussianInputs& gs, int i,
-                     const ProjectionGradient& gp, float* d_mean, float* d_log_scale,
-                     float* d_rotation, float* d_opacity_logit) {
+template <typename S>
+void ProjectBackward(const RasterCamera& cam, const BasicGaussianInputs<S>& gs, int i,
+                     const ProjectionGradient<S>& gp, S* d_mean, S* d_log_scale, S* d_rotation,
+                     S* d_opacity_logit) {
   Geometry g;
   if (!ComputeGeometry(cam, gs, i, &g) || !(g.det > 0)) return;
   const double z = g.pc[2];
   const double opacity = 1.0 / (1.0 + std::exp(-double(gs.opacity_logits[i])));
-  *d_opacity_logit += static_cast<float>(gp.opacity * opacity * (1 - opacity));
+  *d_opacity_logit += static_cast<S>(gp.opacity * opacity * (1 - opacity));
 
   // Conic N = cov⁻¹: dL/dcov = -N (dL/dN) N, with the off-diagonal B counted in both places.
   const double N[2][2] = {{g.c / g.det, -g.b / g.det}, {-g.b / g.det, g.a / g.det}};
@@ -180,7 +183,7 @@ void ProjectBackward(const RasterCamera& cam, const GaussianInputs& gs, int i,
   d_pc[1] += g.clamped_y ? 0.0 : dJ[1][2] * (-fy / (z * z));
   d_pc[2] += dJ[1][2] * (g.clamped_y ? 1.0 : 2.0) * fy * g.ty / z3;
   for (int k = 0; k < 3; ++k)
-    d_mean[k] += static_cast<float>(cam.R[k] * d_pc[0] + cam.R[3 + k] * d_pc[1] + cam.R[6 + k] * d_pc[2]);
+    d_mean[k] += static_cast<S>(cam.R[k] * d_pc[0] + cam.R[3 + k] * d_pc[1] + cam.R[6 + k] * d_pc[2]);
 
   // Sigma = M Mᵀ with M = Rq diag(s): dL/dM = 2 dL/dSigma M.
   double dM[3][3];
@@ -194,7 +197,7 @@ void ProjectBackward(const RasterCamera& cam, const GaussianInputs& gs, int i,
       ds += dM[r][k] * g.Rq[r][k];
       dR[r][k] = dM[r][k] * g.s[k];
     }
-    d_log_scale[k] += static_cast<float>(ds * g.s[k]);
+    d_log_scale[k] += static_cast<S>(ds * g.s[k]);
   }
   // Rotation matrix -> normalised quaternion -> raw quaternion.
   const double r = g.qn[0], x = g.qn[1], y = g.qn[2], w = g.qn[3];
@@ -207,7 +210,14 @@ void ProjectBackward(const RasterCamera& cam, const GaussianInputs& gs, int i,
   dq[3] = 2 * (-2 * w * dR[0][0] - r * dR[0][1] + x * dR[0][2] + r * dR[1][0] - 2 * w * dR[1][1] +
                y * dR[1][2] + x * dR[2][0] + y * dR[2][1]);
   const double dot = dq[0] * g.qn[0] + dq[1] * g.qn[1] + dq[2] * g.qn[2] + dq[3] * g.qn[3];
-  for (int k = 0; k < 4; ++k) d_rotation[k] += static_cast<float>((dq[k] - g.qn[k] * dot) / g.q_norm);
+  for (int k = 0; k < 4; ++k) d_rotation[k] += static_cast<S>((dq[k] - g.qn[k] * dot) / g.q_norm);
 }
+
+template Projection<float> Project(const RasterCamera&, const BasicGaussianInputs<float>&, int);
+template Projection<double> Project(const RasterCamera&, const BasicGaussianInputs<double>&, int);
+template void ProjectBackward(const RasterCamera&, const BasicGaussianInputs<float>&, int,
+                              const ProjectionGradient<float>&, float*, float*, float*, float*);
+template void ProjectBackward(const RasterCamera&, const BasicGaussianInputs<double>&, int,
+                              const ProjectionGradient<double>&, double*, double*, double*, double*);
 
 }  // namespace sg::raster

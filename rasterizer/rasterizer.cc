@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 
@@ -14,7 +15,7 @@
 namespace sg::raster {
 namespace {
 
-constexpr int kTile = Rasterizer::kTileSize;
+constexpr int kTile = 16;  // BasicRasterizer<S>::kTileSize
 constexpr int kTilePixels = kTile * kTile;
 // Per-Gaussian record of the forward kept for the per-tile passes.
 enum Field { kU, kV, kA, kB, kC, kOpacity, kDepth, kHalfWidth, kHalfHeight, kFields };
@@ -24,12 +25,13 @@ struct SubRect {
   int x0, x1, y0, y1;
   bool empty() const { return x0 > x1 || y0 > y1; }
 };
-inline SubRect Reach(const float* rec, int tile_x0, int tile_y0) {
-  auto lo = [](float edge, int origin) {
-    return static_cast<int>(std::clamp(std::ceil(edge - 0.5f) - origin, 0.0f, float(kTile)));
+template <typename S>
+inline SubRect Reach(const S* rec, int tile_x0, int tile_y0) {
+  auto lo = [](S edge, int origin) {
+    return static_cast<int>(std::clamp<S>(std::ceil(edge - S(0.5)) - origin, S(0), S(kTile)));
   };
-  auto hi = [](float edge, int origin) {
-    return static_cast<int>(std::clamp(std::floor(edge - 0.5f) - origin, -1.0f, float(kTile - 1)));
+  auto hi = [](S edge, int origin) {
+    return static_cast<int>(std::clamp<S>(std::floor(edge - S(0.5)) - origin, S(-1), S(kTile - 1)));
   };
   return {lo(rec[kU] - rec[kHalfWidth], tile_x0), hi(rec[kU] + rec[kHalfWidth], tile_x0),
           lo(rec[kV] - rec[kHalfHeight], tile_y0), hi(rec[kV] + rec[kHalfHeight], tile_y0)};
@@ -37,28 +39,30 @@ inline SubRect Reach(const float* rec, int tile_x0, int tile_y0) {
 
 // Minimum over the rectangle [x0, x1] x [y0, y1] (offsets from the mean) of the quadratic form
 // A x² + 2 B x y + C y² of a positive definite conic.
-float MinQuadratic(float A, float B, float C, float x0, float x1, float y0, float y1) {
+template <typename S>
+S MinQuadratic(S A, S B, S C, S x0, S x1, S y0, S y1) {
   if (x0 <= 0 && 0 <= x1 && y0 <= 0 && 0 <= y1) return 0;
-  auto q = [&](float x, float y) { return A * x * x + 2 * B * x * y + C * y * y; };
-  float best = INFINITY;
-  for (float x : {x0, x1}) best = std::min(best, q(x, std::clamp(-B * x / C, y0, y1)));
-  for (float y : {y0, y1}) best = std::min(best, q(std::clamp(-B * y / A, x0, x1), y));
+  auto q = [&](S x, S y) { return A * x * x + 2 * B * x * y + C * y * y; };
+  S best = std::numeric_limits<S>::infinity();
+  for (S x : {x0, x1}) best = std::min(best, q(x, std::clamp(-B * x / C, y0, y1)));
+  for (S y : {y0, y1}) best = std::min(best, q(std::clamp(-B * y / A, x0, x1), y));
   return best;
 }
 
 // Blends one Gaussian into pixels [x_begin, x_end) of one image row (pixel columns x, stored at
 // T[x - x_begin] ...). A free function over restrict pointers, so the compiler vectorises it.
 // Returns the number of pixels blended; adds the pixels that stopped to *stopped.
-inline int32_t BlendRow(int x_begin, int x_end, float dy, float u, float A, float B, float C,
-                        float opacity, int32_t rank, float* __restrict T, float* __restrict w,
+template <typename S>
+inline int32_t BlendRow(int x_begin, int x_end, S dy, S u, S A, S B, S C,
+                        S opacity, int32_t rank, S* __restrict T, S* __restrict w,
                         int32_t* __restrict last, int32_t* __restrict done, int32_t* stopped) {
   int32_t blended = 0, stops = 0;
   for (int i = 0; i < x_end - x_begin; ++i) {
-    const float dx = (static_cast<float>(x_begin + i) + 0.5f) - u;
-    const float power = Power(A, B, C, dx, dy);
-    const float alpha = MinOf(opacity * FastExp(power), kMaxAlpha);
+    const S dx = (static_cast<S>(x_begin + i) + 0.5f) - u;
+    const S power = Power(A, B, C, dx, dy);
+    const S alpha = MinOf<S>(opacity * BlendExp(power), kMaxAlpha);
     const int32_t live = (done[i] == 0) & (power <= 0) & (alpha >= kMinAlpha);
-    const float next_T = T[i] * (1 - alpha);
+    const S next_T = T[i] * (1 - alpha);
     const int32_t stop = live & (next_T < kMinTransmittance);
     const int32_t use = live & !stop;
     w[i] = use ? alpha * T[i] : 0.0f;
@@ -80,22 +84,22 @@ struct TileGrid {
 };
 
 // Calls f(tile) for every tile whose pixel centres the Gaussian can reach with alpha >= 1/255.
-template <typename F>
-void ForEachTile(const Projection& p, const TileGrid& grid, const RasterCamera& cam, F&& f) {
+template <typename S, typename F>
+void ForEachTile(const Projection<S>& p, const TileGrid& grid, const RasterCamera& cam, F&& f) {
   // Pixel centres i + 0.5 within the extent's bounding box (clamped before the integer cast, as
   // footprints can be huge).
-  auto first = [](float lo, int n) { return static_cast<int>(std::clamp(std::ceil(lo - 0.5f), 0.0f, float(n))); };
-  auto last = [](float hi, int n) { return static_cast<int>(std::clamp(std::floor(hi - 0.5f), -1.0f, float(n - 1))); };
+  auto first = [](S lo, int n) { return static_cast<int>(std::clamp<S>(std::ceil(lo - S(0.5)), S(0), S(n))); };
+  auto last = [](S hi, int n) { return static_cast<int>(std::clamp<S>(std::floor(hi - S(0.5)), S(-1), S(n - 1))); };
   const int x_lo = first(p.u - p.half_width, cam.width), x_hi = last(p.u + p.half_width, cam.width);
   const int y_lo = first(p.v - p.half_height, cam.height), y_hi = last(p.v + p.half_height, cam.height);
   if (x_lo > x_hi || y_lo > y_hi) return;
   for (int ty = y_lo / kTile; ty <= y_hi / kTile; ++ty) {
     for (int tx = x_lo / kTile; tx <= x_hi / kTile; ++tx) {
       // Exact ellipse-rectangle test over the tile's pixel centres.
-      const float x0 = std::max(tx * kTile, x_lo) + 0.5f - p.u;
-      const float x1 = std::min(tx * kTile + kTile - 1, x_hi) + 0.5f - p.u;
-      const float y0 = std::max(ty * kTile, y_lo) + 0.5f - p.v;
-      const float y1 = std::min(ty * kTile + kTile - 1, y_hi) + 0.5f - p.v;
+      const S x0 = std::max(tx * kTile, x_lo) + 0.5f - p.u;
+      const S x1 = std::min(tx * kTile + kTile - 1, x_hi) + 0.5f - p.u;
+      const S y0 = std::max(ty * kTile, y_lo) + 0.5f - p.v;
+      const S y1 = std::min(ty * kTile + kTile - 1, y_hi) + 0.5f - p.v;
       if (MinQuadratic(p.conic[0], p.conic[1], p.conic[2], x0, x1, y0, y1) <= p.extent2)
         f(ty * grid.cols + tx);
     }
@@ -104,7 +108,8 @@ void ForEachTile(const Projection& p, const TileGrid& grid, const RasterCamera& 
 
 }  // namespace
 
-void Rasterizer::Forward(const RasterCamera& camera, const GaussianInputs& gaussians,
+template <typename S>
+void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInputs& gaussians,
                          const RenderOptions& options, RenderOutput* output) {
   if (camera.width <= 0 || camera.height <= 0) throw std::invalid_argument("empty image");
   if (gaussians.channels <= 0) throw std::invalid_argument("no channels");
@@ -116,13 +121,13 @@ void Rasterizer::Forward(const RasterCamera& camera, const GaussianInputs& gauss
   const int W = camera.width, H = camera.height;
 
   // 1. Project every Gaussian (independent, parallel).
-  std::vector<Projection> projections(static_cast<size_t>(N));
+  std::vector<Projection<S>> projections(static_cast<size_t>(N));
   projected_.assign(static_cast<size_t>(N) * kFields, 0.0f);
   tbb::parallel_for(tbb::blocked_range<int>(0, N, 1024), [&](const tbb::blocked_range<int>& r) {
     for (int i = r.begin(); i < r.end(); ++i) {
-      Projection& p = projections[i];
+      Projection<S>& p = projections[i];
       p = Project(camera, gaussians, i);
-      float* rec = &projected_[static_cast<size_t>(i) * kFields];
+      S* rec = &projected_[static_cast<size_t>(i) * kFields];
       rec[kU] = p.u;
       rec[kV] = p.v;
       rec[kA] = p.conic[0];
@@ -181,9 +186,9 @@ void Rasterizer::Forward(const RasterCamera& camera, const GaussianInputs& gauss
     const int x0 = (t % grid.cols) * kTile, y0 = (t / grid.cols) * kTile;
     // Per pixel of the tile: transmittance, blend weight of the current Gaussian, index past the
     // last Gaussian blended, and a stop flag (int, so the pixel loop vectorises).
-    alignas(64) std::array<float, kTilePixels> T, weight, depth_acc{};
+    alignas(64) std::array<S, kTilePixels> T, weight, depth_acc{};
     alignas(64) std::array<int32_t, kTilePixels> last{}, done;
-    std::vector<float> acc(static_cast<size_t>(C) * kTilePixels, 0.0f);
+    std::vector<S> acc(static_cast<size_t>(C) * kTilePixels, 0.0f);
     int active = 0;
     for (int k = 0; k < kTilePixels; ++k) {
       T[k] = 1.0f;
@@ -194,25 +199,25 @@ void Rasterizer::Forward(const RasterCamera& camera, const GaussianInputs& gauss
     int64_t evaluations = 0;
     for (uint32_t j = tile_ranges_[t]; j < tile_ranges_[t + 1] && active > 0; ++j) {
       const uint32_t g = pair_gaussian_[j];
-      const float* rec = &projected_[static_cast<size_t>(g) * kFields];
+      const S* rec = &projected_[static_cast<size_t>(g) * kFields];
       const SubRect box = Reach(rec, x0, y0);
       if (box.empty()) continue;
-      const float A = rec[kA], B = rec[kB], Cc = rec[kC], opacity = rec[kOpacity];
+      const S A = rec[kA], B = rec[kB], Cc = rec[kC], opacity = rec[kOpacity];
       const int32_t rank = static_cast<int32_t>(j - tile_ranges_[t] + 1);
       int32_t blended = 0, stopped = 0;
       for (int ly = box.y0; ly <= box.y1; ++ly) {
         const int at = ly * kTile + box.x0;
-        const float dy = (static_cast<float>(y0 + ly) + 0.5f) - rec[kV];
+        const S dy = (static_cast<S>(y0 + ly) + 0.5f) - rec[kV];
         blended += BlendRow(x0 + box.x0, x0 + box.x1 + 1, dy, rec[kU], A, B, Cc, opacity, rank,
                             &T[at], &weight[at], &last[at], &done[at], &stopped);
       }
       evaluations += (box.x1 - box.x0 + 1) * (box.y1 - box.y0 + 1);
       active -= stopped;
       if (blended == 0) continue;
-      const float* values = gaussians.values + static_cast<size_t>(g) * C;
+      const S* values = gaussians.values + static_cast<size_t>(g) * C;
       for (int c = 0; c < C; ++c) {
-        float* a = &acc[static_cast<size_t>(c) * kTilePixels];
-        const float value = values[c];
+        S* a = &acc[static_cast<size_t>(c) * kTilePixels];
+        const S value = values[c];
         for (int ly = box.y0; ly <= box.y1; ++ly)
           for (int lx = box.x0; lx <= box.x1; ++lx) a[ly * kTile + lx] += value * weight[ly * kTile + lx];
       }
@@ -245,7 +250,8 @@ void Rasterizer::Forward(const RasterCamera& camera, const GaussianInputs& gauss
   stats_.evaluations = std::accumulate(tile_evaluations.begin(), tile_evaluations.end(), int64_t{0});
 }
 
-void Rasterizer::Backward(const float* grad_image, const float* grad_alpha, const float* grad_depth,
+template <typename S>
+void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, const S* grad_depth,
                           GaussianGradients* out) {
   const RasterCamera& camera = camera_;
   const GaussianInputs& gaussians = gaussians_;
@@ -257,15 +263,15 @@ void Rasterizer::Backward(const float* grad_image, const float* grad_alpha, cons
   // Gaussian channel gradients go to one of two accumulators by tile colour (checkerboard), each
   // filled by its tiles in order, then added in a fixed order: results do not depend on threads.
   enum PairField { kGu, kGv, kGA, kGB, kGC, kGOpacity, kGDepth, kPairFields };
-  std::vector<float> pair_grads(static_cast<size_t>(num_pairs) * kPairFields, 0.0f);
-  std::array<std::vector<float>, 2> lane_values;
+  std::vector<S> pair_grads(static_cast<size_t>(num_pairs) * kPairFields, 0.0f);
+  std::array<std::vector<S>, 2> lane_values;
   for (auto& lane : lane_values) lane.assign(static_cast<size_t>(N) * C, 0.0f);
-  const float* background = options_.background;
+  const S* background = options_.background;
 
   tbb::parallel_for(0, 2, [&](int lane) {
-    std::vector<float> g_pixel(static_cast<size_t>(C) * kTilePixels);  // upstream, per tile
-    std::vector<float> rec_color(static_cast<size_t>(C) * kTilePixels);  // colour behind
-    std::array<float, kTilePixels> T, T_final, g_alpha, g_depth, rec_depth, bg_dot, px, py;
+    std::vector<S> g_pixel(static_cast<size_t>(C) * kTilePixels);  // upstream, per tile
+    std::vector<S> rec_color(static_cast<size_t>(C) * kTilePixels);  // colour behind
+    std::array<S, kTilePixels> T, T_final, g_alpha, g_depth, rec_depth, bg_dot, px, py;
     std::array<uint32_t, kTilePixels> last;
     for (int t = 0; t < grid.count(); ++t) {
       const int tx = t % grid.cols, ty = t / grid.cols;
@@ -286,9 +292,9 @@ void Rasterizer::Backward(const float* grad_image, const float* grad_alpha, cons
         g_alpha[k] = inside && grad_alpha ? grad_alpha[pixel] : 0.0f;
         g_depth[k] = inside && grad_depth ? grad_depth[pixel] : 0.0f;
         rec_depth[k] = 0;
-        float dot = 0;
+        S dot = 0;
         for (int c = 0; c < C; ++c) {
-          const float g = inside ? grad_image[static_cast<size_t>(c) * W * H + pixel] : 0.0f;
+          const S g = inside ? grad_image[static_cast<size_t>(c) * W * H + pixel] : 0.0f;
           g_pixel[static_cast<size_t>(c) * kTilePixels + k] = g;
           rec_color[static_cast<size_t>(c) * kTilePixels + k] = 0;
           if (background) dot += background[c] * g;
@@ -298,30 +304,30 @@ void Rasterizer::Backward(const float* grad_image, const float* grad_alpha, cons
       // Back to front over the pairs that some pixel of the tile blended.
       for (uint32_t j = begin + max_last; j-- > begin;) {
         const uint32_t g = pair_gaussian_[j];
-        const float* rec = &projected_[static_cast<size_t>(g) * kFields];
-        const float* values = gaussians.values + static_cast<size_t>(g) * C;
-        float* lane_g = &lane_values[lane][static_cast<size_t>(g) * C];
-        float* pg = &pair_grads[static_cast<size_t>(j) * kPairFields];
+        const S* rec = &projected_[static_cast<size_t>(g) * kFields];
+        const S* values = gaussians.values + static_cast<size_t>(g) * C;
+        S* lane_g = &lane_values[lane][static_cast<size_t>(g) * C];
+        S* pg = &pair_grads[static_cast<size_t>(j) * kPairFields];
         const uint32_t rank = j - begin + 1;
         const SubRect box = Reach(rec, x0, y0);
         for (int ly = box.y0; ly <= box.y1; ++ly)
         for (int lx = box.x0; lx <= box.x1; ++lx) {
           const int k = ly * kTile + lx;
           if (rank > last[k]) continue;
-          const float dx = px[k] - rec[kU], dy = py[k] - rec[kV];
-          const float power = Power(rec[kA], rec[kB], rec[kC], dx, dy);
+          const S dx = px[k] - rec[kU], dy = py[k] - rec[kV];
+          const S power = Power(rec[kA], rec[kB], rec[kC], dx, dy);
           if (power > 0) continue;
-          const float G = FastExp(power);
-          const float raw_alpha = rec[kOpacity] * G;
-          const float alpha = std::min(kMaxAlpha, raw_alpha);
+          const S G = BlendExp(power);
+          const S raw_alpha = rec[kOpacity] * G;
+          const S alpha = MinOf<S>(raw_alpha, kMaxAlpha);
           if (alpha < kMinAlpha) continue;
           T[k] /= (1 - alpha);  // transmittance in front of this Gaussian
-          const float w = alpha * T[k];
+          const S w = alpha * T[k];
           // d pixel / d alpha: own colour minus what shows through from behind, scaled by T.
-          float d_alpha = 0;
+          S d_alpha = 0;
           for (int c = 0; c < C; ++c) {
             const size_t at = static_cast<size_t>(c) * kTilePixels + k;
-            const float gp = g_pixel[at];
+            const S gp = g_pixel[at];
             lane_g[c] += w * gp;
             d_alpha += (values[c] - rec_color[at]) * gp;
             rec_color[at] = alpha * values[c] + (1 - alpha) * rec_color[at];
@@ -335,8 +341,8 @@ void Rasterizer::Backward(const float* grad_image, const float* grad_alpha, cons
             pg[kGDepth] += w * g_depth[k];
           }
           if (raw_alpha > kMaxAlpha) continue;  // clamped: alpha does not move
-          const float d_G = rec[kOpacity] * d_alpha;
-          const float d_power = G * d_G;
+          const S d_G = rec[kOpacity] * d_alpha;
+          const S d_power = G * d_G;
           pg[kGOpacity] += G * d_alpha;
           pg[kGu] += d_power * (rec[kA] * dx + rec[kB] * dy);
           pg[kGv] += d_power * (rec[kC] * dy + rec[kB] * dx);
@@ -371,9 +377,9 @@ void Rasterizer::Backward(const float* grad_image, const float* grad_alpha, cons
         out->values[at] = lane_values[0][at] + lane_values[1][at];
       }
       if (offsets[i] == offsets[i + 1]) continue;
-      ProjectionGradient pg{};
+      ProjectionGradient<S> pg{};
       for (uint32_t k = offsets[i]; k < offsets[i + 1]; ++k) {
-        const float* p = &pair_grads[static_cast<size_t>(pairs_of[k]) * kPairFields];
+        const S* p = &pair_grads[static_cast<size_t>(pairs_of[k]) * kPairFields];
         pg.u += p[kGu];
         pg.v += p[kGv];
         pg.conic[0] += p[kGA];
@@ -388,5 +394,8 @@ void Rasterizer::Backward(const float* grad_image, const float* grad_alpha, cons
     }
   });
 }
+
+template class BasicRasterizer<float>;
+template class BasicRasterizer<double>;
 
 }  // namespace sg::raster

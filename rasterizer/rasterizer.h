@@ -18,33 +18,40 @@ struct RasterCamera {
   float near_plane = 0.2f;  // Gaussians with camera z at or below are culled (3DGS)
 };
 
+// Everything is templated on the scalar: float is the training path; double exists so that
+// Ceres' numeric gradient checks can probe with tiny steps.
+
 // Per-Gaussian inputs, N rows each. Channel values are final (colour after SH evaluation, or a
 // feature field); the rasterizer blends them.
-struct GaussianInputs {
+template <typename S>
+struct BasicGaussianInputs {
   int count = 0;
   int channels = 3;
-  const float* means = nullptr;           // N x 3, world
-  const float* log_scales = nullptr;      // N x 3
-  const float* rotations = nullptr;       // N x 4 quaternions (w, x, y, z), normalised inside
-  const float* opacity_logits = nullptr;  // N, opacity = sigmoid
-  const float* values = nullptr;          // N x channels
+  const S* means = nullptr;           // N x 3, world
+  const S* log_scales = nullptr;      // N x 3
+  const S* rotations = nullptr;       // N x 4 quaternions (w, x, y, z), normalised inside
+  const S* opacity_logits = nullptr;  // N, opacity = sigmoid
+  const S* values = nullptr;          // N x channels
 };
 
-struct RenderOptions {
-  const float* background = nullptr;  // `channels` values added with the final transmittance
-  bool depth = false;                 // also render the alpha-blended camera z
+template <typename S>
+struct BasicRenderOptions {
+  const S* background = nullptr;  // `channels` values added with the final transmittance
+  bool depth = false;             // also render the alpha-blended camera z
 };
 
 // Planar outputs: image is channels x H x W; alpha and depth H x W.
-struct RenderOutput {
-  std::vector<float> image, alpha, depth;
+template <typename S>
+struct BasicRenderOutput {
+  std::vector<S> image, alpha, depth;
 };
 
-struct GaussianGradients {
-  std::vector<float> means, log_scales, rotations, opacity_logits, values;  // same shapes as inputs
+template <typename S>
+struct BasicGaussianGradients {
+  std::vector<S> means, log_scales, rotations, opacity_logits, values;  // same shapes as inputs
   // |d loss / d projected 2D mean| per Gaussian, in pixels: the view-space gradient 3DGS
   // densification accumulates.
-  std::vector<float> mean2d_norm;
+  std::vector<S> mean2d_norm;
 };
 
 // Counts of the last forward, for benchmarks and tests.
@@ -56,30 +63,43 @@ struct RenderStats {
 
 // Holds the state of one forward (projection, tile lists, final transmittance) for its backward.
 // Results are bit-identical whatever the number of threads.
-class Rasterizer {
+template <typename S>
+class BasicRasterizer {
  public:
   static constexpr int kTileSize = 16;
+  using GaussianInputs = BasicGaussianInputs<S>;
+  using RenderOptions = BasicRenderOptions<S>;
+  using RenderOutput = BasicRenderOutput<S>;
+  using GaussianGradients = BasicGaussianGradients<S>;
 
   void Forward(const RasterCamera& camera, const GaussianInputs& gaussians,
                const RenderOptions& options, RenderOutput* output);
   // Gradients of a loss given its gradients with respect to the outputs of the last Forward
   // (grad_alpha and grad_depth may be null). The inputs of that Forward must still be alive.
-  void Backward(const float* grad_image, const float* grad_alpha, const float* grad_depth,
+  void Backward(const S* grad_image, const S* grad_alpha, const S* grad_depth,
                 GaussianGradients* gradients);
 
   const RenderStats& stats() const { return stats_; }
 
  private:
-  struct Projected;
   RasterCamera camera_;
   GaussianInputs gaussians_;
   RenderOptions options_;
   RenderStats stats_;
-  std::vector<float> projected_;        // per Gaussian: packed projection (see rasterizer.cc)
+  std::vector<S> projected_;            // per Gaussian: packed projection (see rasterizer.cc)
   std::vector<uint32_t> tile_ranges_;   // per tile: [begin, end) into pair_gaussian_
   std::vector<uint32_t> pair_gaussian_; // Gaussian of each pair, tiles in order, depth sorted
-  std::vector<float> final_transmittance_;  // per pixel
+  std::vector<S> final_transmittance_;  // per pixel
   std::vector<uint32_t> last_contributor_;  // per pixel: index past the last pair it blended
 };
+
+extern template class BasicRasterizer<float>;
+extern template class BasicRasterizer<double>;
+
+using GaussianInputs = BasicGaussianInputs<float>;
+using RenderOptions = BasicRenderOptions<float>;
+using RenderOutput = BasicRenderOutput<float>;
+using GaussianGradients = BasicGaussianGradients<float>;
+using Rasterizer = BasicRasterizer<float>;
 
 }  // namespace sg::raster

@@ -39,21 +39,25 @@ void ShBasis(int degree, T x, T y, T z, T* b) {
   b[15] = T(C3[6]) * x * (xx - T(3) * yy);
 }
 
-struct ShInputs {
+template <typename S>
+struct BasicShInputs {
   int count = 0;
   int degree = 0;      // active degree, <= max_degree
   int max_degree = 0;  // storage: ShCoefficients(max_degree) x 3 per Gaussian
-  const float* coefficients = nullptr;
-  const float* means = nullptr;  // N x 3, world
-  float camera_center[3] = {0, 0, 0};
+  const S* coefficients = nullptr;
+  const S* means = nullptr;  // N x 3, world
+  S camera_center[3] = {0, 0, 0};
 };
+using ShInputs = BasicShInputs<float>;
 
 // colors: N x 3.
-void EvaluateSh(const ShInputs& in, float* colors);
+template <typename S>
+void EvaluateSh(const BasicShInputs<S>& in, S* colors);
 // Adds the gradients of d_colors (N x 3) to d_coefficients (same layout as the coefficients;
 // only the active degree's rows are touched) and d_means (N x 3). Channels clamped at 0 pass no
 // gradient.
-void EvaluateShBackward(const ShInputs& in, const float* d_colors, float* d_coefficients,
-                        float* d_means);
+template <typename S>
+void EvaluateShBackward(const BasicShInputs<S>& in, const S* d_colors, S* d_coefficients,
+                        S* d_means);
 
 }  // namespace sg::raster

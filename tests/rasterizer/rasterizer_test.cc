@@ -225,6 +225,38 @@ TEST(Rasterizer, BackwardMatchesTheReferenceDerivatives) {
   }
 }
 
+// The double-precision instantiation (used by numeric gradient checks) agrees with the reference
+// to rounding.
+TEST(Rasterizer, DoublePrecisionMatchesTheReferenceClosely) {
+  const Scene s = RandomScene(4);
+  const Upstream up = RandomUpstream(s, 5);
+  auto d = [](const std::vector<float>& v) { return std::vector<double>(v.begin(), v.end()); };
+  const std::vector<double> means = d(s.means), scales = d(s.log_scales), rots = d(s.rotations),
+                            logits = d(s.opacity_logits), values = d(s.values);
+  const std::vector<double> bg(kBackground, kBackground + 4);
+  BasicRasterizer<double> r;
+  BasicRenderOutput<double> out;
+  r.Forward(s.camera, {s.count(), s.channels, means.data(), scales.data(), rots.data(), logits.data(), values.data()},
+            {bg.data(), true}, &out);
+  BasicGaussianGradients<double> g;
+  const std::vector<double> ui = d(up.image), ua = d(up.alpha), ud = d(up.depth);
+  r.Backward(ui.data(), ua.data(), ud.data(), &g);
+  const std::vector<double> ref = ReferenceGradient(s, up);
+  const int per = 11 + s.channels;
+  double worst = 0, scale = 0;
+  for (double v : ref) scale = std::max(scale, std::abs(v));
+  for (int i = 0; i < s.count(); ++i) {
+    std::vector<double> fast;
+    for (int k = 0; k < 3; ++k) fast.push_back(g.means[3 * i + k]);
+    for (int k = 0; k < 3; ++k) fast.push_back(g.log_scales[3 * i + k]);
+    for (int k = 0; k < 4; ++k) fast.push_back(g.rotations[4 * i + k]);
+    fast.push_back(g.opacity_logits[i]);
+    for (int c = 0; c < s.channels; ++c) fast.push_back(g.values[i * s.channels + c]);
+    for (int k = 0; k < per; ++k) worst = std::max(worst, std::abs(fast[k] - ref[i * per + k]));
+  }
+  EXPECT_LT(worst, 1e-8 * scale);
+}
+
 TEST(Rasterizer, BitIdenticalWithOneAndTwoThreads) {
   const Scene s = RandomScene(7);
   const Upstream up = RandomUpstream(s, 8);
