@@ -245,7 +245,11 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   });
 
   stats_ = RenderStats{};
-  for (int i = 0; i < N; ++i) stats_.visible_gaussians += projections[i].visible;
+  visible_.assign(static_cast<size_t>(N), 0);
+  for (int i = 0; i < N; ++i) {
+    visible_[i] = counts[i + 1] > counts[i];
+    stats_.visible_gaussians += visible_[i];
+  }
   stats_.tile_pairs = num_pairs;
   stats_.evaluations = std::accumulate(tile_evaluations.begin(), tile_evaluations.end(), int64_t{0});
 }
@@ -388,7 +392,8 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
         pg.opacity += p[kGOpacity];
         pg.depth += p[kGDepth];
       }
-      out->mean2d_norm[i] = std::sqrt(pg.u * pg.u + pg.v * pg.v);
+      const S gx = pg.u * S(0.5 * W), gy = pg.v * S(0.5 * H);  // d pixel / d ndc = size / 2
+      out->mean2d_norm[i] = std::sqrt(gx * gx + gy * gy);
       ProjectBackward(camera, gaussians, i, pg, &out->means[3 * i], &out->log_scales[3 * i],
                       &out->rotations[4 * i], &out->opacity_logits[i]);
     }

@@ -49,14 +49,14 @@ struct BasicRenderOutput {
 template <typename S>
 struct BasicGaussianGradients {
   std::vector<S> means, log_scales, rotations, opacity_logits, values;  // same shapes as inputs
-  // |d loss / d projected 2D mean| per Gaussian, in pixels: the view-space gradient 3DGS
-  // densification accumulates.
+  // |d loss / d projected 2D mean| per Gaussian in normalised device coordinates (pixel gradient
+  // times W/2 and H/2): the view-space gradient 3DGS densification compares with 0.0002.
   std::vector<S> mean2d_norm;
 };
 
 // Counts of the last forward, for benchmarks and tests.
 struct RenderStats {
-  int64_t visible_gaussians = 0;  // in front of the camera and on screen
+  int64_t visible_gaussians = 0;  // reaching at least one tile
   int64_t tile_pairs = 0;         // Gaussian-tile pairs after binning
   int64_t evaluations = 0;        // pixel-Gaussian evaluations of the forward
 };
@@ -80,12 +80,15 @@ class BasicRasterizer {
                 GaussianGradients* gradients);
 
   const RenderStats& stats() const { return stats_; }
+  // Per Gaussian of the last Forward: 1 when it reached at least one tile (3DGS's radii > 0).
+  const std::vector<uint8_t>& visible() const { return visible_; }
 
  private:
   RasterCamera camera_;
   GaussianInputs gaussians_;
   RenderOptions options_;
   RenderStats stats_;
+  std::vector<uint8_t> visible_;
   std::vector<S> projected_;            // per Gaussian: packed projection (see rasterizer.cc)
   std::vector<uint32_t> tile_ranges_;   // per tile: [begin, end) into pair_gaussian_
   std::vector<uint32_t> pair_gaussian_; // Gaussian of each pair, tiles in order, depth sorted
