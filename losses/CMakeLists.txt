@@ -1,5 +1,12 @@
 # sg_losses: ceres::CostFunction plugins and their registry.
 file(GLOB SG_LOSSES_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_library(sg_losses ${SG_LOSSES_SOURCES})
-target_link_libraries(sg_losses PUBLIC sg_core sg_rasterizer Ceres::ceres)
+target_link_libraries(sg_losses PUBLIC sg_core sg_rasterizer Ceres::ceres PRIVATE TBB::tbb)
 sg_set_warnings(sg_losses)
+# The image losses' window loops vectorise with the machine's SIMD, like the rasterizer (about 2x
+# faster than SSE2). Only this file: the Eigen headers of the Ceres costs trip GCC 12's false
+# maybe-uninitialized warnings under AVX-512.
+if(SG_NATIVE)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/image_losses.cc
+                              PROPERTIES COMPILE_OPTIONS -march=native)
+endif()
