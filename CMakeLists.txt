@@ -16,6 +16,9 @@ set(SG_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefine
 option(SG_NATIVE "Compile the rasterizer for the build machine's CPU (-march=native)" ON)
 
 if(SG_SANITIZE)
+  # Debian's libceres is built without ASan; Eigen must then not switch to its own aligned
+  # allocator in our code, or matrices freed inside Ceres look like heap overflows.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
   add_compile_options(-fsanitize=${SG_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${SG_SANITIZE})
 endif()

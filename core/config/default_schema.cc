@@ -281,6 +281,30 @@ void AddSynth(SchemaBuilder& b) {
   b.Int("synth.seed", 0, 0, 4294967295.0, "seed of the synthetic scene generator");
 }
 
+// Vanilla 3DGS (`supergseg fit-gaussians`): the defaults of 3DGS's arguments/__init__.py.
+void AddGaussians(SchemaBuilder& b) {
+  b.Int("gaussians.iterations", 30000, 0, kMaxIterations, "Adam steps, one random training view each (3DGS: 30k)");
+  b.Int("gaussians.sh_degree", 3, 0, 3, "maximum spherical-harmonics degree (3DGS sh_degree)");
+  b.Int("gaussians.sh_increase_every", 1000, 1, kMaxIterations, "raise the active SH degree every n steps (3DGS: 1000)");
+  b.Double("gaussians.lr_position", "0.00016", 0, 1, "initial mean learning rate x scene extent (3DGS position_lr_init)");
+  b.Double("gaussians.lr_position_final", "0.0000016", 0, 1, "final mean learning rate x scene extent (3DGS position_lr_final)");
+  b.Double("gaussians.lr_feature", "0.0025", 0, 1, "SH DC learning rate; the rest use 1/20 (3DGS feature_lr)");
+  b.Double("gaussians.lr_opacity", "0.05", 0, 1, "opacity-logit learning rate (3DGS opacity_lr)");
+  b.Double("gaussians.lr_scaling", "0.005", 0, 1, "log-scale learning rate (3DGS scaling_lr)");
+  b.Double("gaussians.lr_rotation", "0.001", 0, 1, "quaternion learning rate (3DGS rotation_lr)");
+  b.Double("gaussians.lambda_ssim", "0.2", 0, 1, "weight of D-SSIM against L1 (3DGS lambda_dssim)");
+  b.Int("gaussians.densify_from", 500, 0, kMaxIterations, "first densification step (3DGS densify_from_iter)");
+  b.Int("gaussians.densify_until", 15000, 0, kMaxIterations, "last densification step (3DGS densify_until_iter)");
+  b.Int("gaussians.densify_every", 100, 1, kMaxIterations, "densification interval (3DGS densification_interval)");
+  b.Int("gaussians.opacity_reset_every", 3000, 1, kMaxIterations, "opacity reset interval (3DGS opacity_reset_interval)");
+  b.Double("gaussians.densify_grad_threshold", "0.0002", 0, 1, "view-space gradient that triggers clone/split (3DGS)");
+  b.Double("gaussians.percent_dense", "0.01", 0, 1, "clone below, split above this x extent (3DGS percent_dense)");
+  b.Double("gaussians.prune_opacity", "0.005", 0, 1, "prune Gaussians with opacity below (3DGS)");
+  b.Int("gaussians.random_init_points", 100000, 1, 1e8, "random points in [-1.3, 1.3]^3 when the scene has no seed points (3DGS, NeRF-synthetic)");
+  b.Int("gaussians.max_gaussians", 3000000, 1, 1e9, "densification stops adding beyond this count (memory guard)");
+  b.Int("gaussians.seed", 0, 0, 4294967295.0, "seed of view sampling, random init and split samples");
+}
+
 ConfigSchema BuildDefault() {
   ConfigSchema schema;
   SchemaBuilder b(&schema);
@@ -291,6 +315,7 @@ ConfigSchema BuildDefault() {
   AddQuery(b);
   AddEval(b);
   AddSynth(b);
+  AddGaussians(b);
   return schema;
 }
 
