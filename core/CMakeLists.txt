@@ -1,5 +1,6 @@
 # sg_core: types, formats, configuration, registries, mask hierarchy, datasets, synthetic scene.
 file(GLOB_RECURSE SG_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+list(FILTER SG_CORE_SOURCES EXCLUDE REGEX "/pipeline/")
 add_library(sg_core ${SG_CORE_SOURCES})
 target_include_directories(sg_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sg_core
@@ -16,3 +17,11 @@ file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc
   "namespace sg::synthetic {\nextern const char kClipVocabularyJson[];\n"
   "const char kClipVocabularyJson[] = R\"sgvocab(${SG_VOCAB_TEXT})sgvocab\";\n}\n")
 target_sources(sg_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc)
+
+# sg_pipeline: the training stages, which use the rasterizer, the losses and the clustering
+# methods (all of which build on sg_core).
+file(GLOB SG_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/*.cc)
+add_library(sg_pipeline ${SG_PIPELINE_SOURCES})
+target_link_libraries(sg_pipeline PUBLIC sg_core sg_rasterizer sg_losses sg_clustering
+                                  PRIVATE nlohmann_json::nlohmann_json TBB::tbb)
+sg_set_warnings(sg_pipeline)

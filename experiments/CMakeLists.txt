@@ -3,7 +3,7 @@
 file(GLOB SG_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
 list(REMOVE_ITEM SG_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
 add_library(sg_cli ${SG_CLI_SOURCES})
-target_link_libraries(sg_cli PUBLIC sg_core sg_losses sg_clustering gflags
+target_link_libraries(sg_cli PUBLIC sg_core sg_pipeline sg_losses sg_clustering gflags
                              PRIVATE nlohmann_json::nlohmann_json yaml-cpp)
 target_compile_definitions(sg_cli PRIVATE SG_DEFAULT_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/configs")
 sg_set_warnings(sg_cli)

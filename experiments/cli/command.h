@@ -27,5 +27,7 @@ int RunInspect(const Invocation&);
 int RunDemo(const Invocation&);
 int RunPlugins(const Invocation&);
 int RunConfig(const Invocation&);
+int RunFitGaussians(const Invocation&);
+int RunRender(const Invocation&);
 
 }  // namespace sg::cli

@@ -21,7 +21,6 @@ int NotBuilt(const Invocation&) {
   throw NotBuiltError(kWhat, kIssue);
 }
 constexpr char kTrain[] = "supergseg train", kStage1[] = "stage-1 (train --stage 1), stage-2 and stage-3";
-constexpr char kFit[] = "supergseg fit-gaussians", kRasterizer[] = "rasterizer";
 constexpr char kClick[] = "supergseg click", kStage2[] = "stage-2";
 constexpr char kQuery[] = "supergseg query", kEval[] = "supergseg eval", kStage3[] = "stage-3";
 constexpr char kTable[] = "supergseg table", kExperiments[] = "experiments";
@@ -106,8 +105,12 @@ const std::vector<Command>& Commands() {
       {"train", "train a stage (1: Gaussians + features, 2: SuperGs, 3: language)",
        "--stage N --data DIR --out RUN [--config FILE] [--set KEY=VALUE]...",
        {"stage", "data", "out", "run", "config", "set"}, &NotBuilt<kTrain, kStage1>},
-      {"fit-gaussians", "vanilla 3DGS fit of a scene", "--data DIR --out RUN [--config FILE]",
-       {"data", "out", "config", "set"}, &NotBuilt<kFit, kRasterizer>},
+      {"fit-gaussians", "vanilla 3DGS fit of a scene: PLY, test renders, PSNR",
+       "--data DIR --out RUN [--config FILE] [--set gaussians.KEY=VALUE]... [--overwrite]",
+       {"data", "out", "config", "set", "overwrite"}, &RunFitGaussians},
+      {"render", "render a 3DGS PLY at a scene's test views (PNG + PSNR)",
+       "--ply FILE --data DIR --out DIR [--config FILE] [--set scene.KEY=VALUE]...",
+       {"ply", "data", "out", "config", "set", "overwrite"}, &RunRender},
       {"click", "select an instance or part by a click and render it in every test view",
        "--run RUN --view V --pixel X,Y --level instance|part", {"run", "view", "pixel", "level"},
        &NotBuilt<kClick, kStage2>},

@@ -14,4 +14,5 @@ DEFINE_int32(view, 0, "view index");
 DEFINE_string(pixel, "", "pixel as X,Y");
 DEFINE_string(level, "instance", "click level: instance or part");
 DEFINE_string(protocol, "lerf-ovs", "evaluation protocol: lerf-ovs or semantic");
+DEFINE_string(ply, "", "3DGS PLY file");
 

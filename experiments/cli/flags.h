@@ -18,4 +18,5 @@ DECLARE_int32(view);
 DECLARE_string(pixel);
 DECLARE_string(level);
 DECLARE_string(protocol);
+DECLARE_string(ply);
 

@@ -126,6 +126,23 @@ TEST_F(Cli, DemoWritesARunFolder) {
   ExpectFailure("demo --preset tiny --out " + Q(run), {"already exists"});
 }
 
+TEST_F(Cli, FitGaussiansThenRenderTheirPly) {
+  const fs::path run = scratch_ / "fit", renders = scratch_ / "renders";
+  const CliResult fit = RunCli("fit-gaussians --data " + Q(*root_ / "scene") + " --out " + Q(run) +
+                                   " --set gaussians.iterations=60 --set gaussians.densify_from=20"
+                                   " --set gaussians.densify_every=20",
+                               scratch_);
+  ASSERT_EQ(fit.exit_code, 0) << fit.err;
+  EXPECT_NE(fit.out.find("mean test PSNR"), std::string::npos) << fit.out;
+  EXPECT_TRUE(fs::exists(run / "point_cloud.ply"));
+  EXPECT_TRUE(fs::exists(run / "config.yaml"));
+  const CliResult render = RunCli("render --ply " + Q(run / "point_cloud.ply") + " --data " +
+                                      Q(*root_ / "scene") + " --out " + Q(renders), scratch_);
+  ASSERT_EQ(render.exit_code, 0) << render.err;
+  EXPECT_TRUE(fs::exists(renders / "psnr.json"));
+  EXPECT_TRUE(fs::exists(renders / "frame_00003.png"));
+}
+
 TEST_F(Cli, BadCommandsAndOptions) {
   const fs::path out = scratch_ / "out";
   ExpectFailure("frobnicate", {"frobnicate", "unknown command"});
@@ -147,6 +164,11 @@ TEST_F(Cli, BadCommandsAndOptions) {
   ExpectFailure("train --stage 1 --data " + Q(*root_ / "scene") + " --out " + Q(out),
                 {"not built yet"}, out);
   ExpectFailure("query --run " + Q(out) + " --text mug", {"not built yet"}, out);
+  ExpectFailure("fit-gaussians --out " + Q(out), {"--data"}, out);
+  ExpectFailure("fit-gaussians --data " + Q(*root_ / "scene") + " --out " + Q(out) +
+                    " --set gaussians.sh_degree=4", {"gaussians.sh_degree"}, out);
+  ExpectFailure("render --data " + Q(*root_ / "scene") + " --out " + Q(out) + " --ply " +
+                    Q(scratch_ / "none.ply"), {"none.ply"}, out);
 }
 
 TEST_F(Cli, BrokenScenesNameTheFile) {

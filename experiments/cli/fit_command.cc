@@ -1,0 +1,83 @@
+// `supergseg fit-gaussians` (vanilla 3DGS) and `supergseg render` (a 3DGS PLY from a scene's views).
+#include <iomanip>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "core/dataset.h"
+#include "core/error.h"
+#include "core/io/file.h"
+#include "core/io/image.h"
+#include "core/io/ply.h"
+#include "core/model/gaussian_model.h"
+#include "core/pipeline/fit_gaussians.h"
+#include "experiments/cli/command.h"
+#include "experiments/cli/flags.h"
+#include "experiments/cli/run_config.h"
+#include "losses/image_losses.h"
+
+namespace sg::cli {
+namespace {
+
+std::string DataPath(const Config& config) {
+  const std::string data = FLAGS_data.empty() ? config.GetString("scene.path") : FLAGS_data;
+  if (data.empty()) throw Error("--data", "required (or set scene.path in the config)");
+  return data;
+}
+
+}  // namespace
+
+int RunFitGaussians(const Invocation& invocation) {
+  Config config = LoadRunConfig(invocation);
+  if (FLAGS_out.empty()) throw Error("--out", "required: the run folder to write");
+  const Dataset d = LoadDataset(DataPath(config), DatasetOptions::FromConfig(config));
+  StagedDirectory run(FLAGS_out, FLAGS_overwrite);
+  config.Save(run.path() / "config.yaml");
+  std::cout << "fit-gaussians: " << d.train.size() << " training views, " << d.test.size()
+            << " test views, " << config.GetInt("gaussians.iterations") << " iterations\n";
+  const FitGaussiansResult r = FitGaussians(d, config, run.path());
+  run.Commit();
+  std::cout << std::fixed << std::setprecision(2) << "  " << r.gaussians << " Gaussians after "
+            << r.iterations << " iterations in " << r.seconds << " s; mean test PSNR "
+            << r.mean_test_psnr << " dB over " << r.test_psnr.size() << " views\n  wrote "
+            << (run.final_path() / "point_cloud.ply").string() << ", renders/, metrics.json\n";
+  return 0;
+}
+
+int RunRender(const Invocation& invocation) {
+  const Config config = LoadRunConfig(invocation);
+  if (FLAGS_ply.empty()) throw Error("--ply", "required: a 3DGS PLY to render");
+  if (FLAGS_out.empty()) throw Error("--out", "required: the folder for the PNGs");
+  const GaussianCloud cloud = ReadGaussianPly(FLAGS_ply);
+  ParameterStore store;
+  GaussianModel::FromCloud(&store, cloud);
+  const Dataset d = LoadDataset(DataPath(config), DatasetOptions::FromConfig(config));
+  const std::vector<double> bg = config.GetDoubleList("scene.background");
+  const float background[3] = {float(bg[0]), float(bg[1]), float(bg[2])};
+  StagedDirectory out(FLAGS_out, FLAGS_overwrite);
+  const std::vector<int>& views = d.test.empty() ? d.train : d.test;
+  nlohmann::json psnr = nlohmann::json::object();
+  double mean = 0;
+  for (int v : views) {
+    const View& view = d.views[v];
+    const cv::Mat image = RenderGaussianModel(store, cloud.sh_degree, cloud.sh_degree, view.camera, view.pose, background);
+    std::string file = view.name;
+    std::replace(file.begin(), file.end(), '/', '_');
+    WritePng(out.path() / (file + ".png"), image);
+    std::vector<float> a, b;
+    for (const cv::Mat* m : {&image, &view.rgb})
+      for (int c = 0; c < 3; ++c)
+        for (int y = 0; y < m->rows; ++y)
+          for (int x = 0; x < m->cols; ++x) (m == &image ? a : b).push_back(m->at<cv::Vec3f>(y, x)[c]);
+    const double p = Psnr(PlanarImage{a.data(), 3, image.rows, image.cols},
+                          PlanarImage{b.data(), 3, image.rows, image.cols});
+    psnr[view.name] = p;
+    mean += p / views.size();
+  }
+  WriteFileAtomic(out.path() / "psnr.json", nlohmann::json{{"mean", mean}, {"views", psnr}}.dump(2) + "\n");
+  out.Commit();
+  std::cout << std::fixed << std::setprecision(2) << "rendered " << views.size() << " views of "
+            << cloud.size() << " Gaussians: mean PSNR " << mean << " dB -> " << FLAGS_out << "\n";
+  return 0;
+}
+
+}  // namespace sg::cli
