@@ -7,7 +7,9 @@ namespace {
 
 LossRegistry MakeLossRegistry() {
   LossRegistry r("loss");
-  r.AddPlanned("photometric", "0.8 L1 + 0.2 D-SSIM on RGB plus the Scaffold-GS volume term",
+  r.AddPlanned("photometric",
+               "0.8 L1 + 0.2 D-SSIM on RGB plus the Scaffold-GS volume term (the 3DGS cost itself is "
+               "losses/photometric_cost.h, used by fit-gaussians)",
                "rasterizer");
   r.AddPlanned("instance_contrastive", "paper eq. 1 on instance masks M (stage 1)", "stage-1");
   r.AddPlanned("hierarchical_contrastive", "OmniSeg3D level-wise contrast on part patches P",

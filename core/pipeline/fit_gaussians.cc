@@ -58,6 +58,12 @@ double SceneExtent(const Dataset& d) {
 
 }  // namespace
 
+double ImagePsnr(const cv::Mat& rendered, const cv::Mat& target) {
+  const std::vector<float> a = Planar(rendered), b = Planar(target);
+  return Psnr(PlanarImage{a.data(), 3, rendered.rows, rendered.cols},
+              PlanarImage{b.data(), 3, target.rows, target.cols});
+}
+
 raster::RasterCamera ToRasterCamera(const Camera& camera, const Pose& pose) {
   raster::RasterCamera c;
   c.width = camera.width;
@@ -236,9 +242,7 @@ FitGaussiansResult FitGaussians(const Dataset& d, const Config& config, const fs
   for (int v : d.test) {
     const View& view = d.views[v];
     const cv::Mat render = RenderGaussianModel(store, max_degree, active_degree, view.camera, view.pose, background);
-    const std::vector<float> a = Planar(render), b = Planar(view.rgb);
-    const double psnr = Psnr(PlanarImage{a.data(), 3, view.camera.height, view.camera.width},
-                             PlanarImage{b.data(), 3, view.camera.height, view.camera.width});
+    const double psnr = ImagePsnr(render, view.rgb);
     result.test_views.push_back(view.name);
     result.test_psnr.push_back(psnr);
     per_view[view.name] = psnr;

@@ -25,6 +25,9 @@ struct FitGaussiansResult {
 
 raster::RasterCamera ToRasterCamera(const Camera& camera, const Pose& pose);
 
+// PSNR (3DGS) between two CV_32FC3 images of one size.
+double ImagePsnr(const cv::Mat& rendered, const cv::Mat& target);
+
 // Renders the Gaussian model of `store` (GaussianModel layout) from a view: CV_32FC3 RGB.
 cv::Mat RenderGaussianModel(const ParameterStore& store, int max_sh_degree, int active_sh_degree,
                             const Camera& camera, const Pose& pose, const float background[3]);

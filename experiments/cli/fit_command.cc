@@ -13,7 +13,6 @@
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
 #include "experiments/cli/run_config.h"
-#include "losses/image_losses.h"
 
 namespace sg::cli {
 namespace {
@@ -63,13 +62,7 @@ int RunRender(const Invocation& invocation) {
     std::string file = view.name;
     std::replace(file.begin(), file.end(), '/', '_');
     WritePng(out.path() / (file + ".png"), image);
-    std::vector<float> a, b;
-    for (const cv::Mat* m : {&image, &view.rgb})
-      for (int c = 0; c < 3; ++c)
-        for (int y = 0; y < m->rows; ++y)
-          for (int x = 0; x < m->cols; ++x) (m == &image ? a : b).push_back(m->at<cv::Vec3f>(y, x)[c]);
-    const double p = Psnr(PlanarImage{a.data(), 3, image.rows, image.cols},
-                          PlanarImage{b.data(), 3, image.rows, image.cols});
+    const double p = ImagePsnr(image, view.rgb);
     psnr[view.name] = p;
     mean += p / views.size();
   }
