@@ -417,8 +417,10 @@ TEST(Config, ExperimentConfigsParse) {
   const Config demo = Config::FromFile(configs / "default.yaml");
   const Config paper = Config::FromFile(configs / "paper.yaml");
   // Every config file shipped parses against the schema.
-  for (const auto& entry : fs::directory_iterator(configs))
-    if (entry.path().extension() == ".yaml") EXPECT_NO_THROW(Config::FromFile(entry.path())) << entry.path();
+  for (const auto& entry : fs::directory_iterator(configs)) {
+    if (entry.path().extension() != ".yaml") continue;
+    EXPECT_NO_THROW(Config::FromFile(entry.path())) << entry.path();
+  }
   EXPECT_EQ(paper.GetInt("stage1.iterations"), 30000);
   EXPECT_EQ(paper.GetInt("stage2.iterations"), 30000);
   EXPECT_EQ(paper.GetInt("stage3.iterations"), 10000);
