@@ -10,7 +10,7 @@ LossRegistry MakeLossRegistry() {
   r.AddPlanned("photometric",
                "0.8 L1 + 0.2 D-SSIM on RGB plus the Scaffold-GS volume term (the 3DGS cost itself is "
                "losses/photometric_cost.h, used by fit-gaussians)",
-               "rasterizer");
+               "stage-1");
   r.AddPlanned("instance_contrastive", "paper eq. 1 on instance masks M (stage 1)", "stage-1");
   r.AddPlanned("hierarchical_contrastive", "OmniSeg3D level-wise contrast on part patches P",
                "stage-1");

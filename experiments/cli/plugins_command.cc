@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "clustering/clustering_method.h"
+#include "core/language_method.h"
 #include "core/synthetic/scene_layout.h"
 #include "experiments/cli/command.h"
 #include "losses/loss_registry.h"
@@ -9,8 +10,8 @@ namespace sg::cli {
 namespace {
 
 template <typename R>
-void List(const R& registry, const std::string& config_key) {
-  std::cout << registry.kind() << "s" << (config_key.empty() ? "" : " (" + config_key + ")") << ":\n";
+void List(const R& registry, const std::string& title, const std::string& config_key) {
+  std::cout << title << " (" << config_key << "):\n";
   for (const auto& e : registry.entries()) {
     std::string name = e.name;
     name.resize(26, ' ');
@@ -22,9 +23,10 @@ void List(const R& registry, const std::string& config_key) {
 }  // namespace
 
 int RunPlugins(const Invocation&) {
-  List(Losses(), "stage1.losses");
-  List(ClusteringMethods(), "stage2.clustering");
-  List(synthetic::Presets(), "--preset");
+  List(Losses(), "losses", "stage1.losses");
+  List(ClusteringMethods(), "clustering methods", "stage2.clustering");
+  List(LanguageMethods(), "language methods", "stage3.method");
+  List(synthetic::Presets(), "scene presets", "--preset");
   return 0;
 }
 

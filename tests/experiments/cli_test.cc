@@ -101,7 +101,7 @@ TEST_F(Cli, PluginsListsEveryRegistry) {
   const CliResult r = RunCli("plugins", scratch_);
   ASSERT_EQ(r.exit_code, 0);
   for (const char* name : {"photometric", "instance_contrastive", "hierarchical_contrastive", "learned",
-                           "kmeans", "vccs", "per_anchor", "tiny", "default", "large"})
+                           "kmeans", "vccs", "per_anchor", "registration", "tiny", "default", "large"})
     EXPECT_NE(r.out.find(name), std::string::npos) << name;
   EXPECT_NE(r.out.find("not built yet"), std::string::npos);
 }
