@@ -112,6 +112,13 @@ Upstream RandomUpstream(const Scene& s, unsigned seed) {
 
 const float kBackground[4] = {0.2f, 0.5f, 0.9f, 0.1f};
 
+// A background value per channel (the rasterizer reads one per channel).
+std::vector<float> Background(int channels) {
+  std::vector<float> bg(channels);
+  for (int c = 0; c < channels; ++c) bg[c] = kBackground[c % 4];
+  return bg;
+}
+
 TEST(Rasterizer, ForwardMatchesTheReference) {
   for (unsigned seed : {1u, 2u, 3u}) {
     const Scene s = RandomScene(seed);
@@ -172,7 +179,7 @@ std::vector<double> ReferenceGradient(const Scene& s, const Upstream& up) {
       for (int c = 0; c < s.channels; ++c) gs[i].values.push_back(make(s.values[i * s.channels + c]));
     }
     std::vector<Jet> image, alpha, depth;
-    testing::RefRender(s.camera, gs, s.channels, kBackground, &image, &alpha, &depth);
+    testing::RefRender(s.camera, gs, s.channels, Background(s.channels).data(), &image, &alpha, &depth);
     Jet loss(0);
     for (size_t k = 0; k < image.size(); ++k) loss += Jet(up.image[k]) * image[k];
     for (size_t k = 0; k < alpha.size(); ++k) loss += Jet(up.alpha[k]) * alpha[k] + Jet(up.depth[k]) * depth[k];
@@ -184,7 +191,8 @@ std::vector<double> ReferenceGradient(const Scene& s, const Upstream& up) {
 std::vector<double> FastGradient(const Scene& s, const Upstream& up, GaussianGradients* g = nullptr) {
   Rasterizer r;
   RenderOutput out;
-  r.Forward(s.camera, s.Inputs(), {kBackground, true}, &out);
+  const std::vector<float> background = Background(s.channels);
+  r.Forward(s.camera, s.Inputs(), {background.data(), true}, &out);
   GaussianGradients grads;
   r.Backward(up.image.data(), up.alpha.data(), up.depth.data(), &grads);
   std::vector<double> flat;
