@@ -7,7 +7,9 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <cstring>
 #include <stdexcept>
+#include <type_traits>
 
 #include "rasterizer/blend_math.h"
 #include "rasterizer/projection.h"
@@ -50,7 +52,7 @@ S MinQuadratic(S A, S B, S C, S x0, S x1, S y0, S y1) {
 }
 
 // Blends one Gaussian into pixels [x_begin, x_end) of one image row (pixel columns x, stored at
-// T[x - x_begin] ...). A free function over restrict pointers, so the compiler vectorises it.
+// T[x - x_begin] ...): the scalar form, used in double precision.
 // Returns the number of pixels blended; adds the pixels that stopped to *stopped.
 template <typename S>
 inline int32_t BlendRow(int x_begin, int x_end, S dy, S u, S A, S B, S C,
@@ -74,6 +76,71 @@ inline int32_t BlendRow(int x_begin, int x_end, S dy, S u, S A, S B, S C,
   }
   *stopped += stops;
   return blended;
+}
+
+// The float blend of one tile row with SIMD (GCC vector extensions, 8 lanes; GCC 12 does not
+// vectorise BlendRow itself). Same operations in the same order as BlendRow and FastExp, so the
+// backward's scalar recomputation of each alpha agrees. Lanes cover whole 8-pixel halves of the
+// tile row, those outside [col_begin, col_end] masked off, so nothing past the row is touched.
+using v8f = float __attribute__((vector_size(32)));
+using v8i = int32_t __attribute__((vector_size(32)));
+
+inline v8f FastExp8(v8f x) {
+  const v8f lo = v8f{} - 87.0f, zero = v8f{};
+  x = x > lo ? x : lo;
+  x = x < zero ? x : zero;
+  const v8f magic = v8f{} + 12582912.0f;
+  const v8f n = (x * 1.44269504088896341f + magic) - magic;
+  const v8f r = (x - n * 0.693359375f) + n * 2.12194440e-4f;
+  v8f p = v8f{} + 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  const v8f e = p * r * r + r + 1.0f;
+  const v8i bits = (__builtin_convertvector(n, v8i) + 127) << 23;
+  v8f scale;
+  std::memcpy(&scale, &bits, sizeof(scale));
+  return e * scale;
+}
+
+inline int32_t BlendTileRow(int tile_x0, int col_begin, int col_end, float dy, float u, float A,
+                            float B, float C, float opacity, int32_t rank, float* T, float* w,
+                            int32_t* last, int32_t* done, int32_t* stopped) {
+  v8i blended{}, stops{};
+  for (int chunk = col_begin / 8; chunk <= col_end / 8; ++chunk) {
+    const int c0 = 8 * chunk;
+    const v8i col = v8i{0, 1, 2, 3, 4, 5, 6, 7} + c0;
+    const v8i valid = (col >= col_begin) & (col <= col_end);
+    v8f Tv, wv;
+    v8i lastv, donev;
+    std::memcpy(&Tv, T + c0, sizeof(Tv));
+    std::memcpy(&lastv, last + c0, sizeof(lastv));
+    std::memcpy(&donev, done + c0, sizeof(donev));
+    const v8f dx = (__builtin_convertvector(col + tile_x0, v8f) + 0.5f) - u;
+    const v8f power = -0.5f * (A * dx * dx + C * dy * dy) - B * dx * dy;
+    const v8f raw = opacity * FastExp8(power);
+    const v8f alpha = raw < kMaxAlpha ? raw : v8f{} + kMaxAlpha;
+    const v8i live = valid & (donev == 0) & (power <= 0) & (alpha >= kMinAlpha);
+    const v8f next_T = Tv * (1 - alpha);
+    const v8i stop = live & (next_T < kMinTransmittance);
+    const v8i use = live & ~stop;
+    wv = use ? alpha * Tv : v8f{};
+    Tv = use ? next_T : Tv;
+    lastv = use ? v8i{} + rank : lastv;
+    donev = donev | (stop & 1);
+    blended -= use;
+    stops -= stop;
+    std::memcpy(T + c0, &Tv, sizeof(Tv));
+    std::memcpy(w + c0, &wv, sizeof(wv));
+    std::memcpy(last + c0, &lastv, sizeof(lastv));
+    std::memcpy(done + c0, &donev, sizeof(donev));
+  }
+  int32_t b = 0, s = 0;
+  for (int l = 0; l < 8; ++l) b += blended[l], s += stops[l];
+  *stopped += s;
+  return b;
 }
 
 struct TileGrid {
@@ -206,10 +273,16 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
       const int32_t rank = static_cast<int32_t>(j - tile_ranges_[t] + 1);
       int32_t blended = 0, stopped = 0;
       for (int ly = box.y0; ly <= box.y1; ++ly) {
-        const int at = ly * kTile + box.x0;
         const S dy = (static_cast<S>(y0 + ly) + 0.5f) - rec[kV];
-        blended += BlendRow(x0 + box.x0, x0 + box.x1 + 1, dy, rec[kU], A, B, Cc, opacity, rank,
-                            &T[at], &weight[at], &last[at], &done[at], &stopped);
+        if constexpr (std::is_same_v<S, float>) {
+          const int row = ly * kTile;
+          blended += BlendTileRow(x0, box.x0, box.x1, dy, rec[kU], A, B, Cc, opacity, rank,
+                                  &T[row], &weight[row], &last[row], &done[row], &stopped);
+        } else {
+          const int at = ly * kTile + box.x0;
+          blended += BlendRow(x0 + box.x0, x0 + box.x1 + 1, dy, rec[kU], A, B, Cc, opacity, rank,
+                              &T[at], &weight[at], &last[at], &done[at], &stopped);
+        }
       }
       evaluations += (box.x1 - box.x0 + 1) * (box.y1 - box.y0 + 1);
       active -= stopped;
