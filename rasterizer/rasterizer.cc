@@ -105,6 +105,10 @@ inline v8f FastExp8(v8f x) {
   return e * scale;
 }
 
+inline float Sum8(v8f v) {
+  return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
+}
+
 inline int32_t BlendTileRow(int tile_x0, int col_begin, int col_end, float dy, float u, float A,
                             float B, float C, float opacity, int32_t rank, float* T, float* w,
                             int32_t* last, int32_t* done, int32_t* stopped) {
@@ -350,6 +354,7 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
     std::vector<S> rec_color(static_cast<size_t>(C) * kTilePixels);  // colour behind
     std::array<S, kTilePixels> T, T_final, g_alpha, g_depth, rec_depth, bg_dot, px, py;
     std::array<uint32_t, kTilePixels> last;
+    std::vector<v8f> acc_values(static_cast<size_t>(C));
     for (int t = 0; t < grid.count(); ++t) {
       const int tx = t % grid.cols, ty = t / grid.cols;
       if ((tx + ty) % 2 != lane) continue;
@@ -387,6 +392,77 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
         S* pg = &pair_grads[static_cast<size_t>(j) * kPairFields];
         const uint32_t rank = j - begin + 1;
         const SubRect box = Reach(rec, x0, y0);
+        if constexpr (std::is_same_v<S, float>) {
+          // 8 lanes per half tile row, the same per-pixel arithmetic as the scalar loop below (which
+          // the double instantiation runs); lane sums are reduced once per pair, in a fixed order.
+          v8f acc_u{}, acc_v{}, acc_A{}, acc_B{}, acc_C{}, acc_o{}, acc_d{};
+          std::fill(acc_values.begin(), acc_values.end(), v8f{});
+          const float A = rec[kA], B = rec[kB], Cc = rec[kC], opacity = rec[kOpacity], depth = rec[kDepth];
+          for (int ly = box.y0; ly <= box.y1; ++ly)
+            for (int chunk = box.x0 / 8; chunk <= box.x1 / 8; ++chunk) {
+              const int k0 = ly * kTile + 8 * chunk;
+              const v8i col = v8i{0, 1, 2, 3, 4, 5, 6, 7} + 8 * chunk;
+              v8i lastv;
+              std::memcpy(&lastv, &last[k0], sizeof(lastv));
+              const v8i live = (col >= box.x0) & (col <= box.x1) & (static_cast<int32_t>(rank) <= lastv);
+              v8f pxv, pyv, Tv, Tf, ga, gd, bg;
+              std::memcpy(&pxv, &px[k0], sizeof(pxv));
+              std::memcpy(&pyv, &py[k0], sizeof(pyv));
+              const v8f dx = pxv - rec[kU], dy = pyv - rec[kV];
+              const v8f power = -0.5f * (A * dx * dx + Cc * dy * dy) - B * dx * dy;
+              const v8f G = FastExp8(power);
+              const v8f raw = opacity * G;
+              const v8f alpha = raw < kMaxAlpha ? raw : v8f{} + kMaxAlpha;
+              const v8i m = live & (power <= 0) & (alpha >= kMinAlpha);
+              if (!(m[0] | m[1] | m[2] | m[3] | m[4] | m[5] | m[6] | m[7])) continue;
+              std::memcpy(&Tv, &T[k0], sizeof(Tv));
+              Tv = m ? Tv / (1 - alpha) : Tv;
+              std::memcpy(&T[k0], &Tv, sizeof(Tv));
+              const v8f w = alpha * Tv;
+              v8f d_alpha{};
+              for (int c = 0; c < C; ++c) {
+                const size_t at = static_cast<size_t>(c) * kTilePixels + k0;
+                v8f gp, rc;
+                std::memcpy(&gp, &g_pixel[at], sizeof(gp));
+                std::memcpy(&rc, &rec_color[at], sizeof(rc));
+                acc_values[c] += m ? w * gp : v8f{};
+                d_alpha += (values[c] - rc) * gp;
+                rc = m ? alpha * values[c] + (1 - alpha) * rc : rc;
+                std::memcpy(&rec_color[at], &rc, sizeof(rc));
+              }
+              d_alpha *= Tv;
+              std::memcpy(&Tf, &T_final[k0], sizeof(Tf));
+              std::memcpy(&ga, &g_alpha[k0], sizeof(ga));
+              std::memcpy(&bg, &bg_dot[k0], sizeof(bg));
+              d_alpha += (-bg + ga) * Tf / (1 - alpha);
+              if (grad_depth) {
+                v8f rd;
+                std::memcpy(&gd, &g_depth[k0], sizeof(gd));
+                std::memcpy(&rd, &rec_depth[k0], sizeof(rd));
+                d_alpha += (depth - rd) * Tv * gd;
+                rd = m ? alpha * depth + (1 - alpha) * rd : rd;
+                std::memcpy(&rec_depth[k0], &rd, sizeof(rd));
+                acc_d += m ? w * gd : v8f{};
+              }
+              const v8i mg = m & (raw <= kMaxAlpha);  // clamped alphas do not move
+              const v8f d_power = G * (opacity * d_alpha);
+              acc_o += mg ? G * d_alpha : v8f{};
+              acc_u += mg ? d_power * (A * dx + B * dy) : v8f{};
+              acc_v += mg ? d_power * (Cc * dy + B * dx) : v8f{};
+              acc_A += mg ? d_power * (-0.5f * dx * dx) : v8f{};
+              acc_B += mg ? d_power * (-dx * dy) : v8f{};
+              acc_C += mg ? d_power * (-0.5f * dy * dy) : v8f{};
+            }
+          pg[kGu] += Sum8(acc_u);
+          pg[kGv] += Sum8(acc_v);
+          pg[kGA] += Sum8(acc_A);
+          pg[kGB] += Sum8(acc_B);
+          pg[kGC] += Sum8(acc_C);
+          pg[kGOpacity] += Sum8(acc_o);
+          pg[kGDepth] += Sum8(acc_d);
+          for (int c = 0; c < C; ++c) lane_g[c] += Sum8(acc_values[c]);
+          continue;
+        }
         for (int ly = box.y0; ly <= box.y1; ++ly)
         for (int lx = box.x0; lx <= box.x1; ++lx) {
           const int k = ly * kTile + lx;
