@@ -30,23 +30,31 @@ inline S MinOf(S a, S b) { return a < b ? a : b; }
 template <typename S>
 inline S MaxOf(S a, S b) { return a > b ? a : b; }
 
-inline float FastExp(float x) {
-  x = MaxOf(x, -87.0f);
-  x = MinOf(x, 0.0f);  // callers only need x <= 0; larger values are rejected before use
+// One definition for a float and for SIMD lanes (`to_int` truncates to the matching integer
+// type), so the SIMD loops and the scalar ones compute the same bits.
+template <typename F, typename ToInt>
+inline F FastExpOf(F x, ToInt to_int) {
+  const F lo = F{} - 87.0f, zero = F{};
+  x = x > lo ? x : lo;
+  x = x < zero ? x : zero;  // callers only need x <= 0; larger values are rejected before use
   // Round x / ln2 to the nearest integer with the float magic-number trick (no rounding call).
-  const float n = (x * 1.44269504088896341f + 12582912.0f) - 12582912.0f;
-  const float r = (x - n * 0.693359375f) + n * 2.12194440e-4f;
-  float p = 1.9875691500e-4f;
+  const F magic = F{} + 12582912.0f;
+  const F n = (x * 1.44269504088896341f + magic) - magic;
+  const F r = (x - n * 0.693359375f) + n * 2.12194440e-4f;
+  F p = F{} + 1.9875691500e-4f;
   p = p * r + 1.3981999507e-3f;
   p = p * r + 8.3334519073e-3f;
   p = p * r + 4.1665795894e-2f;
   p = p * r + 1.6666665459e-1f;
   p = p * r + 5.0000001201e-1f;
-  const float e = p * r * r + r + 1.0f;
-  const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
-  float scale;
+  const F e = p * r * r + r + 1.0f;
+  const auto bits = (to_int(n) + 127) << 23;
+  F scale;
   std::memcpy(&scale, &bits, sizeof(scale));
   return e * scale;
+}
+inline float FastExp(float x) {
+  return FastExpOf(x, [](float n) { return static_cast<int32_t>(n); });
 }
 
 // The exponential of the blend: the polynomial in float, the library's in double (the gradient

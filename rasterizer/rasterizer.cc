@@ -86,23 +86,7 @@ using v8f = float __attribute__((vector_size(32)));
 using v8i = int32_t __attribute__((vector_size(32)));
 
 inline v8f FastExp8(v8f x) {
-  const v8f lo = v8f{} - 87.0f, zero = v8f{};
-  x = x > lo ? x : lo;
-  x = x < zero ? x : zero;
-  const v8f magic = v8f{} + 12582912.0f;
-  const v8f n = (x * 1.44269504088896341f + magic) - magic;
-  const v8f r = (x - n * 0.693359375f) + n * 2.12194440e-4f;
-  v8f p = v8f{} + 1.9875691500e-4f;
-  p = p * r + 1.3981999507e-3f;
-  p = p * r + 8.3334519073e-3f;
-  p = p * r + 4.1665795894e-2f;
-  p = p * r + 1.6666665459e-1f;
-  p = p * r + 5.0000001201e-1f;
-  const v8f e = p * r * r + r + 1.0f;
-  const v8i bits = (__builtin_convertvector(n, v8i) + 127) << 23;
-  v8f scale;
-  std::memcpy(&scale, &bits, sizeof(scale));
-  return e * scale;
+  return FastExpOf(x, [](v8f n) { return __builtin_convertvector(n, v8i); });
 }
 
 inline float Sum8(v8f v) {
