@@ -4,7 +4,7 @@ list(FILTER SG_CORE_SOURCES EXCLUDE REGEX "/pipeline/")
 add_library(sg_core ${SG_CORE_SOURCES})
 target_include_directories(sg_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sg_core
-  PUBLIC Eigen3::Eigen Ceres::ceres sg_opencv_core sg_opencv_imgproc sg_opencv_imgcodecs glog::glog
+  PUBLIC sg_rasterizer Eigen3::Eigen Ceres::ceres sg_opencv_core sg_opencv_imgproc sg_opencv_imgcodecs glog::glog
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json TBB::tbb)
 sg_set_warnings(sg_core)
 

@@ -1,22 +1,23 @@
 #include "losses/loss_registry.h"
 
-#include <ceres/cost_function.h>
+#include <set>
+
+#include "core/config/config.h"
+#include "losses/contrastive_losses.h"
+#include "losses/photometric_loss.h"
 
 namespace sg {
 namespace {
 
 LossRegistry MakeLossRegistry() {
   LossRegistry r("loss");
-  r.AddPlanned("photometric",
-               "0.8 L1 + 0.2 D-SSIM on RGB plus the Scaffold-GS volume term (the 3DGS cost itself is "
-               "losses/photometric_cost.h, used by fit-gaussians)",
-               "stage-1");
-  r.AddPlanned("instance_contrastive", "paper eq. 1 on instance masks M (stage 1)", "stage-1");
-  r.AddPlanned("hierarchical_contrastive", "OmniSeg3D level-wise contrast on part patches P",
-               "stage-1");
-  r.AddPlanned("reconstruction", "stage-2 L_recon on x, f^g and f^s", "stage-2");
-  r.AddPlanned("compactness", "stage-2 L_compact", "stage-2");
-  r.AddPlanned("cosine_language", "stage-3 1 - cos(L_hat, L) on masked pixels", "stage-3");
+  r.Add("photometric", "L_RGB: 0.8 L1 + 0.2 D-SSIM plus the Scaffold-GS volume term (stage1.lambda_volume)",
+        [](const LossContext& c) { return PhotometricViewLoss::FromConfig(c.config); });
+  r.Add("instance_contrastive", "L_Ins, paper eq. 1, on the instance masks M (weight stage1.lambda_ins)",
+        [](const LossContext& c) { return InstanceContrastiveLoss::FromConfig(c.config); });
+  r.Add("hierarchical_contrastive",
+        "L_Hier, OmniSeg3D level-wise contrast on the part patches P (weight stage1.lambda_hier)",
+        [](const LossContext& c) { return HierarchicalContrastiveLoss::FromConfig(c.config); });
   return r;
 }
 
@@ -25,6 +26,16 @@ LossRegistry MakeLossRegistry() {
 const LossRegistry& Losses() {
   static const LossRegistry registry = MakeLossRegistry();
   return registry;
+}
+
+std::vector<std::unique_ptr<ViewLoss>> MakeStage1Losses(const Config& config) {
+  std::vector<std::unique_ptr<ViewLoss>> losses;
+  std::set<std::string> seen;
+  for (const std::string& name : config.GetStringList("stage1.losses")) {
+    if (!seen.insert(name).second) throw Error("stage1.losses", "'" + name + "' is listed twice");
+    losses.push_back(Losses().Require(name, "stage1.losses")(LossContext{config}));
+  }
+  return losses;
 }
 
 }  // namespace sg

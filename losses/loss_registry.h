@@ -1,24 +1,26 @@
-// The registry of loss plugins. A loss plugin builds the Ceres cost function of one objective for
-// one training view; the context it receives (model, view, shared render cache, its config section)
-// is defined by the stage that uses it.
+// The registry of stage-1 loss plugins (`stage1.losses`): name -> factory of a ViewLoss
+// (losses/view_loss.h) built from the run's config.
 #pragma once
 
 #include <functional>
 #include <memory>
 
 #include "core/registry.h"
-
-namespace ceres {
-class CostFunction;
-}
+#include "losses/view_loss.h"
 
 namespace sg {
 
-struct LossContext;  // defined with the stage-1 pipeline
-using LossFactory = std::function<std::unique_ptr<ceres::CostFunction>(const LossContext&)>;
+struct LossContext {
+  const Config& config;
+};
+using LossFactory = std::function<std::unique_ptr<ViewLoss>(const LossContext&)>;
 using LossRegistry = Registry<LossFactory>;
 
 // All loss plugins, registered in loss_registry.cc (the one place to add a line for a new loss).
 const LossRegistry& Losses();
+
+// The losses named in `stage1.losses`, built from the config; unknown names are an error naming
+// the key and listing the valid ones, and so is a name given twice.
+std::vector<std::unique_ptr<ViewLoss>> MakeStage1Losses(const Config& config);
 
 }  // namespace sg

@@ -1,0 +1,45 @@
+// Rendering a stage-1 model at one view: decode the neural Gaussians of the anchors in the frustum
+// (core/model/neural_gaussians.h) and splat RGB, and with the segmentation field the instance and
+// hierarchical maps, in one rasterisation. Keeps what the backward needs.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "core/model/neural_gaussians.h"
+#include "core/optim/parameter_store.h"
+#include "rasterizer/rasterizer.h"
+
+namespace sg {
+
+template <typename S>
+struct Stage1Render {
+  NeuralGaussianDecoder<S> decoder;
+  NeuralGaussians<S> gaussians;
+  raster::BasicRasterizer<S> rasterizer;
+  raster::BasicRenderOutput<S> output;  // channels: RGB, then g and h with the segmentation field
+  std::vector<S> background;            // per channel; the rasterizer's backward reads it
+};
+
+// `parameters`: the stage-1 tensors in AnchorModel::TensorNames order. The background colours RGB;
+// the feature channels have a zero background.
+template <typename S>
+void RenderStage1(const AnchorModelOptions& sizes, int num_anchors, const double* const* parameters,
+                  const raster::RasterCamera& camera, const float background[3], bool segmentation,
+                  Stage1Render<S>* render);
+
+// The stage-1 tensors' data pointers, in block order.
+std::vector<const double*> Stage1Parameters(const ParameterStore& store);
+
+// A render for looking at: RGB (CV_32FC3), alpha (CV_32FC1) and the feature maps (planar
+// D x H x W, empty without the segmentation field).
+struct Stage1Image {
+  cv::Mat rgb, alpha;
+  std::vector<float> instance, hierarchical;
+  int instance_dim = 0, hierarchical_dim = 0;
+  int gaussians = 0;
+};
+Stage1Image RenderStage1Image(const ParameterStore& store, const raster::RasterCamera& camera,
+                              const float background[3], bool segmentation);
+
+}  // namespace sg
