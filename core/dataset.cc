@@ -266,4 +266,14 @@ std::string DescribeDataset(const Dataset& d) {
   return s.str();
 }
 
+double CameraExtent(const Dataset& d) {
+  if (d.train.empty()) throw Error(d.root, "no training views");
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (int v : d.train) mean += d.views[v].pose.Center();
+  mean /= static_cast<double>(d.train.size());
+  double radius = 0;
+  for (int v : d.train) radius = std::max(radius, (d.views[v].pose.Center() - mean).norm());
+  return 1.1 * std::max(radius, 1e-6);
+}
+
 }  // namespace sg

@@ -65,6 +65,10 @@ struct Dataset {
 // (transforms_train.json, transforms_test.json). Errors name the file and the problem.
 Dataset LoadDataset(const std::filesystem::path& root, const DatasetOptions& options = {});
 
+// 3DGS getNerfppNorm's radius: 1.1 x the largest distance of a training camera from their mean
+// centre (the "scene extent" that scales learning rates and densification).
+double CameraExtent(const Dataset& dataset);
+
 // A few lines describing what was loaded (views, sizes, masks per level, labels, classes).
 std::string DescribeDataset(const Dataset& dataset);
 

@@ -1,5 +1,7 @@
 #include "core/visualize.h"
 
+#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
@@ -54,6 +56,71 @@ cv::Mat TileImages(const std::vector<cv::Mat>& images, int columns) {
     const int r = static_cast<int>(i) / cols, c = static_cast<int>(i) % cols;
     images[i].copyTo(out(cv::Rect(c * (w + gap), r * (h + gap), w, h)));
   }
+  return out;
+}
+
+namespace {
+
+void NormalisedPixel(const float* map, int dim, size_t plane, size_t p, float* out) {
+  double n2 = 0;
+  for (int c = 0; c < dim; ++c) n2 += double(map[c * plane + p]) * map[c * plane + p];
+  const float inv = static_cast<float>(1.0 / std::sqrt(n2 + 1e-12));
+  for (int c = 0; c < dim; ++c) out[c] = map[c * plane + p] * inv;
+}
+
+}  // namespace
+
+FeaturePca FitFeaturePca(const std::vector<const float*>& maps, int dim, int plane,
+                         const std::vector<const float*>& alphas) {
+  FeaturePca pca;
+  pca.dim = dim;
+  std::vector<float> rows;
+  std::vector<float> x(static_cast<size_t>(dim));
+  for (size_t m = 0; m < maps.size(); ++m)
+    for (int p = 0; p < plane; p += 3) {  // every third pixel is plenty for a 3-d fit
+      if (m < alphas.size() && alphas[m] && alphas[m][p] < 0.5f) continue;
+      NormalisedPixel(maps[m], dim, size_t(plane), size_t(p), x.data());
+      rows.insert(rows.end(), x.begin(), x.end());
+    }
+  const int n = static_cast<int>(rows.size() / std::max(dim, 1));
+  pca.mean.assign(dim, 0.0f);
+  pca.basis.assign(size_t(dim) * 3, 0.0f);
+  if (n < 2) return pca;
+  Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> X(rows.data(), n, dim);
+  const Eigen::RowVectorXf mean = X.colwise().mean();
+  const Eigen::MatrixXf centred = X.rowwise() - mean;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXf> eig(centred.transpose() * centred / float(n));
+  for (int c = 0; c < dim; ++c) pca.mean[c] = mean[c];
+  for (int k = 0; k < std::min(3, dim); ++k)
+    for (int c = 0; c < dim; ++c) pca.basis[size_t(k) * dim + c] = eig.eigenvectors()(c, dim - 1 - k);
+  for (int k = 0; k < 3; ++k) {
+    std::vector<float> v(n);
+    for (int i = 0; i < n; ++i) {
+      float s = 0;
+      for (int c = 0; c < dim; ++c) s += (X(i, c) - mean[c]) * pca.basis[size_t(k) * dim + c];
+      v[i] = s;
+    }
+    std::sort(v.begin(), v.end());
+    pca.lo[k] = v[n / 100];
+    pca.hi[k] = std::max(v[n - 1 - n / 100], pca.lo[k] + 1e-6f);
+  }
+  return pca;
+}
+
+cv::Mat ColorizeFeatures(const FeaturePca& pca, const float* map, int height, int width) {
+  cv::Mat out(height, width, CV_32FC3);
+  const size_t plane = size_t(height) * width;
+  std::vector<float> x(static_cast<size_t>(pca.dim));
+  for (int y = 0; y < height; ++y)
+    for (int xx = 0; xx < width; ++xx) {
+      NormalisedPixel(map, pca.dim, plane, size_t(y) * width + xx, x.data());
+      cv::Vec3f& rgb = out.at<cv::Vec3f>(y, xx);
+      for (int k = 0; k < 3; ++k) {
+        float s = 0;
+        for (int c = 0; c < pca.dim; ++c) s += (x[c] - pca.mean[c]) * pca.basis[size_t(k) * pca.dim + c];
+        rgb[k] = std::clamp((s - pca.lo[k]) / (pca.hi[k] - pca.lo[k]), 0.0f, 1.0f);
+      }
+    }
   return out;
 }
 

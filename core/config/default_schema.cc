@@ -189,6 +189,9 @@ void AddStage1(SchemaBuilder& b) {
 
   b.Int("stage1.checkpoint_every", 5000, 0, kMaxIterations,
         "iterations between intermediate checkpoints; 0: final checkpoint only (project choice)");
+  b.Int("stage1.random_init_points", 10000, 1, 1e8,
+        "scenes without seed points (NeRF-synthetic): anchors start from this many random points in "
+        "3DGS's [-1.3, 1.3]^3 cube");
   b.Int("stage1.seed", 0, 0, 4294967295.0, "random seed of view sampling and initialisation");
   b.Int("stage1.threads", 0, 0, 1024, "worker threads; 0: all hardware threads");
 }

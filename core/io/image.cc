@@ -92,4 +92,25 @@ void WritePng(const std::filesystem::path& path, const cv::Mat& image) {
                                          encoded.size()));
 }
 
+std::vector<float> PlanarFromImage(const cv::Mat& rgb) {
+  if (rgb.type() != CV_32FC3) throw Error("PlanarFromImage", "expects a CV_32FC3 image");
+  std::vector<float> out(size_t(3) * rgb.rows * rgb.cols);
+  const size_t plane = size_t(rgb.rows) * rgb.cols;
+  for (int y = 0; y < rgb.rows; ++y)
+    for (int x = 0; x < rgb.cols; ++x) {
+      const cv::Vec3f& p = rgb.at<cv::Vec3f>(y, x);
+      for (int c = 0; c < 3; ++c) out[c * plane + size_t(y) * rgb.cols + x] = p[c];
+    }
+  return out;
+}
+
+cv::Mat ImageFromPlanar(const float* planar, int height, int width) {
+  cv::Mat out(height, width, CV_32FC3);
+  const size_t plane = size_t(height) * width;
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x)
+      for (int c = 0; c < 3; ++c) out.at<cv::Vec3f>(y, x)[c] = planar[c * plane + size_t(y) * width + x];
+  return out;
+}
+
 }  // namespace sg

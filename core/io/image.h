@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <filesystem>
 #include <opencv2/core.hpp>
+#include <vector>
 
 namespace sg {
 
@@ -19,6 +20,11 @@ RgbImage ReadRgbImage(const std::filesystem::path& path,
 
 // Reads a single-channel 8- or 16-bit PNG as CV_32S (labels, ids).
 cv::Mat ReadLabelImage(const std::filesystem::path& path);
+
+// CV_32FC3 RGB <-> planar float (3 x H x W, each channel a row-major plane), the layout the
+// rasterizer renders and the image losses read.
+std::vector<float> PlanarFromImage(const cv::Mat& rgb);
+cv::Mat ImageFromPlanar(const float* planar, int height, int width);
 
 // Writes a PNG atomically. Accepts CV_8U/CV_16U with 1, 3 or 4 channels (3 and 4 taken as RGB(A)),
 // CV_32FC1 and CV_32FC3 in [0, 1] (RGB), and CV_32S labels in [0, 65535] (written as 16-bit).

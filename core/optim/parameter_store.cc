@@ -161,4 +161,11 @@ const double* ParameterStore::FindCompanion(int index, const std::string& key) c
   return it == t.companions.end() ? nullptr : it->second.values.data();
 }
 
+std::vector<std::pair<std::string, int>> ParameterStore::Companions(int index) const {
+  Get(index);
+  std::vector<std::pair<std::string, int>> keys;
+  for (const auto& [key, c] : tensors_[index]->companions) keys.emplace_back(key, c.cols);
+  return keys;
+}
+
 }  // namespace sg

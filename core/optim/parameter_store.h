@@ -15,6 +15,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace sg {
@@ -64,6 +65,8 @@ class ParameterStore {
   double* Companion(int index, const std::string& key, int cols = -1);
   // nullptr when the tensor has no such companion.
   const double* FindCompanion(int index, const std::string& key) const;
+  // The keys and column counts of a tensor's companions, in key order (for checkpoints).
+  std::vector<std::pair<std::string, int>> Companions(int index) const;
 
   // Changes whenever a tensor is added or any tensor's (or companion's) storage is reallocated.
   uint64_t layout_version() const { return layout_version_; }

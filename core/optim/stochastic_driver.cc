@@ -1,5 +1,7 @@
 #include "core/optim/stochastic_driver.h"
 
+#include <sstream>
+
 #include <ceres/cost_function.h>
 #include <ceres/evaluation_callback.h>
 #include <ceres/loss_function.h>
@@ -22,6 +24,20 @@ std::string ViewWhere(int view) { return std::string(kWhere) + " view " + std::t
 
 }  // namespace
 
+std::string SaveEngineState(const std::mt19937_64& engine) {
+  std::ostringstream out;
+  out << engine;
+  return out.str();
+}
+
+void LoadEngineState(const std::string& state, const std::string& what, std::mt19937_64* engine) {
+  std::istringstream in(state);
+  std::mt19937_64 e;
+  in >> e;
+  if (in.fail()) throw Error(what, "malformed random engine state");
+  *engine = e;
+}
+
 int ViewSampler::Next(const std::vector<int>& views) {
   if (views.empty()) throw Error("ViewSampler", "no views to sample from");
   const uint64_t n = views.size();
@@ -32,6 +48,9 @@ int ViewSampler::Next(const std::vector<int>& views) {
   while (draw >= limit) draw = rng_();
   return views[draw % n];
 }
+
+std::string ViewSampler::State() const { return SaveEngineState(rng_); }
+void ViewSampler::SetState(const std::string& state) { LoadEngineState(state, "view sampler", &rng_); }
 
 StochasticDriver::StochasticDriver(ParameterStore& store, Adam& adam, BuildFn build,
                                    StochasticDriverOptions options)

@@ -40,6 +40,11 @@ struct StochasticDriverOptions {
   std::function<void(int view)> prepare_view;
 };
 
+// A random engine's state as text (the standard's operator<< form), and back; `what` names it in
+// the error for a malformed state.
+std::string SaveEngineState(const std::mt19937_64& engine);
+void LoadEngineState(const std::string& state, const std::string& what, std::mt19937_64* engine);
+
 // Uniform choice among views from a seeded std::mt19937_64, by rejection sampling rather than
 // std::uniform_int_distribution (whose output the standard leaves to the library), so a seed
 // gives the same sequence everywhere.
@@ -47,6 +52,9 @@ class ViewSampler {
  public:
   explicit ViewSampler(uint64_t seed) : rng_(seed) {}
   int Next(const std::vector<int>& views);  // an element of a non-empty list
+  // The engine state as text, and back (to resume a run exactly); a malformed state is an error.
+  std::string State() const;
+  void SetState(const std::string& state);
 
  private:
   std::mt19937_64 rng_;

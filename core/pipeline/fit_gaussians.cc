@@ -24,42 +24,8 @@
 namespace fs = std::filesystem;
 
 namespace sg {
-namespace {
-
-std::vector<float> Planar(const cv::Mat& rgb) {
-  std::vector<float> out(size_t(3) * rgb.rows * rgb.cols);
-  const size_t plane = size_t(rgb.rows) * rgb.cols;
-  for (int y = 0; y < rgb.rows; ++y)
-    for (int x = 0; x < rgb.cols; ++x) {
-      const cv::Vec3f& p = rgb.at<cv::Vec3f>(y, x);
-      for (int c = 0; c < 3; ++c) out[c * plane + size_t(y) * rgb.cols + x] = p[c];
-    }
-  return out;
-}
-
-cv::Mat Interleaved(const std::vector<float>& planar, int height, int width) {
-  cv::Mat out(height, width, CV_32FC3);
-  const size_t plane = size_t(height) * width;
-  for (int y = 0; y < height; ++y)
-    for (int x = 0; x < width; ++x)
-      for (int c = 0; c < 3; ++c) out.at<cv::Vec3f>(y, x)[c] = planar[c * plane + size_t(y) * width + x];
-  return out;
-}
-
-// 3DGS getNerfppNorm: 1.1 x the largest distance of a camera centre from their mean.
-double SceneExtent(const Dataset& d) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (int v : d.train) mean += d.views[v].pose.Center();
-  mean /= d.train.size();
-  double radius = 0;
-  for (int v : d.train) radius = std::max(radius, (d.views[v].pose.Center() - mean).norm());
-  return 1.1 * std::max(radius, 1e-6);
-}
-
-}  // namespace
-
 double ImagePsnr(const cv::Mat& rendered, const cv::Mat& target) {
-  const std::vector<float> a = Planar(rendered), b = Planar(target);
+  const std::vector<float> a = PlanarFromImage(rendered), b = PlanarFromImage(target);
   return Psnr(PlanarImage{a.data(), 3, rendered.rows, rendered.cols},
               PlanarImage{b.data(), 3, target.rows, target.cols});
 }
@@ -105,7 +71,7 @@ cv::Mat RenderGaussianModel(const ParameterStore& store, int max_sh_degree, int 
   rasterizer.Forward(ToRasterCamera(camera, pose),
                      {n, 3, means.data(), scales.data(), rotations.data(), logits.data(), colors.data()},
                      {background, false}, &out);
-  return Interleaved(out.image, camera.height, camera.width);
+  return ImageFromPlanar(out.image.data(), camera.height, camera.width);
 }
 
 FitGaussiansResult FitGaussians(const Dataset& d, const Config& config, const fs::path& out_dir) {
@@ -131,7 +97,7 @@ FitGaussiansResult FitGaussians(const Dataset& d, const Config& config, const fs
   }
   ParameterStore store;
   GaussianModel::Initialize(&store, points, colors, max_degree);
-  const double extent = SceneExtent(d);
+  const double extent = CameraExtent(d);
 
   // Learning rates (3DGS training_setup), Adam eps 1e-15 as 3DGS sets.
   AdamSettings defaults;
@@ -154,7 +120,7 @@ FitGaussiansResult FitGaussians(const Dataset& d, const Config& config, const fs
 
   // One photometric cost per training view, rebuilt whenever densification changes the count.
   std::vector<std::vector<float>> targets;
-  for (int v : d.train) targets.push_back(Planar(d.views[v].rgb));
+  for (int v : d.train) targets.push_back(PlanarFromImage(d.views[v].rgb));
   PhotometricCost::Options cost_options;
   cost_options.loss.lambda_ssim = config.GetDouble("gaussians.lambda_ssim");
   cost_options.background = {background[0], background[1], background[2]};

@@ -29,5 +29,6 @@ int RunPlugins(const Invocation&);
 int RunConfig(const Invocation&);
 int RunFitGaussians(const Invocation&);
 int RunRender(const Invocation&);
+int RunTrain(const Invocation&);
 
 }  // namespace sg::cli

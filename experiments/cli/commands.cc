@@ -20,7 +20,6 @@ template <const char* kWhat, const char* kIssue>
 int NotBuilt(const Invocation&) {
   throw NotBuiltError(kWhat, kIssue);
 }
-constexpr char kTrain[] = "supergseg train", kStage1[] = "stage-1 (train --stage 1), stage-2 and stage-3";
 constexpr char kClick[] = "supergseg click", kStage2[] = "stage-2";
 constexpr char kQuery[] = "supergseg query", kEval[] = "supergseg eval", kStage3[] = "stage-3";
 constexpr char kTable[] = "supergseg table", kExperiments[] = "experiments";
@@ -103,8 +102,8 @@ const std::vector<Command>& Commands() {
       {"config", "print the resolved config (validates files and overrides)",
        "[--config FILE] [--set KEY=VALUE]...", {"config", "set"}, &RunConfig},
       {"train", "train a stage (1: Gaussians + features, 2: SuperGs, 3: language)",
-       "--stage N --data DIR --out RUN [--config FILE] [--set KEY=VALUE]...",
-       {"stage", "data", "out", "run", "config", "set"}, &NotBuilt<kTrain, kStage1>},
+       "--stage N --out RUN [--data DIR] [--config FILE] [--set KEY=VALUE]... [--resume | --overwrite]",
+       {"stage", "data", "out", "config", "set", "resume", "overwrite"}, &RunTrain},
       {"fit-gaussians", "vanilla 3DGS fit of a scene: PLY, test renders, PSNR",
        "--data DIR --out RUN [--config FILE] [--set gaussians.KEY=VALUE]... [--overwrite]",
        {"data", "out", "config", "set", "overwrite"}, &RunFitGaussians},

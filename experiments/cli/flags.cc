@@ -15,4 +15,5 @@ DEFINE_string(pixel, "", "pixel as X,Y");
 DEFINE_string(level, "instance", "click level: instance or part");
 DEFINE_string(protocol, "lerf-ovs", "evaluation protocol: lerf-ovs or semantic");
 DEFINE_string(ply, "", "3DGS PLY file");
+DEFINE_bool(resume, false, "continue from the run's latest checkpoint of the stage");
 

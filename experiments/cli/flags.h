@@ -19,4 +19,5 @@ DECLARE_string(pixel);
 DECLARE_string(level);
 DECLARE_string(protocol);
 DECLARE_string(ply);
+DECLARE_bool(resume);
 

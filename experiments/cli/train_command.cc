@@ -1,0 +1,94 @@
+// `supergseg train --stage N`: trains one stage into a run folder. Stage 1 reads a scene (--data,
+// or scene.path, or the synthetic scene generated into RUN/scene when both are empty); --resume
+// continues from the run's latest stage-1 checkpoint with the config saved in it.
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+
+#include "core/dataset.h"
+#include "core/error.h"
+#include "core/io/checkpoint.h"
+#include "core/pipeline/stage1.h"
+#include "core/synthetic/scene_writer.h"
+#include "experiments/cli/command.h"
+#include "experiments/cli/flags.h"
+#include "experiments/cli/run_config.h"
+
+namespace fs = std::filesystem;
+
+namespace sg::cli {
+namespace {
+
+fs::path SceneFor(const Config& config, const fs::path& run) {
+  if (!FLAGS_data.empty()) return FLAGS_data;
+  if (!config.GetString("scene.path").empty()) return config.GetString("scene.path");
+  const fs::path scene = run / "scene";
+  if (!fs::exists(scene / "split.json")) {
+    std::cout << "train: no --data or scene.path; generating the synthetic scene (preset "
+              << config.GetString("synth.preset") << ", seed " << config.GetInt("synth.seed") << ") into "
+              << scene.string() << "\n";
+    synthetic::SynthOptions synth;
+    synth.preset = config.GetString("synth.preset");
+    synth.seed = static_cast<uint64_t>(config.GetInt("synth.seed"));
+    synth.overwrite = true;
+    synthetic::GenerateSyntheticScene(scene, synth);
+  }
+  return scene;
+}
+
+int TrainStage1Command(const Invocation& invocation) {
+  const fs::path run = FLAGS_out;
+  Config config;
+  Stage1Options options;
+  if (FLAGS_resume) {
+    options.resume = LatestStage1Checkpoint(run);
+    if (options.resume.empty()) throw Error("--resume", "no stage-1 checkpoint in " + (run / "checkpoints").string());
+    ParameterStore unused;
+    const CheckpointInfo info = ReadCheckpoint(options.resume, &unused);
+    const auto it = info.metadata.find("config");
+    if (it == info.metadata.end()) throw Error(options.resume, "checkpoint lacks its config");
+    config = Config::FromYamlText(it->second, options.resume.string());
+    config.ApplyOverrides(invocation.overrides);  // e.g. more iterations
+    ValidatePluginNames(config);
+    std::cout << "train: resuming stage 1 from " << options.resume.string() << " (iteration " << info.iteration << ")\n";
+  } else {
+    config = LoadRunConfig(invocation);
+    if (fs::exists(LatestStage1Checkpoint(run)) && !FLAGS_overwrite)
+      throw Error(run, "already holds a stage-1 run; pass --resume to continue it or --overwrite to start again");
+    if (FLAGS_overwrite) {
+      fs::remove_all(run / "checkpoints");
+      fs::remove_all(run / "stage1");
+    }
+  }
+  fs::create_directories(run);
+  const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
+  config.Save(run / "config.yaml");
+  std::cout << "train: stage 1 on " << d.root.string() << ": " << d.train.size() << " training views, "
+            << d.test.size() << " test views, " << config.GetInt("stage1.iterations") << " iterations\n";
+  const Stage1Result r = TrainStage1(d, config, run, options);
+  std::cout << std::fixed << std::setprecision(2) << "  " << r.anchors << " anchors after " << r.iterations
+            << " iterations in " << r.seconds << " s; test PSNR " << r.mean_psnr << " dB";
+  if (r.mean_instance_ari >= 0) std::cout << std::setprecision(3) << ", instance ARI " << r.mean_instance_ari;
+  if (r.mean_part_ari >= 0) std::cout << ", part ARI " << r.mean_part_ari;
+  std::cout << "\n  wrote " << Stage1CheckpointPath(run).string() << " and " << (run / "stage1").string()
+            << "/ (metrics.json, summary.md, previews/)\n";
+  return 0;
+}
+
+}  // namespace
+
+int RunTrain(const Invocation& invocation) {
+  if (FLAGS_out.empty()) throw Error("--out", "required: the run folder");
+  switch (FLAGS_stage) {
+    case 1:
+      return TrainStage1Command(invocation);
+    case 2:
+      throw NotBuiltError("supergseg train --stage 2", "stage-2");
+    case 3:
+      throw NotBuiltError("supergseg train --stage 3", "stage-3");
+    default:
+      throw Error("--stage", "must be 1, 2 or 3, got " + std::to_string(FLAGS_stage));
+  }
+}
+
+}  // namespace sg::cli
