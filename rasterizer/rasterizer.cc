@@ -1,6 +1,10 @@
 #include "rasterizer/rasterizer.h"
 
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 
 #include <algorithm>
 #include <array>
@@ -9,7 +13,6 @@
 #include <numeric>
 #include <cstring>
 #include <stdexcept>
-#include <type_traits>
 
 #include "rasterizer/blend_math.h"
 #include "rasterizer/projection.h"
@@ -37,6 +40,16 @@ inline SubRect Reach(const S* rec, int tile_x0, int tile_y0) {
   };
   return {lo(rec[kU] - rec[kHalfWidth], tile_x0), hi(rec[kU] + rec[kHalfWidth], tile_x0),
           lo(rec[kV] - rec[kHalfHeight], tile_y0), hi(rec[kV] + rec[kHalfHeight], tile_y0)};
+}
+
+// A tile's pairs visit Gaussians in depth order, i.e. scattered in memory: the pair loops ask
+// for the records of the Gaussian kPrefetch pairs ahead while they work on the current one.
+constexpr int kPrefetch = 8;
+template <typename S>
+inline void Prefetch(const S* rec, const S* values) {
+  __builtin_prefetch(rec);
+  __builtin_prefetch(rec + kFields - 1);
+  __builtin_prefetch(values);
 }
 
 // Minimum over the rectangle [x0, x1] x [y0, y1] (offsets from the mean) of the quadratic form
@@ -78,57 +91,280 @@ inline int32_t BlendRow(int x_begin, int x_end, S dy, S u, S A, S B, S C,
   return blended;
 }
 
-// The float blend of one tile row with SIMD (GCC vector extensions, 8 lanes; GCC 12 does not
-// vectorise BlendRow itself). Same operations in the same order as BlendRow and FastExp, so the
-// backward's scalar recomputation of each alpha agrees. Lanes cover whole 8-pixel halves of the
-// tile row, those outside [col_begin, col_end] masked off, so nothing past the row is touched.
+// The float pixel loops run one SIMD lane per column of a tile row (GCC vector extensions: one
+// AVX-512 register, split by GCC on narrower machines; GCC 12 does not vectorise the scalar
+// loops). Per Gaussian-tile pair only ~35 pixels are evaluated, so whole rows with the columns
+// outside the pair's box masked off keep the per-pair bookkeeping small.
+using vf = float __attribute__((vector_size(4 * kTile)));
+using vi = int32_t __attribute__((vector_size(4 * kTile)));
 using v8f = float __attribute__((vector_size(32)));
-using v8i = int32_t __attribute__((vector_size(32)));
+using v4f = float __attribute__((vector_size(16)));
+constexpr vi kColumns = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+static_assert(kTile == 16, "kColumns lists one lane per tile column");
 
-inline v8f FastExp8(v8f x) {
-  return FastExpOf(x, [](v8f n) { return __builtin_convertvector(n, v8i); });
+template <typename V>
+inline V Load(const void* p) {
+  V v;
+  std::memcpy(&v, p, sizeof(v));
+  return v;
+}
+template <typename V>
+inline void Store(void* p, const V& v) {
+  std::memcpy(p, &v, sizeof(v));
 }
 
-inline float Sum8(v8f v) {
-  return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
+// Lanes set in a mask.
+inline int Count(vi m) {
+#if defined(__AVX512F__)
+  const __m512i x = Load<__m512i>(&m);
+  return __builtin_popcount(_mm512_test_epi32_mask(x, x));
+#else
+  int n = 0;
+  for (int l = 0; l < kTile; ++l) n += m[l] != 0;
+  return n;
+#endif
+}
+inline bool Any(vi m) {
+#if defined(__AVX512F__)
+  const __m512i x = Load<__m512i>(&m);
+  return _mm512_test_epi32_mask(x, x) != 0;
+#else
+  return Count(m) > 0;
+#endif
 }
 
-inline int32_t BlendTileRow(int tile_x0, int col_begin, int col_end, float dy, float u, float A,
-                            float B, float C, float opacity, int32_t rank, float* T, float* w,
-                            int32_t* last, int32_t* done, int32_t* stopped) {
-  v8i blended{}, stops{};
-  for (int chunk = col_begin / 8; chunk <= col_end / 8; ++chunk) {
-    const int c0 = 8 * chunk;
-    const v8i col = v8i{0, 1, 2, 3, 4, 5, 6, 7} + c0;
-    const v8i valid = (col >= col_begin) & (col <= col_end);
-    v8f Tv, wv;
-    v8i lastv, donev;
-    std::memcpy(&Tv, T + c0, sizeof(Tv));
-    std::memcpy(&lastv, last + c0, sizeof(lastv));
-    std::memcpy(&donev, done + c0, sizeof(donev));
-    const v8f dx = (__builtin_convertvector(col + tile_x0, v8f) + 0.5f) - u;
-    const v8f power = -0.5f * (A * dx * dx + C * dy * dy) - B * dx * dy;
-    const v8f raw = opacity * FastExp8(power);
-    const v8f alpha = raw < kMaxAlpha ? raw : v8f{} + kMaxAlpha;
-    const v8i live = valid & (donev == 0) & (power <= 0) & (alpha >= kMinAlpha);
-    const v8f next_T = Tv * (1 - alpha);
-    const v8i stop = live & (next_T < kMinTransmittance);
-    const v8i use = live & ~stop;
-    wv = use ? alpha * Tv : v8f{};
-    Tv = use ? next_T : Tv;
-    lastv = use ? v8i{} + rank : lastv;
-    donev = donev | (stop & 1);
-    blended -= use;
-    stops -= stop;
-    std::memcpy(T + c0, &Tv, sizeof(Tv));
-    std::memcpy(w + c0, &wv, sizeof(wv));
-    std::memcpy(last + c0, &lastv, sizeof(lastv));
-    std::memcpy(done + c0, &donev, sizeof(donev));
+// Lane sum in a fixed order (halves, then quarters, then pairs).
+inline float Sum(vf v) {
+  const char* bytes = reinterpret_cast<const char*>(&v);
+  const v8f s8 = Load<v8f>(bytes) + Load<v8f>(bytes + sizeof(v8f));
+  const char* half = reinterpret_cast<const char*>(&s8);
+  const v4f s4 = Load<v4f>(half) + Load<v4f>(half + sizeof(v4f));
+  return (s4[0] + s4[2]) + (s4[1] + s4[3]);
+}
+
+inline vf FastExpV(vf x) {
+  return FastExpOf(x, [](vf n) { return __builtin_convertvector(n, vi); });
+}
+
+// Pixel centres of the columns of a tile starting at image column x0, minus the mean.
+inline vf ColumnOffsets(int x0, float u) { return (__builtin_convertvector(kColumns + x0, vf) + 0.5f) - u; }
+
+// Per-pixel state of one tile in the forward: transmittance, index past the last Gaussian
+// blended, a stop flag (int, for the SIMD masks), and the blended channels and depth.
+template <typename S>
+struct ForwardTile {
+  int x0, y0, channels;
+  alignas(64) std::array<S, kTilePixels> T, depth;
+  alignas(64) std::array<int32_t, kTilePixels> last, done;
+  std::vector<S> acc;  // channels x pixels
+};
+
+// Blends one Gaussian (projection record `rec`, channel values `values`) into the pixels `box` of
+// a tile, adding its values and depth times the blend weights; returns how many pixels stopped.
+// The scalar form, used in double precision.
+template <typename S>
+int BlendBox(const S* rec, const S* values, bool depth, const SubRect& box, int32_t rank,
+             ForwardTile<S>* tile) {
+  int32_t stopped = 0;
+  const int n = box.x1 - box.x0 + 1;
+  for (int ly = box.y0; ly <= box.y1; ++ly) {
+    const S dy = (static_cast<S>(tile->y0 + ly) + 0.5f) - rec[kV];
+    const int at = ly * kTile + box.x0;
+    S w[kTile];
+    const int blended = BlendRow(tile->x0 + box.x0, tile->x0 + box.x1 + 1, dy, rec[kU], rec[kA], rec[kB],
+                                 rec[kC], rec[kOpacity], rank, &tile->T[at], w, &tile->last[at],
+                                 &tile->done[at], &stopped);
+    if (blended == 0) continue;
+    for (int c = 0; c < tile->channels; ++c) {
+      S* a = &tile->acc[static_cast<size_t>(c) * kTilePixels + at];
+      for (int i = 0; i < n; ++i) a[i] += values[c] * w[i];
+    }
+    if (depth)
+      for (int i = 0; i < n; ++i) tile->depth[at + i] += rec[kDepth] * w[i];
   }
-  int32_t b = 0, s = 0;
-  for (int l = 0; l < 8; ++l) b += blended[l], s += stops[l];
-  *stopped += s;
-  return b;
+  return stopped;
+}
+
+// The float form: the same operations in the same order as BlendRow and FastExp, so the
+// backward's recomputation of each alpha agrees bit for bit.
+int BlendBox(const float* rec, const float* values, bool depth, const SubRect& box, int32_t rank,
+             ForwardTile<float>* tile) {
+  const vi valid = (kColumns >= box.x0) & (kColumns <= box.x1);
+  const float A = rec[kA], B = rec[kB], Cc = rec[kC], opacity = rec[kOpacity];
+  const vf dx = ColumnOffsets(tile->x0, rec[kU]);
+  const vf Adxdx = A * dx * dx, Bdx = B * dx;
+  int stopped = 0;
+  for (int ly = box.y0; ly <= box.y1; ++ly) {
+    const int row = ly * kTile;
+    const float dy = (static_cast<float>(tile->y0 + ly) + 0.5f) - rec[kV];
+    const vf power = -0.5f * (Adxdx + Cc * dy * dy) - Bdx * dy;
+    const vf raw = opacity * FastExpV(power);
+    const vf alpha = raw < kMaxAlpha ? raw : vf{} + kMaxAlpha;
+    vf T = Load<vf>(&tile->T[row]);
+    vi done = Load<vi>(&tile->done[row]);
+    const vi live = valid & (done == 0) & (power <= 0) & (alpha >= kMinAlpha);
+    const vf next_T = T * (1 - alpha);
+    const vi stop = live & (next_T < kMinTransmittance);
+    const vi use = live & ~stop;
+    if (Any(stop)) {
+      stopped += Count(stop);
+      Store(&tile->done[row], done | (stop & 1));
+    }
+    if (!Any(use)) continue;
+    const vf w = use ? alpha * T : vf{};
+    Store(&tile->T[row], use ? next_T : T);
+    Store(&tile->last[row], use ? vi{} + rank : Load<vi>(&tile->last[row]));
+    // The weights stay in registers: channel accumulation fused into the row pass.
+    float* acc = &tile->acc[row];
+    for (int c = 0; c < tile->channels; ++c, acc += kTilePixels) Store(acc, Load<vf>(acc) + values[c] * w);
+    if (depth) Store(&tile->depth[row], Load<vf>(&tile->depth[row]) + rec[kDepth] * w);
+  }
+  return stopped;
+}
+
+// Per-pixel state of one tile in the backward, swept back to front: transmittance in front of
+// the current Gaussian, the upstream depth gradient, the gradient through the final transmittance
+// (alpha output minus background, times the final T), and what shows through from behind: the
+// blended depth and the blended <values, upstream image gradient> (one number per pixel rather
+// than one per channel, since d pixel / d alpha only needs that dot product).
+template <typename S>
+struct BackwardTile {
+  int x0, y0, width;  // width: columns inside the image
+  alignas(64) std::array<S, kTilePixels> T, g_final, g_depth, rec_depth, rec_dot;
+  alignas(64) std::array<int32_t, kTilePixels> last;
+  std::vector<S> lanes;  // channels x kTile: per-lane channel gradient sums of the SIMD form
+};
+
+template <typename S>
+struct BackwardInputs {
+  const S* grad_image;  // channels x H x W
+  bool depth;
+  int W, H, channels;
+};
+
+// Gradients of one Gaussian-tile pair, added to `grads`.
+enum PairField { kGu, kGv, kGA, kGB, kGC, kGOpacity, kGDepth, kPairFields };
+
+// The scalar form, used in double precision: per pixel of the box that blended the Gaussian, undo
+// its blend (T), then chain the pixel's upstream gradients to alpha and on to the 2D mean, conic
+// and opacity; channel gradients follow the grads' kPairFields entries.
+template <typename S>
+void PairGradients(const S* rec, const S* values, const SubRect& box, int32_t rank,
+                   const BackwardInputs<S>& in, BackwardTile<S>* tile, S* grads) {
+  const size_t plane = static_cast<size_t>(in.W) * in.H;
+  for (int ly = box.y0; ly <= box.y1; ++ly)
+    for (int lx = box.x0; lx <= box.x1; ++lx) {
+      const int k = ly * kTile + lx;
+      if (rank > tile->last[k]) continue;
+      const S dx = (static_cast<S>(tile->x0 + lx) + 0.5f) - rec[kU];
+      const S dy = (static_cast<S>(tile->y0 + ly) + 0.5f) - rec[kV];
+      const S power = Power(rec[kA], rec[kB], rec[kC], dx, dy);
+      if (power > 0) continue;
+      const S G = BlendExp(power);
+      const S raw_alpha = rec[kOpacity] * G;
+      const S alpha = MinOf<S>(raw_alpha, kMaxAlpha);
+      if (alpha < kMinAlpha) continue;
+      S& T = tile->T[k];
+      T /= (1 - alpha);  // transmittance in front of this Gaussian
+      const S w = alpha * T;
+      const S* gp = in.grad_image + static_cast<size_t>(tile->y0 + ly) * in.W + tile->x0 + lx;
+      S vg = 0;
+      for (int c = 0; c < in.channels; ++c) {
+        grads[kPairFields + c] += w * gp[c * plane];
+        vg += values[c] * gp[c * plane];
+      }
+      // d pixel / d alpha: own colour minus what shows through from behind, scaled by T.
+      S d_alpha = (vg - tile->rec_dot[k]) * T;
+      tile->rec_dot[k] = alpha * vg + (1 - alpha) * tile->rec_dot[k];
+      // The background and the alpha output see the final transmittance.
+      d_alpha += tile->g_final[k] / (1 - alpha);
+      if (in.depth) {
+        d_alpha += (rec[kDepth] - tile->rec_depth[k]) * T * tile->g_depth[k];
+        tile->rec_depth[k] = alpha * rec[kDepth] + (1 - alpha) * tile->rec_depth[k];
+        grads[kGDepth] += w * tile->g_depth[k];
+      }
+      if (raw_alpha > kMaxAlpha) continue;  // clamped: alpha does not move
+      const S d_power = G * (rec[kOpacity] * d_alpha);
+      grads[kGOpacity] += G * d_alpha;
+      grads[kGu] += d_power * (rec[kA] * dx + rec[kB] * dy);
+      grads[kGv] += d_power * (rec[kC] * dy + rec[kB] * dx);
+      grads[kGA] += d_power * (-0.5f * dx * dx);
+      grads[kGB] += d_power * (-dx * dy);
+      grads[kGC] += d_power * (-0.5f * dy * dy);
+    }
+}
+
+// Columns [0, n) of an image row; the lanes past the image's right edge read zero.
+inline vf LoadImageRow(const float* p, int n) {
+  if (n == kTile) return Load<vf>(p);
+  vf v{};
+  std::memcpy(&v, p, n * sizeof(float));
+  return v;
+}
+
+// The float form: the scalar form's arithmetic a tile row at a time; lane sums are reduced once
+// per pair, in a fixed order.
+void PairGradients(const float* rec, const float* values, const SubRect& box, int32_t rank,
+                   const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
+  const size_t plane = static_cast<size_t>(in.W) * in.H;
+  const vi valid = (kColumns >= box.x0) & (kColumns <= box.x1);
+  const float A = rec[kA], B = rec[kB], Cc = rec[kC], opacity = rec[kOpacity], depth = rec[kDepth];
+  const vf dx = ColumnOffsets(tile->x0, rec[kU]);
+  const vf Adxdx = A * dx * dx, Bdx = B * dx;
+  vf acc_u{}, acc_v{}, acc_A{}, acc_B{}, acc_C{}, acc_o{}, acc_d{};
+  float* lanes = tile->lanes.data();
+  std::fill(tile->lanes.begin(), tile->lanes.end(), 0.0f);
+  for (int ly = box.y0; ly <= box.y1; ++ly) {
+    const int row = ly * kTile;
+    const vi live = valid & (rank <= Load<vi>(&tile->last[row]));
+    if (!Any(live)) continue;
+    const float dy = (static_cast<float>(tile->y0 + ly) + 0.5f) - rec[kV];
+    const vf power = -0.5f * (Adxdx + Cc * dy * dy) - Bdx * dy;
+    const vf G = FastExpV(power);
+    const vf raw = opacity * G;
+    const vf alpha = raw < kMaxAlpha ? raw : vf{} + kMaxAlpha;
+    const vi m = live & (power <= 0) & (alpha >= kMinAlpha);
+    if (!Any(m)) continue;
+    const vf inv = 1 / (1 - alpha);  // one division for the two uses below
+    vf T = Load<vf>(&tile->T[row]);
+    T = m ? T * inv : T;
+    Store(&tile->T[row], T);
+    const vf w = alpha * T;
+    const float* gp = in.grad_image + static_cast<size_t>(tile->y0 + ly) * in.W + tile->x0;
+    vf vg{};
+    for (int c = 0; c < in.channels; ++c) {
+      const vf g = LoadImageRow(gp + c * plane, tile->width);
+      Store(lanes + c * kTile, Load<vf>(lanes + c * kTile) + (m ? w * g : vf{}));
+      vg += values[c] * g;
+    }
+    const vf rd = Load<vf>(&tile->rec_dot[row]);
+    vf d_alpha = (vg - rd) * T;
+    Store(&tile->rec_dot[row], m ? alpha * vg + (1 - alpha) * rd : rd);
+    d_alpha += Load<vf>(&tile->g_final[row]) * inv;
+    if (in.depth) {
+      const vf gd = Load<vf>(&tile->g_depth[row]), rdep = Load<vf>(&tile->rec_depth[row]);
+      d_alpha += (depth - rdep) * T * gd;
+      Store(&tile->rec_depth[row], m ? alpha * depth + (1 - alpha) * rdep : rdep);
+      acc_d += m ? w * gd : vf{};
+    }
+    const vi mg = m & (raw <= kMaxAlpha);  // clamped alphas do not move
+    const vf dyv = vf{} + dy;
+    const vf d_power = G * (opacity * d_alpha);
+    acc_o += mg ? G * d_alpha : vf{};
+    acc_u += mg ? d_power * (A * dx + B * dyv) : vf{};
+    acc_v += mg ? d_power * (Cc * dyv + Bdx) : vf{};
+    acc_A += mg ? d_power * (-0.5f * dx * dx) : vf{};
+    acc_B += mg ? d_power * (-dx * dyv) : vf{};
+    acc_C += mg ? d_power * (-0.5f * dyv * dyv) : vf{};
+  }
+  grads[kGu] += Sum(acc_u);
+  grads[kGv] += Sum(acc_v);
+  grads[kGA] += Sum(acc_A);
+  grads[kGB] += Sum(acc_B);
+  grads[kGC] += Sum(acc_C);
+  grads[kGOpacity] += Sum(acc_o);
+  grads[kGDepth] += Sum(acc_d);
+  for (int c = 0; c < in.channels; ++c) grads[kPairFields + c] += Sum(Load<vf>(lanes + c * kTile));
 }
 
 struct TileGrid {
@@ -158,6 +394,32 @@ void ForEachTile(const Projection<S>& p, const TileGrid& grid, const RasterCamer
       if (MinQuadratic(p.conic[0], p.conic[1], p.conic[2], x0, x1, y0, y1) <= p.extent2)
         f(ty * grid.cols + tx);
     }
+  }
+}
+
+// Orders Gaussian indices by the float value of their depth, stably: an LSD radix sort on the
+// float's bits mapped to unsigned integers of the same order.
+template <typename S>
+void SortByDepth(const std::vector<Projection<S>>& projections, std::vector<uint32_t>* order) {
+  const size_t n = order->size();
+  std::vector<uint32_t> keys(n), next(n), next_keys(n);
+  for (size_t k = 0; k < n; ++k) {
+    const float depth = static_cast<float>(projections[(*order)[k]].depth);
+    uint32_t bits;
+    std::memcpy(&bits, &depth, sizeof(bits));
+    keys[k] = bits & 0x80000000u ? ~bits : bits | 0x80000000u;
+  }
+  for (int shift = 0; shift < 32; shift += 8) {
+    std::array<uint32_t, 257> start{};
+    for (uint32_t key : keys) ++start[((key >> shift) & 0xff) + 1];
+    std::partial_sum(start.begin(), start.end(), start.begin());
+    for (size_t k = 0; k < n; ++k) {
+      const uint32_t at = start[(keys[k] >> shift) & 0xff]++;
+      next[at] = (*order)[k];
+      next_keys[at] = keys[k];
+    }
+    order->swap(next);
+    keys.swap(next_keys);
   }
 }
 
@@ -195,39 +457,48 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
     }
   });
 
-  // 2. Bin into tiles: counts per Gaussian, offsets, pairs in Gaussian order, then a stable
-  // counting sort by tile and a depth sort within each tile (ties by index): deterministic.
-  std::vector<uint32_t> counts(static_cast<size_t>(N) + 1, 0);
-  tbb::parallel_for(tbb::blocked_range<int>(0, N, 1024), [&](const tbb::blocked_range<int>& r) {
-    for (int i = r.begin(); i < r.end(); ++i) {
-      if (!projections[i].visible) continue;
-      uint32_t n = 0;
-      ForEachTile(projections[i], grid, camera, [&](int) { ++n; });
-      counts[i + 1] = n;
-    }
+  // 2. Bin into tiles. The visible Gaussians are put in depth order once (a stable radix sort of
+  // the float depth: ties keep the index order, as in the reference renderer), then split into
+  // fixed blocks (independent of the thread count) that count their pairs per tile, so that they
+  // can scatter them in parallel, without atomics, each tile's list coming out in depth order.
+  const int tiles = grid.count();
+  std::vector<uint32_t> order;
+  for (int i = 0; i < N; ++i)
+    if (projections[i].visible) order.push_back(static_cast<uint32_t>(i));
+  SortByDepth(projections, &order);
+  const int sorted = static_cast<int>(order.size());
+  std::vector<Projection<S>> by_depth(order.size());  // so that the passes below stream
+  tbb::parallel_for(0, sorted, [&](int k) { by_depth[k] = projections[order[k]]; });
+  const int block_size = std::max(1024, (sorted + 63) / 64);
+  const int blocks = (sorted + block_size - 1) / block_size;
+  std::vector<uint32_t> block_tile(static_cast<size_t>(blocks) * tiles, 0);  // pairs, then cursors
+  visible_.assign(static_cast<size_t>(N), 0);
+  auto for_blocks = [&](auto&& f) {
+    tbb::parallel_for(0, blocks, [&](int b) {
+      for (int k = b * block_size; k < std::min(sorted, (b + 1) * block_size); ++k)
+        f(&block_tile[static_cast<size_t>(b) * tiles], k);
+    });
+  };
+  for_blocks([&](uint32_t* per_tile, int k) {
+    ForEachTile(by_depth[k], grid, camera, [&](int t) {
+      visible_[order[k]] = 1;
+      ++per_tile[t];
+    });
   });
-  std::partial_sum(counts.begin(), counts.end(), counts.begin());
-  const uint32_t num_pairs = counts[N];
-  std::vector<uint32_t> pair_tile(num_pairs);
-  tbb::parallel_for(tbb::blocked_range<int>(0, N, 1024), [&](const tbb::blocked_range<int>& r) {
-    for (int i = r.begin(); i < r.end(); ++i) {
-      if (!projections[i].visible) continue;
-      uint32_t at = counts[i];
-      ForEachTile(projections[i], grid, camera, [&](int t) { pair_tile[at++] = static_cast<uint32_t>(t); });
+  tile_ranges_.assign(static_cast<size_t>(tiles) + 1, 0);
+  uint32_t num_pairs = 0;
+  for (int t = 0; t < tiles; ++t) {
+    for (int b = 0; b < blocks; ++b) {
+      uint32_t& slot = block_tile[static_cast<size_t>(b) * tiles + t];
+      const uint32_t n = slot;
+      slot = num_pairs;
+      num_pairs += n;
     }
-  });
-  tile_ranges_.assign(static_cast<size_t>(grid.count()) + 1, 0);
-  for (uint32_t k = 0; k < num_pairs; ++k) ++tile_ranges_[pair_tile[k] + 1];
-  std::partial_sum(tile_ranges_.begin(), tile_ranges_.end(), tile_ranges_.begin());
-  pair_gaussian_.resize(num_pairs);
-  {
-    std::vector<uint32_t> fill(tile_ranges_.begin(), tile_ranges_.end() - 1);
-    for (int i = 0; i < N; ++i)
-      for (uint32_t k = counts[i]; k < counts[i + 1]; ++k) pair_gaussian_[fill[pair_tile[k]]++] = i;
+    tile_ranges_[t + 1] = num_pairs;
   }
-  tbb::parallel_for(0, grid.count(), [&](int t) {
-    std::stable_sort(pair_gaussian_.begin() + tile_ranges_[t], pair_gaussian_.begin() + tile_ranges_[t + 1],
-                     [&](uint32_t a, uint32_t b) { return projections[a].depth < projections[b].depth; });
+  pair_gaussian_.resize(num_pairs);
+  for_blocks([&](uint32_t* cursor, int k) {
+    ForEachTile(by_depth[k], grid, camera, [&](int t) { pair_gaussian_[cursor[t]++] = order[k]; });
   });
 
   // 3. Blend front to back, tile by tile (each tile writes only its own pixels).
@@ -236,81 +507,53 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   output->depth.assign(options.depth ? static_cast<size_t>(W) * H : 0, 0.0f);
   final_transmittance_.assign(static_cast<size_t>(W) * H, 1.0f);
   last_contributor_.assign(static_cast<size_t>(W) * H, 0);
-  std::vector<int64_t> tile_evaluations(grid.count(), 0);
-  tbb::parallel_for(0, grid.count(), [&](int t) {
-    const int x0 = (t % grid.cols) * kTile, y0 = (t / grid.cols) * kTile;
-    // Per pixel of the tile: transmittance, blend weight of the current Gaussian, index past the
-    // last Gaussian blended, and a stop flag (int, so the pixel loop vectorises).
-    alignas(64) std::array<S, kTilePixels> T, weight, depth_acc{};
-    alignas(64) std::array<int32_t, kTilePixels> last{}, done;
-    std::vector<S> acc(static_cast<size_t>(C) * kTilePixels, 0.0f);
+  std::vector<int64_t> tile_evaluations(tiles, 0);
+  tbb::parallel_for(0, tiles, [&](int t) {
+    ForwardTile<S> tile;
+    tile.x0 = (t % grid.cols) * kTile;
+    tile.y0 = (t / grid.cols) * kTile;
+    tile.channels = C;
+    tile.acc.assign(static_cast<size_t>(C) * kTilePixels, 0.0f);
     int active = 0;
     for (int k = 0; k < kTilePixels; ++k) {
-      T[k] = 1.0f;
-      weight[k] = 0.0f;
-      done[k] = x0 + k % kTile >= W || y0 + k / kTile >= H;
-      active += !done[k];
+      tile.T[k] = 1.0f;
+      tile.depth[k] = 0.0f;
+      tile.last[k] = 0;
+      tile.done[k] = tile.x0 + k % kTile >= W || tile.y0 + k / kTile >= H;
+      active += !tile.done[k];
     }
     int64_t evaluations = 0;
     for (uint32_t j = tile_ranges_[t]; j < tile_ranges_[t + 1] && active > 0; ++j) {
+      if (j + kPrefetch < tile_ranges_[t + 1]) {
+        const uint32_t ahead = pair_gaussian_[j + kPrefetch];
+        Prefetch(&projected_[static_cast<size_t>(ahead) * kFields], gaussians.values + static_cast<size_t>(ahead) * C);
+      }
       const uint32_t g = pair_gaussian_[j];
       const S* rec = &projected_[static_cast<size_t>(g) * kFields];
-      const SubRect box = Reach(rec, x0, y0);
+      const SubRect box = Reach(rec, tile.x0, tile.y0);
       if (box.empty()) continue;
-      const S A = rec[kA], B = rec[kB], Cc = rec[kC], opacity = rec[kOpacity];
-      const int32_t rank = static_cast<int32_t>(j - tile_ranges_[t] + 1);
-      int32_t blended = 0, stopped = 0;
-      for (int ly = box.y0; ly <= box.y1; ++ly) {
-        const S dy = (static_cast<S>(y0 + ly) + 0.5f) - rec[kV];
-        if constexpr (std::is_same_v<S, float>) {
-          const int row = ly * kTile;
-          blended += BlendTileRow(x0, box.x0, box.x1, dy, rec[kU], A, B, Cc, opacity, rank,
-                                  &T[row], &weight[row], &last[row], &done[row], &stopped);
-        } else {
-          const int at = ly * kTile + box.x0;
-          blended += BlendRow(x0 + box.x0, x0 + box.x1 + 1, dy, rec[kU], A, B, Cc, opacity, rank,
-                              &T[at], &weight[at], &last[at], &done[at], &stopped);
-        }
-      }
       evaluations += (box.x1 - box.x0 + 1) * (box.y1 - box.y0 + 1);
-      active -= stopped;
-      if (blended == 0) continue;
-      const S* values = gaussians.values + static_cast<size_t>(g) * C;
-      for (int c = 0; c < C; ++c) {
-        S* a = &acc[static_cast<size_t>(c) * kTilePixels];
-        const S value = values[c];
-        for (int ly = box.y0; ly <= box.y1; ++ly)
-          for (int lx = box.x0; lx <= box.x1; ++lx) a[ly * kTile + lx] += value * weight[ly * kTile + lx];
-      }
-      if (options.depth)
-        for (int ly = box.y0; ly <= box.y1; ++ly)
-          for (int lx = box.x0; lx <= box.x1; ++lx)
-            depth_acc[ly * kTile + lx] += rec[kDepth] * weight[ly * kTile + lx];
-      // Clear the weights written, so the next Gaussian's untouched pixels read zero.
-      for (int ly = box.y0; ly <= box.y1; ++ly)
-        std::fill(&weight[ly * kTile + box.x0], &weight[ly * kTile + box.x1] + 1, 0.0f);
+      active -= BlendBox(rec, gaussians.values + static_cast<size_t>(g) * C, options.depth, box,
+                         static_cast<int32_t>(j - tile_ranges_[t] + 1), &tile);
     }
     tile_evaluations[t] = evaluations;
     for (int k = 0; k < kTilePixels; ++k) {
-      const int x = x0 + k % kTile, y = y0 + k / kTile;
+      const int x = tile.x0 + k % kTile, y = tile.y0 + k / kTile;
       if (x >= W || y >= H) continue;
       const size_t pixel = static_cast<size_t>(y) * W + x;
       for (int c = 0; c < C; ++c)
         output->image[static_cast<size_t>(c) * W * H + pixel] =
-            acc[static_cast<size_t>(c) * kTilePixels + k] + T[k] * (options.background ? options.background[c] : 0.0f);
-      output->alpha[pixel] = 1 - T[k];
-      if (options.depth) output->depth[pixel] = depth_acc[k];
-      final_transmittance_[pixel] = T[k];
-      last_contributor_[pixel] = static_cast<uint32_t>(last[k]);
+            tile.acc[static_cast<size_t>(c) * kTilePixels + k] +
+            tile.T[k] * (options.background ? options.background[c] : 0.0f);
+      output->alpha[pixel] = 1 - tile.T[k];
+      if (options.depth) output->depth[pixel] = tile.depth[k];
+      final_transmittance_[pixel] = tile.T[k];
+      last_contributor_[pixel] = static_cast<uint32_t>(tile.last[k]);
     }
   });
 
   stats_ = RenderStats{};
-  visible_.assign(static_cast<size_t>(N), 0);
-  for (int i = 0; i < N; ++i) {
-    visible_[i] = counts[i + 1] > counts[i];
-    stats_.visible_gaussians += visible_[i];
-  }
+  stats_.visible_gaussians = std::count(visible_.begin(), visible_.end(), uint8_t{1});
   stats_.tile_pairs = num_pairs;
   stats_.evaluations = std::accumulate(tile_evaluations.begin(), tile_evaluations.end(), int64_t{0});
 }
@@ -322,209 +565,107 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
   const GaussianInputs& gaussians = gaussians_;
   const int N = gaussians.count, C = gaussians.channels, W = camera.width, H = camera.height;
   const TileGrid grid(camera);
+  const int tiles = grid.count();
   const uint32_t num_pairs = static_cast<uint32_t>(pair_gaussian_.size());
-
-  // Per pair: gradients of the 2D mean, conic, opacity and depth from that tile's pixels. Per
-  // Gaussian channel gradients go to one of two accumulators by tile colour (checkerboard), each
-  // filled by its tiles in order, then added in a fixed order: results do not depend on threads.
-  enum PairField { kGu, kGv, kGA, kGB, kGC, kGOpacity, kGDepth, kPairFields };
-  std::vector<S> pair_grads(static_cast<size_t>(num_pairs) * kPairFields, 0.0f);
-  std::array<std::vector<S>, 2> lane_values;
-  for (auto& lane : lane_values) lane.assign(static_cast<size_t>(N) * C, 0.0f);
   const S* background = options_.background;
+  const BackwardInputs<S> inputs{grad_image, grad_depth != nullptr, W, H, C};
+  const int fields = kPairFields + C;  // per pair: its gradients, then its channel gradients
 
-  tbb::parallel_for(0, 2, [&](int lane) {
-    std::vector<S> g_pixel(static_cast<size_t>(C) * kTilePixels);  // upstream, per tile
-    std::vector<S> rec_color(static_cast<size_t>(C) * kTilePixels);  // colour behind
-    std::array<S, kTilePixels> T, T_final, g_alpha, g_depth, rec_depth, bg_dot, px, py;
-    std::array<uint32_t, kTilePixels> last;
-    std::vector<v8f> acc_values(static_cast<size_t>(C));
-    for (int t = 0; t < grid.count(); ++t) {
-      const int tx = t % grid.cols, ty = t / grid.cols;
-      if ((tx + ty) % 2 != lane) continue;
-      const uint32_t begin = tile_ranges_[t], end = tile_ranges_[t + 1];
-      if (begin == end) continue;
-      const int x0 = tx * kTile, y0 = ty * kTile;
-      uint32_t max_last = 0;
-      for (int k = 0; k < kTilePixels; ++k) {
-        const int x = x0 + k % kTile, y = y0 + k / kTile;
-        px[k] = x + 0.5f;
-        py[k] = y + 0.5f;
-        const bool inside = x < W && y < H;
-        const size_t pixel = static_cast<size_t>(y) * W + x;
-        last[k] = inside ? last_contributor_[pixel] : 0;
-        max_last = std::max(max_last, last[k]);
-        T_final[k] = T[k] = inside ? final_transmittance_[pixel] : 1.0f;
-        g_alpha[k] = inside && grad_alpha ? grad_alpha[pixel] : 0.0f;
-        g_depth[k] = inside && grad_depth ? grad_depth[pixel] : 0.0f;
-        rec_depth[k] = 0;
-        S dot = 0;
-        for (int c = 0; c < C; ++c) {
-          const S g = inside ? grad_image[static_cast<size_t>(c) * W * H + pixel] : 0.0f;
-          g_pixel[static_cast<size_t>(c) * kTilePixels + k] = g;
-          rec_color[static_cast<size_t>(c) * kTilePixels + k] = 0;
-          if (background) dot += background[c] * g;
-        }
-        bg_dot[k] = dot;
-      }
-      // Back to front over the pairs that some pixel of the tile blended.
-      for (uint32_t j = begin + max_last; j-- > begin;) {
-        const uint32_t g = pair_gaussian_[j];
-        const S* rec = &projected_[static_cast<size_t>(g) * kFields];
-        const S* values = gaussians.values + static_cast<size_t>(g) * C;
-        S* lane_g = &lane_values[lane][static_cast<size_t>(g) * C];
-        S* pg = &pair_grads[static_cast<size_t>(j) * kPairFields];
-        const uint32_t rank = j - begin + 1;
-        const SubRect box = Reach(rec, x0, y0);
-        if constexpr (std::is_same_v<S, float>) {
-          // 8 lanes per half tile row, the same per-pixel arithmetic as the scalar loop below (which
-          // the double instantiation runs); lane sums are reduced once per pair, in a fixed order.
-          v8f acc_u{}, acc_v{}, acc_A{}, acc_B{}, acc_C{}, acc_o{}, acc_d{};
-          std::fill(acc_values.begin(), acc_values.end(), v8f{});
-          const float A = rec[kA], B = rec[kB], Cc = rec[kC], opacity = rec[kOpacity], depth = rec[kDepth];
-          for (int ly = box.y0; ly <= box.y1; ++ly)
-            for (int chunk = box.x0 / 8; chunk <= box.x1 / 8; ++chunk) {
-              const int k0 = ly * kTile + 8 * chunk;
-              const v8i col = v8i{0, 1, 2, 3, 4, 5, 6, 7} + 8 * chunk;
-              v8i lastv;
-              std::memcpy(&lastv, &last[k0], sizeof(lastv));
-              const v8i live = (col >= box.x0) & (col <= box.x1) & (static_cast<int32_t>(rank) <= lastv);
-              v8f pxv, pyv, Tv, Tf, ga, gd, bg;
-              std::memcpy(&pxv, &px[k0], sizeof(pxv));
-              std::memcpy(&pyv, &py[k0], sizeof(pyv));
-              const v8f dx = pxv - rec[kU], dy = pyv - rec[kV];
-              const v8f power = -0.5f * (A * dx * dx + Cc * dy * dy) - B * dx * dy;
-              const v8f G = FastExp8(power);
-              const v8f raw = opacity * G;
-              const v8f alpha = raw < kMaxAlpha ? raw : v8f{} + kMaxAlpha;
-              const v8i m = live & (power <= 0) & (alpha >= kMinAlpha);
-              if (!(m[0] | m[1] | m[2] | m[3] | m[4] | m[5] | m[6] | m[7])) continue;
-              std::memcpy(&Tv, &T[k0], sizeof(Tv));
-              Tv = m ? Tv / (1 - alpha) : Tv;
-              std::memcpy(&T[k0], &Tv, sizeof(Tv));
-              const v8f w = alpha * Tv;
-              v8f d_alpha{};
-              for (int c = 0; c < C; ++c) {
-                const size_t at = static_cast<size_t>(c) * kTilePixels + k0;
-                v8f gp, rc;
-                std::memcpy(&gp, &g_pixel[at], sizeof(gp));
-                std::memcpy(&rc, &rec_color[at], sizeof(rc));
-                acc_values[c] += m ? w * gp : v8f{};
-                d_alpha += (values[c] - rc) * gp;
-                rc = m ? alpha * values[c] + (1 - alpha) * rc : rc;
-                std::memcpy(&rec_color[at], &rc, sizeof(rc));
-              }
-              d_alpha *= Tv;
-              std::memcpy(&Tf, &T_final[k0], sizeof(Tf));
-              std::memcpy(&ga, &g_alpha[k0], sizeof(ga));
-              std::memcpy(&bg, &bg_dot[k0], sizeof(bg));
-              d_alpha += (-bg + ga) * Tf / (1 - alpha);
-              if (grad_depth) {
-                v8f rd;
-                std::memcpy(&gd, &g_depth[k0], sizeof(gd));
-                std::memcpy(&rd, &rec_depth[k0], sizeof(rd));
-                d_alpha += (depth - rd) * Tv * gd;
-                rd = m ? alpha * depth + (1 - alpha) * rd : rd;
-                std::memcpy(&rec_depth[k0], &rd, sizeof(rd));
-                acc_d += m ? w * gd : v8f{};
-              }
-              const v8i mg = m & (raw <= kMaxAlpha);  // clamped alphas do not move
-              const v8f d_power = G * (opacity * d_alpha);
-              acc_o += mg ? G * d_alpha : v8f{};
-              acc_u += mg ? d_power * (A * dx + B * dy) : v8f{};
-              acc_v += mg ? d_power * (Cc * dy + B * dx) : v8f{};
-              acc_A += mg ? d_power * (-0.5f * dx * dx) : v8f{};
-              acc_B += mg ? d_power * (-dx * dy) : v8f{};
-              acc_C += mg ? d_power * (-0.5f * dy * dy) : v8f{};
-            }
-          pg[kGu] += Sum8(acc_u);
-          pg[kGv] += Sum8(acc_v);
-          pg[kGA] += Sum8(acc_A);
-          pg[kGB] += Sum8(acc_B);
-          pg[kGC] += Sum8(acc_C);
-          pg[kGOpacity] += Sum8(acc_o);
-          pg[kGDepth] += Sum8(acc_d);
-          for (int c = 0; c < C; ++c) lane_g[c] += Sum8(acc_values[c]);
-          continue;
-        }
-        for (int ly = box.y0; ly <= box.y1; ++ly)
-        for (int lx = box.x0; lx <= box.x1; ++lx) {
-          const int k = ly * kTile + lx;
-          if (rank > last[k]) continue;
-          const S dx = px[k] - rec[kU], dy = py[k] - rec[kV];
-          const S power = Power(rec[kA], rec[kB], rec[kC], dx, dy);
-          if (power > 0) continue;
-          const S G = BlendExp(power);
-          const S raw_alpha = rec[kOpacity] * G;
-          const S alpha = MinOf<S>(raw_alpha, kMaxAlpha);
-          if (alpha < kMinAlpha) continue;
-          T[k] /= (1 - alpha);  // transmittance in front of this Gaussian
-          const S w = alpha * T[k];
-          // d pixel / d alpha: own colour minus what shows through from behind, scaled by T.
-          S d_alpha = 0;
-          for (int c = 0; c < C; ++c) {
-            const size_t at = static_cast<size_t>(c) * kTilePixels + k;
-            const S gp = g_pixel[at];
-            lane_g[c] += w * gp;
-            d_alpha += (values[c] - rec_color[at]) * gp;
-            rec_color[at] = alpha * values[c] + (1 - alpha) * rec_color[at];
-          }
-          d_alpha *= T[k];
-          // The background and the alpha output see the final transmittance.
-          d_alpha += (-bg_dot[k] + g_alpha[k]) * T_final[k] / (1 - alpha);
-          if (grad_depth) {
-            d_alpha += (rec[kDepth] - rec_depth[k]) * T[k] * g_depth[k];
-            rec_depth[k] = alpha * rec[kDepth] + (1 - alpha) * rec_depth[k];
-            pg[kGDepth] += w * g_depth[k];
-          }
-          if (raw_alpha > kMaxAlpha) continue;  // clamped: alpha does not move
-          const S d_G = rec[kOpacity] * d_alpha;
-          const S d_power = G * d_G;
-          pg[kGOpacity] += G * d_alpha;
-          pg[kGu] += d_power * (rec[kA] * dx + rec[kB] * dy);
-          pg[kGv] += d_power * (rec[kC] * dy + rec[kB] * dx);
-          pg[kGA] += d_power * (-0.5f * dx * dx);
-          pg[kGB] += d_power * (-dx * dy);
-          pg[kGC] += d_power * (-0.5f * dy * dy);
-        }
-      }
+  // Fills the records of tile t's pairs up to the last one some pixel blended (their count goes
+  // to blended[t]; the pairs behind get no gradient).
+  std::vector<uint32_t> blended(tiles, 0);
+  auto backward_tile = [&](int t, S* records) {
+    const uint32_t begin = tile_ranges_[t], end = tile_ranges_[t + 1];
+    if (begin == end) return;
+    BackwardTile<S> tile;
+    tile.x0 = (t % grid.cols) * kTile;
+    tile.y0 = (t / grid.cols) * kTile;
+    tile.width = std::min(kTile, W - tile.x0);
+    tile.lanes.resize(static_cast<size_t>(C) * kTile);
+    int32_t max_last = 0;
+    for (int k = 0; k < kTilePixels; ++k) {
+      const int x = tile.x0 + k % kTile, y = tile.y0 + k / kTile;
+      const bool inside = x < W && y < H;
+      const size_t pixel = static_cast<size_t>(y) * W + x;
+      tile.last[k] = inside ? static_cast<int32_t>(last_contributor_[pixel]) : 0;
+      max_last = std::max(max_last, tile.last[k]);
+      tile.T[k] = inside ? final_transmittance_[pixel] : 1.0f;
+      tile.g_depth[k] = inside && grad_depth ? grad_depth[pixel] : 0.0f;
+      tile.rec_depth[k] = tile.rec_dot[k] = 0;
+      S bg_dot = 0;
+      if (background && inside)
+        for (int c = 0; c < C; ++c) bg_dot += background[c] * grad_image[static_cast<size_t>(c) * W * H + pixel];
+      tile.g_final[k] = (-bg_dot + (inside && grad_alpha ? grad_alpha[pixel] : S(0))) * tile.T[k];
     }
-  });
+    blended[t] = static_cast<uint32_t>(max_last);
+    std::fill(records, records + static_cast<size_t>(max_last) * fields, S(0));
+    // Back to front over the pairs that some pixel of the tile blended.
+    for (uint32_t j = begin + max_last; j-- > begin;) {
+      if (j >= begin + kPrefetch) {
+        const uint32_t ahead = pair_gaussian_[j - kPrefetch];
+        Prefetch(&projected_[static_cast<size_t>(ahead) * kFields], gaussians.values + static_cast<size_t>(ahead) * C);
+      }
+      const uint32_t g = pair_gaussian_[j];
+      const S* rec = &projected_[static_cast<size_t>(g) * kFields];
+      PairGradients(rec, gaussians.values + static_cast<size_t>(g) * C, Reach(rec, tile.x0, tile.y0),
+                    static_cast<int32_t>(j - begin + 1), inputs, &tile,
+                    records + static_cast<size_t>(j - begin) * fields);
+    }
+  };
 
-  // Pairs of each Gaussian in tile order, so the per-Gaussian sums have a fixed order.
-  std::vector<uint32_t> offsets(static_cast<size_t>(N) + 1, 0);
-  for (uint32_t j = 0; j < num_pairs; ++j) ++offsets[pair_gaussian_[j] + 1];
-  std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
-  std::vector<uint32_t> pairs_of(num_pairs);
-  {
-    std::vector<uint32_t> fill(offsets.begin(), offsets.end() - 1);
-    for (uint32_t j = 0; j < num_pairs; ++j) pairs_of[fill[pair_gaussian_[j]]++] = j;
+  // Pair records are made for a window of consecutive tiles at a time (within a memory budget, at
+  // least one tile), tiles in parallel, then added to per-Gaussian sums pair by pair in tile
+  // order: the sums do not depend on the threads or the windows.
+  constexpr size_t kWindowBytesPerPair = 40;
+  const size_t window_pairs =
+      std::max<size_t>(1, kWindowBytesPerPair * num_pairs / (static_cast<size_t>(fields) * sizeof(S)));
+  std::vector<S> geometry(static_cast<size_t>(N) * kPairFields, 0.0f), records;
+  out->values.assign(static_cast<size_t>(N) * C, 0.0f);
+  for (int t0 = 0; t0 < tiles;) {
+    int t1 = t0 + 1;
+    while (t1 < tiles && tile_ranges_[t1 + 1] - tile_ranges_[t0] <= window_pairs) ++t1;
+    const uint32_t p0 = tile_ranges_[t0], p1 = tile_ranges_[t1];
+    records.resize(static_cast<size_t>(p1 - p0) * fields);
+    tbb::parallel_for(t0, t1, [&](int t) {
+      backward_tile(t, records.data() + static_cast<size_t>(tile_ranges_[t] - p0) * fields);
+    });
+    // Streaming through the records in pair order; parts own index ranges of Gaussians, so any
+    // number of parts gives the same sums.
+    const int parts = std::max(1, tbb::this_task_arena::max_concurrency());
+    tbb::parallel_for(0, parts, [&](int part) {
+      const uint32_t g0 = static_cast<uint32_t>(int64_t{N} * part / parts);
+      const uint32_t g1 = static_cast<uint32_t>(int64_t{N} * (part + 1) / parts);
+      for (int t = t0; t < t1; ++t)
+        for (uint32_t j = tile_ranges_[t]; j < tile_ranges_[t] + blended[t]; ++j) {
+          const uint32_t g = pair_gaussian_[j];
+          if (g < g0 || g >= g1) continue;
+          const S* rec = &records[static_cast<size_t>(j - p0) * fields];
+          S* sums = &geometry[static_cast<size_t>(g) * kPairFields];
+          for (int f = 0; f < kPairFields; ++f) sums[f] += rec[f];
+          S* values = &out->values[static_cast<size_t>(g) * C];
+          for (int c = 0; c < C; ++c) values[c] += rec[kPairFields + c];
+        }
+    });
+    t0 = t1;
   }
 
   out->means.assign(static_cast<size_t>(N) * 3, 0.0f);
   out->log_scales.assign(static_cast<size_t>(N) * 3, 0.0f);
   out->rotations.assign(static_cast<size_t>(N) * 4, 0.0f);
   out->opacity_logits.assign(static_cast<size_t>(N), 0.0f);
-  out->values.resize(static_cast<size_t>(N) * C);
   out->mean2d_norm.assign(static_cast<size_t>(N), 0.0f);
   tbb::parallel_for(tbb::blocked_range<int>(0, N, 256), [&](const tbb::blocked_range<int>& r) {
     for (int i = r.begin(); i < r.end(); ++i) {
-      for (int c = 0; c < C; ++c) {
-        const size_t at = static_cast<size_t>(i) * C + c;
-        out->values[at] = lane_values[0][at] + lane_values[1][at];
-      }
-      if (offsets[i] == offsets[i + 1]) continue;
-      ProjectionGradient<S> pg{};
-      for (uint32_t k = offsets[i]; k < offsets[i + 1]; ++k) {
-        const S* p = &pair_grads[static_cast<size_t>(pairs_of[k]) * kPairFields];
-        pg.u += p[kGu];
-        pg.v += p[kGv];
-        pg.conic[0] += p[kGA];
-        pg.conic[1] += p[kGB];
-        pg.conic[2] += p[kGC];
-        pg.opacity += p[kGOpacity];
-        pg.depth += p[kGDepth];
-      }
+      if (!visible_[i]) continue;
+      const S* p = &geometry[static_cast<size_t>(i) * kPairFields];
+      ProjectionGradient<S> pg;
+      pg.u = p[kGu];
+      pg.v = p[kGv];
+      pg.conic[0] = p[kGA];
+      pg.conic[1] = p[kGB];
+      pg.conic[2] = p[kGC];
+      pg.opacity = p[kGOpacity];
+      pg.depth = p[kGDepth];
       const S gx = pg.u * S(0.5 * W), gy = pg.v * S(0.5 * H);  // d pixel / d ndc = size / 2
       out->mean2d_norm[i] = std::sqrt(gx * gx + gy * gy);
       ProjectBackward(camera, gaussians, i, pg, &out->means[3 * i], &out->log_scales[3 * i],
