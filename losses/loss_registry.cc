@@ -21,11 +21,17 @@ LossRegistry MakeLossRegistry() {
   return r;
 }
 
+LossRegistry& MutableLosses() {
+  static LossRegistry registry = MakeLossRegistry();
+  return registry;
+}
+
 }  // namespace
 
-const LossRegistry& Losses() {
-  static const LossRegistry registry = MakeLossRegistry();
-  return registry;
+const LossRegistry& Losses() { return MutableLosses(); }
+
+void RegisterLoss(const std::string& name, const std::string& description, LossFactory factory) {
+  MutableLosses().Add(name, description, std::move(factory));
 }
 
 std::vector<std::unique_ptr<ViewLoss>> MakeStage1Losses(const Config& config) {

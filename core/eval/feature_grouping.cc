@@ -61,6 +61,21 @@ std::vector<int> GroupByCosine(const float* f, int dim, int plane, const std::ve
       sums.push_back(x.row(i).transpose());
     }
   }
+  // Leaders depend on the order pixels come in: groups whose mean directions still match above the
+  // threshold are merged (repeatedly, most similar pair first), then every pixel moves to its most
+  // similar group mean.
+  for (;;) {
+    int a = -1, b = -1;
+    float top = static_cast<float>(threshold);
+    for (size_t g = 0; g < sums.size(); ++g)
+      for (size_t h = g + 1; h < sums.size(); ++h) {
+        const float s = sums[g].dot(sums[h]) / std::max(sums[g].norm() * sums[h].norm(), 1e-12f);
+        if (s > top) top = s, a = static_cast<int>(g), b = static_cast<int>(h);
+      }
+    if (a < 0) break;
+    sums[a] += sums[b];
+    sums.erase(sums.begin() + b);
+  }
   for (int i = 0; i < n; ++i) {
     float s;
     label[i] = best(i, &s);

@@ -8,6 +8,7 @@
 #include <map>
 
 #include "core/error.h"
+#include "core/spatial/point_index.h"
 
 namespace sg {
 namespace {
@@ -17,51 +18,6 @@ double Logit(double p) { return std::log(p / (1 - p)); }
 double Sigmoid(double x) { return 1 / (1 + std::exp(-x)); }
 int ShRest(int degree) { return 3 * ((degree + 1) * (degree + 1) - 1); }
 
-// Mean squared distance to the 3 nearest other points, on a uniform grid (points are many).
-std::vector<double> MeanSquaredNeighbourDistance(const std::vector<Eigen::Vector3f>& points) {
-  const int n = static_cast<int>(points.size());
-  std::vector<double> out(n, 1e-7);
-  if (n < 2) return out;
-  Eigen::Vector3f lo = points[0], hi = points[0];
-  for (const auto& p : points) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  const double volume = std::max(1e-12, double((hi - lo).prod()));
-  const float cell = std::max(1e-6f, static_cast<float>(std::cbrt(volume * 4.0 / n)));
-  auto key = [&](const Eigen::Vector3f& p, int axis) {
-    return static_cast<int64_t>(std::floor((p[axis] - lo[axis]) / cell));
-  };
-  std::map<std::array<int64_t, 3>, std::vector<int>> grid;
-  for (int i = 0; i < n; ++i) grid[{key(points[i], 0), key(points[i], 1), key(points[i], 2)}].push_back(i);
-  for (int i = 0; i < n; ++i) {
-    std::array<double, 3> best{1e30, 1e30, 1e30};
-    const std::array<int64_t, 3> c{key(points[i], 0), key(points[i], 1), key(points[i], 2)};
-    for (int radius = 1; radius <= 4 && best[2] > double(radius - 1) * cell * (radius - 1) * cell; ++radius) {
-      std::fill(best.begin(), best.end(), 1e30);
-      for (int64_t dx = -radius; dx <= radius; ++dx)
-        for (int64_t dy = -radius; dy <= radius; ++dy)
-          for (int64_t dz = -radius; dz <= radius; ++dz) {
-            const auto it = grid.find({c[0] + dx, c[1] + dy, c[2] + dz});
-            if (it == grid.end()) continue;
-            for (int j : it->second) {
-              if (j == i) continue;
-              const double d2 = (points[i] - points[j]).squaredNorm();
-              if (d2 < best[2]) {
-                best[2] = d2;
-                std::sort(best.begin(), best.end());
-              }
-            }
-          }
-    }
-    double sum = 0;
-    int found = 0;
-    for (double b : best)
-      if (b < 1e29) sum += b, ++found;
-    out[i] = std::max(1e-7, found ? sum / found : 1e-7);
-  }
-  return out;
-}
 
 }  // namespace
 

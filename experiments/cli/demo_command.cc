@@ -16,6 +16,7 @@
 #include "core/io/npy.h"
 #include "core/io/ply.h"
 #include "core/mask_hierarchy.h"
+#include "core/pipeline/stage1.h"
 #include "core/synthetic/scene_writer.h"
 #include "core/visualize.h"
 #include "experiments/cli/command.h"
@@ -107,7 +108,7 @@ int RunDemo(const Invocation& invocation) {
 
   StagedDirectory run(FLAGS_out, FLAGS_overwrite);
   const fs::path scene_dir = run.path() / "scene";
-  std::cout << "[demo 1/3] synthetic scene: preset " << config.GetString("synth.preset")
+  std::cout << "[demo 1/4] synthetic scene: preset " << config.GetString("synth.preset")
             << ", seed " << config.GetInt("synth.seed") << "\n";
   synthetic::SynthOptions synth;
   synth.preset = config.GetString("synth.preset");
@@ -116,7 +117,7 @@ int RunDemo(const Invocation& invocation) {
   synth.progress = [&](int done, int total) { progress.Update(done, total); };
   synthetic::GenerateSyntheticScene(scene_dir, synth);
 
-  std::cout << "[demo 2/3] reading it back through the dataset readers\n";
+  std::cout << "[demo 2/4] reading it back through the dataset readers\n";
   const Dataset d = LoadDataset(scene_dir);
   std::string description = DescribeDataset(d);
   const std::string staged = run.path().string(), final_path = run.final_path().string();
@@ -135,7 +136,7 @@ int RunDemo(const Invocation& invocation) {
                  << hs.seconds / d.train.size() << " s per view)";
   std::cout << "  " << hierarchy_line.str() << "\n";
 
-  std::cout << "[demo 3/3] previews\n";
+  std::cout << "[demo 3/4] previews\n";
   const nlohmann::json scene = ReadJsonFile(scene_dir / "scene.json");
   const int hidden = scene.value("partly_hidden_object", -1);
   const fs::path previews = run.path() / "previews";
@@ -160,7 +161,20 @@ int RunDemo(const Invocation& invocation) {
         "the partly hidden object (green: visible, red: hidden part of its amodal mask).\n\n";
   for (const std::string& file : sheets) md << "![" << file << "](previews/" << file << ")\n\n";
   md << "`previews/seed_points.ply`: the COLMAP seed points as small Gaussians (3DGS PLY).\n\n";
-  md << "Training stages are not built yet: `supergseg train` says so.\n";
+
+  std::cout << "[demo 4/4] stage 1: " << config.GetInt("stage1.iterations") << " iterations\n";
+  const Stage1Result s1 = TrainStage1(d, config, run.path());
+  std::ostringstream s1_line;
+  s1_line << std::fixed << std::setprecision(2) << "stage 1: " << s1.anchors << " anchors after " << s1.iterations
+          << " iterations in " << std::setprecision(0) << s1.seconds << " s; test PSNR " << std::setprecision(2)
+          << s1.mean_psnr << " dB, instance ARI " << std::setprecision(3) << s1.mean_instance_ari << ", part ARI "
+          << s1.mean_part_ari;
+  std::cout << "  " << s1_line.str() << "\n";
+  md << "## Stage 1\n\n" << s1_line.str() << " (`stage1/summary.md`; checkpoint `checkpoints/stage1.ckpt`).\n\n";
+  for (size_t i = 0; i < std::min<size_t>(2, s1.views.size()); ++i)
+    md << "![" << s1.views[i].view << "](stage1/previews/" << s1.views[i].view << ".png)\n\n";
+  md << "Each stage-1 preview: render, image, instance features, hierarchical features (PCA colours).\n\n"
+     << "Stages 2 and 3 are not built yet: `supergseg train --stage 2` says so.\n";
   WriteFileAtomic(run.path() / "summary.md", md.str());
   run.Commit();
   std::cout << "  wrote " << sheets.size() << " preview sheets to " << (run.final_path() / "previews").string()

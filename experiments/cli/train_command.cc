@@ -13,6 +13,7 @@
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
 #include "experiments/cli/run_config.h"
+#include "losses/loss_registry.h"
 
 namespace fs = std::filesystem;
 
@@ -53,15 +54,16 @@ int TrainStage1Command(const Invocation& invocation) {
     std::cout << "train: resuming stage 1 from " << options.resume.string() << " (iteration " << info.iteration << ")\n";
   } else {
     config = LoadRunConfig(invocation);
-    if (fs::exists(LatestStage1Checkpoint(run)) && !FLAGS_overwrite)
+    if (!LatestStage1Checkpoint(run).empty() && !FLAGS_overwrite)
       throw Error(run, "already holds a stage-1 run; pass --resume to continue it or --overwrite to start again");
-    if (FLAGS_overwrite) {
-      fs::remove_all(run / "checkpoints");
-      fs::remove_all(run / "stage1");
-    }
+  }
+  MakeStage1Losses(config);  // a bad loss list fails before anything is written
+  const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
+  if (FLAGS_overwrite && !FLAGS_resume) {
+    fs::remove_all(run / "checkpoints");
+    fs::remove_all(run / "stage1");
   }
   fs::create_directories(run);
-  const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
   config.Save(run / "config.yaml");
   std::cout << "train: stage 1 on " << d.root.string() << ": " << d.train.size() << " training views, "
             << d.test.size() << " test views, " << config.GetInt("stage1.iterations") << " iterations\n";

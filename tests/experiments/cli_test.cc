@@ -115,15 +115,35 @@ TEST_F(Cli, ConfigAppliesOverrides) {
 
 TEST_F(Cli, DemoWritesARunFolder) {
   const fs::path run = scratch_ / "run";
-  const CliResult r = RunCli("demo --preset tiny --out " + Q(run), scratch_);
+  const CliResult r = RunCli("demo --preset tiny --out " + Q(run) + " --set stage1.iterations=20", scratch_);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(run / "config.yaml"));
+  EXPECT_TRUE(fs::exists(run / "checkpoints" / "stage1.ckpt"));
+  EXPECT_TRUE(fs::exists(run / "stage1" / "metrics.json"));
+  EXPECT_NE(r.out.find("stage 1: "), std::string::npos) << r.out;
   EXPECT_TRUE(fs::exists(run / "summary.md"));
   EXPECT_TRUE(fs::exists(run / "scene" / "sparse" / "0" / "images.txt"));
   EXPECT_FALSE(fs::is_empty(run / "previews"));
   EXPECT_NE(ReadFileBytes(run / "config.yaml").find("preset: tiny"), std::string::npos);
   // The run folder is not overwritten unless asked.
   ExpectFailure("demo --preset tiny --out " + Q(run), {"already exists"});
+}
+
+TEST_F(Cli, TrainStage1ResumesAndRefusesToOverwrite) {
+  const fs::path run = scratch_ / "train";
+  const std::string base = "train --stage 1 --data " + Q(*root_ / "scene") + " --out " + Q(run) +
+                           " --set stage1.iterations=12 --set stage1.checkpoint_every=6";
+  const CliResult first = RunCli(base, scratch_);
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  EXPECT_NE(first.out.find("test PSNR"), std::string::npos) << first.out;
+  EXPECT_NE(first.err.find("stage 1 12/12"), std::string::npos) << first.err;  // the progress line
+  EXPECT_TRUE(fs::exists(run / "checkpoints" / "stage1_00000006.ckpt"));
+  ExpectFailure(base, {"already holds a stage-1 run", "--resume"});
+  // Resuming the finished run with more iterations continues it.
+  const CliResult more = RunCli("train --stage 1 --out " + Q(run) + " --resume --set stage1.iterations=15", scratch_);
+  ASSERT_EQ(more.exit_code, 0) << more.err;
+  EXPECT_NE(more.out.find("resuming stage 1"), std::string::npos) << more.out;
+  EXPECT_NE(more.out.find("after 15 iterations"), std::string::npos) << more.out;
 }
 
 TEST_F(Cli, FitGaussiansThenRenderTheirPly) {
@@ -161,8 +181,12 @@ TEST_F(Cli, BadCommandsAndOptions) {
   ExpectFailure("demo --out " + Q(out) + " --set stage1.losses=[photometric,dice]",
                 {"stage1.losses", "dice", "photometric"}, out);
   ExpectFailure("demo --out " + Q(out) + " --config " + Q(scratch_ / "nope.yaml"), {"nope.yaml"}, out);
-  ExpectFailure("train --stage 1 --data " + Q(*root_ / "scene") + " --out " + Q(out),
-                {"not built yet"}, out);
+  ExpectFailure("train --stage 4 --data " + Q(*root_ / "scene") + " --out " + Q(out), {"--stage", "1, 2 or 3"}, out);
+  ExpectFailure("train --stage 2 --out " + Q(out), {"stage 2", "not built yet"}, out);
+  ExpectFailure("train --stage 1 --out " + Q(out) + " --resume", {"--resume", "no stage-1 checkpoint"}, out);
+  ExpectFailure("train --stage 1 --data " + Q(scratch_ / "missing") + " --out " + Q(out), {"missing"}, out);
+  ExpectFailure("train --stage 1 --data " + Q(*root_ / "scene") + " --out " + Q(out) +
+                    " --set stage1.losses=[photometric,photometric]", {"stage1.losses", "twice"}, out);
   ExpectFailure("query --run " + Q(out) + " --text mug", {"not built yet"}, out);
   ExpectFailure("fit-gaussians --out " + Q(out), {"--data"}, out);
   ExpectFailure("fit-gaussians --data " + Q(*root_ / "scene") + " --out " + Q(out) +
