@@ -16,10 +16,13 @@ struct ContrastiveOptions {
   double level_weight_base = 5.0;  // hierarchical only
 };
 
-class InstanceContrastiveLoss : public ViewLossOf<InstanceContrastiveLoss> {
+class ContrastiveViewLoss : public ViewLossOf<ContrastiveViewLoss> {
  public:
-  explicit InstanceContrastiveLoss(const ContrastiveOptions& options) : options_(options) {}
-  static std::unique_ptr<ViewLoss> FromConfig(const Config& config);  // stage1.lambda_ins, ins_temperature_*
+  enum class Field { kInstance, kHierarchical };
+  ContrastiveViewLoss(Field field, const ContrastiveOptions& options) : field_(field), options_(options) {}
+  // stage1.lambda_ins and ins_temperature_*, or stage1.lambda_hier, hier_temperature_* and
+  // hier_level_weight_base.
+  static std::unique_ptr<ViewLoss> FromConfig(Field field, const Config& config);
 
   const std::string& name() const override;
   bool needs_masks() const override { return true; }
@@ -31,24 +34,7 @@ class InstanceContrastiveLoss : public ViewLossOf<InstanceContrastiveLoss> {
                  ViewRenderGradient<S>* gradient) const;
 
  private:
-  ContrastiveOptions options_;
-};
-
-class HierarchicalContrastiveLoss : public ViewLossOf<HierarchicalContrastiveLoss> {
- public:
-  explicit HierarchicalContrastiveLoss(const ContrastiveOptions& options) : options_(options) {}
-  static std::unique_ptr<ViewLoss> FromConfig(const Config& config);  // stage1.lambda_hier, hier_*
-
-  const std::string& name() const override;
-  bool needs_masks() const override { return true; }
-  bool needs_segmentation_field() const override { return true; }
-  double weight() const override { return options_.weight; }
-
-  template <typename S>
-  double Compute(const ViewRender<S>& render, const ViewSupervision& supervision, double weight,
-                 ViewRenderGradient<S>* gradient) const;
-
- private:
+  Field field_;
   ContrastiveOptions options_;
 };
 

@@ -14,10 +14,10 @@ LossRegistry MakeLossRegistry() {
   r.Add("photometric", "L_RGB: 0.8 L1 + 0.2 D-SSIM plus the Scaffold-GS volume term (stage1.lambda_volume)",
         [](const LossContext& c) { return PhotometricViewLoss::FromConfig(c.config); });
   r.Add("instance_contrastive", "L_Ins, paper eq. 1, on the instance masks M (weight stage1.lambda_ins)",
-        [](const LossContext& c) { return InstanceContrastiveLoss::FromConfig(c.config); });
+        [](const LossContext& c) { return ContrastiveViewLoss::FromConfig(ContrastiveViewLoss::Field::kInstance, c.config); });
   r.Add("hierarchical_contrastive",
         "L_Hier, OmniSeg3D level-wise contrast on the part patches P (weight stage1.lambda_hier)",
-        [](const LossContext& c) { return HierarchicalContrastiveLoss::FromConfig(c.config); });
+        [](const LossContext& c) { return ContrastiveViewLoss::FromConfig(ContrastiveViewLoss::Field::kHierarchical, c.config); });
   return r;
 }
 

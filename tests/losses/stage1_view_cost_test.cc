@@ -123,7 +123,7 @@ TEST(Stage1ViewCost, PhotometricGradientCheckerPasses) {
 TEST(Stage1ViewCost, InstanceContrastiveGradientCheckerPasses) {
   for (unsigned seed : {1u, 2u}) {
     const SmallStage1Scene s(seed);
-    const InstanceContrastiveLoss loss(FixedTemperature());
+    const ContrastiveViewLoss loss(ContrastiveViewLoss::Field::kInstance, FixedTemperature());
     ExpectGradientsMatch(s, {{&loss, 1.0}}, 3e-3);
   }
 }
@@ -131,7 +131,7 @@ TEST(Stage1ViewCost, InstanceContrastiveGradientCheckerPasses) {
 TEST(Stage1ViewCost, HierarchicalContrastiveGradientCheckerPasses) {
   for (unsigned seed : {1u, 2u}) {
     const SmallStage1Scene s(seed);
-    const HierarchicalContrastiveLoss loss(FixedTemperature());
+    const ContrastiveViewLoss loss(ContrastiveViewLoss::Field::kHierarchical, FixedTemperature());
     ExpectGradientsMatch(s, {{&loss, 1.0}}, 3e-3);
   }
 }
@@ -139,16 +139,16 @@ TEST(Stage1ViewCost, HierarchicalContrastiveGradientCheckerPasses) {
 TEST(Stage1ViewCost, WeightedSumOfAllThreeGradientCheckerPasses) {
   const SmallStage1Scene s(3);
   const PhotometricViewLoss rgb(PhotometricViewLoss::Options{});
-  const InstanceContrastiveLoss ins(FixedTemperature());
-  const HierarchicalContrastiveLoss hier(FixedTemperature());
+  const ContrastiveViewLoss ins(ContrastiveViewLoss::Field::kInstance, FixedTemperature());
+  const ContrastiveViewLoss hier(ContrastiveViewLoss::Field::kHierarchical, FixedTemperature());
   ExpectGradientsMatch(s, {{&rgb, 1.0}, {&ins, 0.3}, {&hier, 2.0}}, 3e-3);
 }
 
 TEST(Stage1ViewCost, FloatTrainingPathAgreesWithDouble) {
   const SmallStage1Scene s(4);
   const PhotometricViewLoss rgb(PhotometricViewLoss::Options{});
-  const InstanceContrastiveLoss ins(ContrastiveOptions{});
-  const HierarchicalContrastiveLoss hier(ContrastiveOptions{});
+  const ContrastiveViewLoss ins(ContrastiveViewLoss::Field::kInstance, ContrastiveOptions{});
+  const ContrastiveViewLoss hier(ContrastiveViewLoss::Field::kHierarchical, ContrastiveOptions{});
   const std::vector<Stage1ViewCost::Term> terms = {{&rgb, 1.0}, {&ins, 1.0}, {&hier, 1.0}};
   Stage1ViewCost::Options fast, slow;
   slow.double_precision = true;
