@@ -11,13 +11,18 @@
 #include "core/registry.h"
 
 namespace sg {
+class Config;
+class ParameterStore;
+}  // namespace sg
+
+namespace sg {
 
 using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 struct AnchorFeatures {
   RowMatrixXf positions;      // N x 3
   RowMatrixXf geometry;       // N x 32, f^g
-  RowMatrixXf segmentation;   // N x 32, f^s
+  RowMatrixXf segmentation;   // N x D_s (D_s may be 0): what stage2.features chooses
   int size() const { return static_cast<int>(positions.rows()); }
 };
 
@@ -31,9 +36,12 @@ class ClusteringMethod {
   virtual ~ClusteringMethod() = default;
   // `target_superg` is S from config; a method may return fewer (or, per-anchor, N).
   virtual SuperGaussianAssignment Cluster(const AnchorFeatures& anchors, int target_superg) = 0;
+  // Learned state to keep in checkpoint 2 (null for methods without any).
+  virtual const ParameterStore* parameters() const { return nullptr; }
 };
 
-using ClusteringFactory = std::function<std::unique_ptr<ClusteringMethod>()>;
+// Factories read their options from the run's config (stage2.*).
+using ClusteringFactory = std::function<std::unique_ptr<ClusteringMethod>(const Config&)>;
 using ClusteringRegistry = Registry<ClusteringFactory>;
 
 // All clustering methods, registered in clustering_registry.cc.

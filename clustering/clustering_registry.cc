@@ -1,4 +1,5 @@
 #include "clustering/clustering_method.h"
+#include "clustering/learned_clustering.h"
 #include "clustering/per_anchor.h"
 
 namespace sg {
@@ -6,12 +7,12 @@ namespace {
 
 ClusteringRegistry MakeClusteringRegistry() {
   ClusteringRegistry r("clustering method");
-  r.AddPlanned("learned", "SPNet-style clustering network over k nearest SuperGs (paper eq. 4)",
-               "stage-2");
+  r.Add("learned", "the paper's clustering network over the k nearest SuperGs (eq. 4), trained on L_recon + L_compact",
+        [](const Config& c) { return std::make_unique<LearnedClustering>(c); });
   r.AddPlanned("kmeans", "k-means++ on normalised {x, f^g, f^s} with k = S", "stage-2");
   r.AddPlanned("vccs", "PCL SupervoxelClustering on anchors with packed features", "stage-2");
   r.Add("per_anchor", "every anchor is its own SuperG (Table 4 a)",
-        [] { return std::make_unique<PerAnchorClustering>(); });
+        [](const Config&) { return std::make_unique<PerAnchorClustering>(); });
   return r;
 }
 

@@ -1,6 +1,10 @@
 #include "core/model/mlp.h"
 
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "core/error.h"
 
@@ -47,22 +51,66 @@ MlpWeights<S>::MlpWeights(const MlpShape& s, const double* const* t)
   for (int k = 0; k < s.out; ++k) b2[k] = static_cast<S>(t[3][k]);
 }
 
+namespace {
+
+// Batches are cut into fixed row blocks that run in parallel; weight gradients are summed over
+// the blocks in block order, so results do not depend on the number of threads.
+constexpr Eigen::Index kRowBlock = 2048;
+
+Eigen::Index Blocks(Eigen::Index rows) { return (rows + kRowBlock - 1) / kRowBlock; }
+
+template <typename F>
+void ForEachBlock(Eigen::Index rows, F&& f) {
+  tbb::parallel_for(Eigen::Index{0}, Blocks(rows), [&](Eigen::Index b) {
+    const Eigen::Index begin = b * kRowBlock;
+    f(b, begin, std::min(rows, begin + kRowBlock) - begin);
+  });
+}
+
+}  // namespace
+
 template <typename S>
 void MlpWeights<S>::Forward(const RowMatrix<S>& x, RowMatrix<S>* y, RowMatrix<S>* hidden) const {
-  *hidden = ((x * w1).rowwise() + b1).cwiseMax(S(0));
-  *y = (*hidden * w2).rowwise() + b2;
+  hidden->resize(x.rows(), w1.cols());
+  y->resize(x.rows(), w2.cols());
+  ForEachBlock(x.rows(), [&](Eigen::Index, Eigen::Index begin, Eigen::Index n) {
+    auto h = hidden->middleRows(begin, n);
+    h.noalias() = x.middleRows(begin, n) * w1;
+    h = (h.rowwise() + b1).cwiseMax(S(0));
+    auto out = y->middleRows(begin, n);
+    out.noalias() = h * w2;
+    out.rowwise() += b2;
+  });
 }
 
 template <typename S>
 void MlpBackward(const MlpWeights<S>& w, const RowMatrix<S>& x, const RowMatrix<S>& hidden,
                  const RowMatrix<S>& dy, MlpGradients<S>* g, RowMatrix<S>* dx) {
-  g->w2.noalias() = hidden.transpose() * dy;
-  g->b2 = dy.colwise().sum();
-  // ReLU passes the gradient where the unit was active (hidden > 0), as torch's ReLU backward.
-  const RowMatrix<S> d_hidden = ((dy * w.w2.transpose()).array() * (hidden.array() > S(0)).template cast<S>()).matrix();
-  g->w1.noalias() = x.transpose() * d_hidden;
-  g->b1 = d_hidden.colwise().sum();
-  if (dx) dx->noalias() = d_hidden * w.w1.transpose();
+  const Eigen::Index rows = x.rows(), blocks = Blocks(rows);
+  std::vector<MlpGradients<S>> partial(static_cast<size_t>(blocks));
+  if (dx) dx->resize(rows, w.w1.rows());
+  ForEachBlock(rows, [&](Eigen::Index b, Eigen::Index begin, Eigen::Index n) {
+    MlpGradients<S>& p = partial[b];
+    const auto h = hidden.middleRows(begin, n);
+    const auto d = dy.middleRows(begin, n);
+    p.w2.noalias() = h.transpose() * d;
+    p.b2 = d.colwise().sum();
+    // ReLU passes the gradient where the unit was active (hidden > 0), as torch's ReLU backward.
+    const RowMatrix<S> d_hidden = ((d * w.w2.transpose()).array() * (h.array() > S(0)).template cast<S>()).matrix();
+    p.w1.noalias() = x.middleRows(begin, n).transpose() * d_hidden;
+    p.b1 = d_hidden.colwise().sum();
+    if (dx) dx->middleRows(begin, n).noalias() = d_hidden * w.w1.transpose();
+  });
+  g->w1 = RowMatrix<S>::Zero(w.w1.rows(), w.w1.cols());
+  g->w2 = RowMatrix<S>::Zero(w.w2.rows(), w.w2.cols());
+  g->b1 = Eigen::Matrix<S, 1, Eigen::Dynamic>::Zero(w.b1.size());
+  g->b2 = Eigen::Matrix<S, 1, Eigen::Dynamic>::Zero(w.b2.size());
+  for (const MlpGradients<S>& p : partial) {
+    g->w1 += p.w1;
+    g->w2 += p.w2;
+    g->b1 += p.b1;
+    g->b2 += p.b2;
+  }
 }
 
 template struct MlpWeights<float>;

@@ -1,5 +1,10 @@
 #include "core/model/stage1_renderer.h"
 
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+#include "core/io/image.h"
 #include "core/model/anchor_model.h"
 
 namespace sg {
@@ -52,6 +57,68 @@ Stage1Image RenderStage1Image(const ParameterStore& store, const raster::RasterC
                               features + (sizes.instance_dim + sizes.hierarchical_dim) * plane);
   }
   return image;
+}
+
+cv::Mat RenderAnchorColours(const ParameterStore& store, const raster::RasterCamera& camera,
+                            const std::vector<cv::Vec3f>& colour_of_anchor, const float background[3],
+                            const std::vector<uint8_t>* keep, cv::Mat* alpha) {
+  const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
+  const int n = AnchorModel::Count(store);
+  if (static_cast<int>(colour_of_anchor.size()) != n || (keep && static_cast<int>(keep->size()) != n))
+    throw Error("RenderAnchorColours", "one colour (and keep flag) per anchor expected");
+  const std::vector<const double*> params = Stage1Parameters(store);
+  NeuralGaussianDecoder<float> decoder;
+  NeuralGaussians<float> g;
+  decoder.Decode(sizes, n, params.data(), camera, false, &g);
+  // Keep the selected Gaussians, coloured by anchor.
+  NeuralGaussians<float> kept;
+  kept.channels = 3;
+  for (int q = 0; q < g.count; ++q) {
+    const int a = g.anchor[q];
+    if (keep && !(*keep)[a]) continue;
+    ++kept.count;
+    kept.means.insert(kept.means.end(), &g.means[3 * q], &g.means[3 * q] + 3);
+    kept.log_scales.insert(kept.log_scales.end(), &g.log_scales[3 * q], &g.log_scales[3 * q] + 3);
+    kept.rotations.insert(kept.rotations.end(), &g.rotations[4 * q], &g.rotations[4 * q] + 4);
+    kept.opacity_logits.push_back(g.opacity_logits[q]);
+    for (int c = 0; c < 3; ++c) kept.values.push_back(colour_of_anchor[a][c]);
+  }
+  raster::Rasterizer rasterizer;
+  raster::RenderOutput out;
+  rasterizer.Forward(camera, kept.Inputs(), {background, false}, &out);
+  if (alpha) {
+    alpha->create(camera.height, camera.width, CV_32FC1);
+    std::copy(out.alpha.begin(), out.alpha.end(), alpha->ptr<float>());
+  }
+  return ImageFromPlanar(out.image.data(), camera.height, camera.width);
+}
+
+GaussianCloud NeuralGaussianCloud(const ParameterStore& store, const raster::RasterCamera& camera,
+                                  const std::vector<cv::Vec3f>& colour_of_anchor,
+                                  const std::vector<std::string>& label_names,
+                                  const std::vector<std::vector<int>>& labels_of_anchor) {
+  const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
+  const int n = AnchorModel::Count(store);
+  if (static_cast<int>(colour_of_anchor.size()) != n || labels_of_anchor.size() != label_names.size())
+    throw Error("NeuralGaussianCloud", "one colour per anchor and one label list per name expected");
+  const std::vector<const double*> params = Stage1Parameters(store);
+  NeuralGaussianDecoder<float> decoder;
+  NeuralGaussians<float> g;
+  decoder.Decode(sizes, n, params.data(), camera, false, &g);
+  GaussianCloud cloud;
+  cloud.positions = g.means;
+  cloud.normals.assign(g.means.size(), 0.0f);
+  cloud.log_scales = g.log_scales;
+  cloud.opacity_logits = g.opacity_logits;
+  cloud.extra_names = label_names;
+  for (int q = 0; q < g.count; ++q) {
+    const float* r = &g.rotations[4 * q];
+    const float norm = std::max(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]), 1e-12f);
+    for (int a = 0; a < 4; ++a) cloud.rotations.push_back(r[a] / norm);
+    for (int c = 0; c < 3; ++c) cloud.sh_dc.push_back(RgbToShDc(colour_of_anchor[g.anchor[q]][c]));
+    for (const std::vector<int>& labels : labels_of_anchor) cloud.extra.push_back(static_cast<float>(labels[g.anchor[q]]));
+  }
+  return cloud;
 }
 
 }  // namespace sg

@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "core/io/ply.h"
 #include "core/model/neural_gaussians.h"
 #include "core/optim/parameter_store.h"
 #include "rasterizer/rasterizer.h"
@@ -41,5 +42,20 @@ struct Stage1Image {
 };
 Stage1Image RenderStage1Image(const ParameterStore& store, const raster::RasterCamera& camera,
                               const float background[3], bool segmentation);
+
+// The model's geometry with every neural Gaussian coloured by its anchor (`colour_of_anchor`, RGB
+// in [0, 1]), drawing only the anchors with keep[i] != 0 when `keep` is given (a selection). Writes
+// alpha (CV_32FC1) when asked. For SuperG, instance and part pictures and query masks.
+cv::Mat RenderAnchorColours(const ParameterStore& store, const raster::RasterCamera& camera,
+                            const std::vector<cv::Vec3f>& colour_of_anchor, const float background[3],
+                            const std::vector<uint8_t>* keep = nullptr, cv::Mat* alpha = nullptr);
+
+// The neural Gaussians decoded at `camera` (Scaffold-GS's Gaussians depend on the view) as a
+// standard 3DGS PLY cloud (SH degree 0) coloured by anchor, with `labels_of_anchor` written as
+// extra per-Gaussian properties named `label_names` (e.g. superg, instance, part).
+GaussianCloud NeuralGaussianCloud(const ParameterStore& store, const raster::RasterCamera& camera,
+                                  const std::vector<cv::Vec3f>& colour_of_anchor,
+                                  const std::vector<std::string>& label_names,
+                                  const std::vector<std::vector<int>>& labels_of_anchor);
 
 }  // namespace sg

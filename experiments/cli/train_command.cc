@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/io/checkpoint.h"
 #include "core/pipeline/stage1.h"
+#include "core/pipeline/stage2.h"
 #include "core/synthetic/scene_writer.h"
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
@@ -77,6 +78,33 @@ int TrainStage1Command(const Invocation& invocation) {
   return 0;
 }
 
+// Stage 2 reads the run's saved config (its scene and stage-1 settings) unless --config is
+// given; --set overrides apply on top, e.g. --set stage2.clustering=kmeans.
+int TrainStage2Command(const Invocation& invocation) {
+  const fs::path run = FLAGS_out;
+  Config config;
+  if (FLAGS_config.empty() && fs::exists(run / "config.yaml")) {
+    config = Config::FromFile(run / "config.yaml");
+    config.ApplyOverrides(invocation.overrides);
+    ValidatePluginNames(config);
+  } else {
+    config = LoadRunConfig(invocation);
+  }
+  if (!fs::exists(Stage1CheckpointPath(run)))
+    throw Error(Stage1CheckpointPath(run), "missing: run `supergseg train --stage 1 --out " + run.string() + "` first");
+  const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
+  std::cout << "train: stage 2 (" << config.GetString("stage2.clustering") << ", S = "
+            << config.GetInt("stage2.num_superg") << ") on " << run.string() << "\n";
+  const Stage2Result r = TrainStage2(d, config, run);
+  config.Save(run / "config.yaml");
+  std::cout << std::fixed << std::setprecision(1) << "  " << r.anchors << " anchors -> " << r.superg << " SuperGs -> "
+            << r.instances << " instances, " << r.parts << " parts in " << r.seconds << " s";
+  if (r.purity >= 0) std::cout << std::setprecision(3) << "; purity " << r.purity << ", instance ARI " << r.instance_ari;
+  std::cout << "\n  wrote " << Stage2CheckpointPath(run).string() << " and " << (run / "stage2").string()
+            << "/ (metrics.json, summary.md, previews/, superg.ply)\n";
+  return 0;
+}
+
 }  // namespace
 
 int RunTrain(const Invocation& invocation) {
@@ -85,7 +113,7 @@ int RunTrain(const Invocation& invocation) {
     case 1:
       return TrainStage1Command(invocation);
     case 2:
-      throw NotBuiltError("supergseg train --stage 2", "stage-2");
+      return TrainStage2Command(invocation);
     case 3:
       throw NotBuiltError("supergseg train --stage 3", "stage-3");
     default:

@@ -1,0 +1,81 @@
+#include "clustering/learned_clustering.h"
+
+#include <iomanip>
+#include <numeric>
+#include <sstream>
+
+#include "clustering/clustering_cost.h"
+#include "core/optim/adam.h"
+#include "core/optim/stochastic_driver.h"
+
+namespace sg {
+
+SuperGaussianAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int target_superg) {
+  const Config& c = config_;
+  ClusteringNetworkOptions o;
+  o.k = static_cast<int>(c.GetInt("stage2.k"));
+  o.unrolled = static_cast<int>(c.GetInt("stage2.unrolled_iterations"));
+  o.hidden = static_cast<int>(c.GetInt("stage2.mlp_hidden"));
+  o.use_f_phi = c.GetBool("stage2.use_f_phi");
+  o.use_f_varphi = c.GetBool("stage2.use_f_varphi");
+  o.use_f_psi = c.GetBool("stage2.use_f_psi");
+  const ClusteringData data = PrepareClusteringData(anchors, target_superg, o.k);
+  const ClusteringNetwork network(o, static_cast<int>(data.g.cols()), static_cast<int>(data.s.cols()));
+  std::mt19937_64 rng(static_cast<uint64_t>(c.GetInt("stage2.seed")));
+  store_ = std::make_unique<ParameterStore>();
+  ParameterStore& store = *store_;
+  network.AddTensors(&store, rng);
+
+  const int iterations = static_cast<int>(c.GetInt("stage2.iterations"));
+  AdamSettings settings;
+  const double lr = c.GetDouble("stage2.lr");
+  settings.lr = {lr, lr * c.GetDouble("stage2.lr_final_factor"), 0, 1.0, iterations};
+  Adam adam(store, settings);
+
+  // Anchor batches: a seeded permutation cut into pieces of stage2.anchor_batch (0: all anchors),
+  // one residual block ("view") each; the driver samples one per step.
+  const int n = data.anchors();
+  const int batch = c.GetInt("stage2.anchor_batch") > 0 ? std::min<int>(n, static_cast<int>(c.GetInt("stage2.anchor_batch"))) : n;
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::shuffle(order.begin(), order.end(), rng);
+  std::vector<std::vector<int>> batches;
+  for (int at = 0; at < n; at += batch)
+    batches.emplace_back(order.begin() + at, order.begin() + std::min(n, at + batch));
+  ClusteringLossWeights weights;
+  weights.recon_x = c.GetDouble("stage2.lambda_recon_x");
+  weights.recon_geometry = c.GetDouble("stage2.lambda_recon_geometry");
+  weights.recon_segmentation = c.GetDouble("stage2.lambda_recon_segmentation");
+  weights.compact = c.GetDouble("stage2.lambda_compact");
+  std::vector<ClusteringCost*> costs(batches.size());
+  StochasticDriver driver(store, adam, [&](ceres::Problem&, StochasticDriver& drv) {
+    for (size_t b = 0; b < batches.size(); ++b) {
+      costs[b] = new ClusteringCost(data, network, batches[b], weights);
+      drv.AddResidualBlock(static_cast<int>(b), costs[b], nullptr, network.TensorNames());
+    }
+  });
+  RunOptions run;
+  run.iterations = iterations;
+  run.seed = static_cast<uint64_t>(c.GetInt("stage2.seed"));
+  run.stage = "stage 2";
+  run.metric = [&] {
+    ClusteringCost::Terms sum;
+    for (const ClusteringCost* cost : costs) {
+      sum.recon_x += cost->last().recon_x / costs.size();
+      sum.recon_geometry += cost->last().recon_geometry / costs.size();
+      sum.recon_segmentation += cost->last().recon_segmentation / costs.size();
+      sum.compact += cost->last().compact / costs.size();
+    }
+    std::ostringstream s;
+    s << std::fixed << std::setprecision(4) << "recon x " << sum.recon_x << " f^g " << sum.recon_geometry << " f^s "
+      << sum.recon_segmentation << " compact " << sum.compact;
+    return s.str();
+  };
+  driver.Run(run);
+
+  std::vector<const double*> parameters;
+  for (const std::string& name : network.TensorNames()) parameters.push_back(store.Get(name).data);
+  return network.Assign(data, parameters.data());
+}
+
+}  // namespace sg

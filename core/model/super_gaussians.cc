@@ -1,0 +1,190 @@
+#include "core/model/super_gaussians.h"
+
+#include <numeric>
+
+#include "core/error.h"
+#include "core/model/anchor_model.h"
+#include "core/spatial/point_index.h"
+
+namespace sg {
+namespace {
+
+struct UnionFind {
+  std::vector<int> parent;
+  explicit UnionFind(int n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  int Find(int a) { return parent[a] == a ? a : parent[a] = Find(parent[a]); }
+  void Join(int a, int b) {
+    a = Find(a), b = Find(b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  }
+};
+
+// Links each of `members` to its k nearest among them when `similar` says so; returns a component
+// label per member, numbered in order of first appearance.
+template <typename Similar>
+std::vector<int> Components(const RowMatrix<float>& centres, const std::vector<int>& members, int k, Similar similar) {
+  std::vector<Eigen::Vector3f> points;
+  for (int j : members) points.push_back(centres.row(j).transpose());
+  const PointIndex index(points);
+  UnionFind sets(static_cast<int>(members.size()));
+  std::vector<int> ids;
+  std::vector<float> d2;
+  for (size_t a = 0; a < members.size(); ++a) {
+    index.KNearest(points[a], k + 1, &ids, &d2);  // the first is usually the SuperG itself
+    for (int b : ids)
+      if (b != static_cast<int>(a) && similar(members[a], members[b])) sets.Join(static_cast<int>(a), b);
+  }
+  std::vector<int> label(members.size()), number(members.size(), -1);
+  int next = 0;
+  for (size_t a = 0; a < members.size(); ++a) {
+    const int root = sets.Find(static_cast<int>(a));
+    if (number[root] < 0) number[root] = next++;
+    label[a] = number[root];
+  }
+  return label;
+}
+
+RowMatrix<float> SlotMeanNormalised(const RowMatrix<float>& per_slot, int k) {
+  const int dim = static_cast<int>(per_slot.cols()) / k;
+  RowMatrix<float> out = RowMatrix<float>::Zero(per_slot.rows(), dim);
+  for (int j = 0; j < k; ++j) out += per_slot.middleCols(j * dim, dim);
+  for (int i = 0; i < out.rows(); ++i) out.row(i) /= std::max(out.row(i).norm(), 1e-12f);
+  return out;
+}
+
+}  // namespace
+
+AnchorSegmentation DecodeAnchorSegmentation(const ParameterStore& store) {
+  const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
+  const TensorView x = store.Get(AnchorModel::kPosition), fs = store.Get(AnchorModel::kSegmentation);
+  RowMatrix<float> input(x.rows, fs.cols + 3);
+  for (int i = 0; i < x.rows; ++i) {
+    for (int c = 0; c < fs.cols; ++c) input(i, c) = static_cast<float>(fs.at(i, c));
+    for (int a = 0; a < 3; ++a) input(i, fs.cols + a) = static_cast<float>(x.at(i, a));
+  }
+  AnchorSegmentation out;
+  RowMatrix<float>* targets[2] = {&out.instance, &out.hierarchical};
+  const char* decoders[2] = {AnchorModel::kDecoderInstance, AnchorModel::kDecoderHierarchical};
+  for (int d = 0; d < 2; ++d) {
+    std::vector<const double*> tensors;
+    for (const std::string& name : MlpTensorNames(decoders[d])) tensors.push_back(store.Get(name).data);
+    const MlpWeights<float> mlp(ReadMlpShape(store, decoders[d]), tensors.data());
+    RowMatrix<float> y, hidden;
+    mlp.Forward(input, &y, &hidden);
+    *targets[d] = SlotMeanNormalised(y, sizes.num_offsets);
+  }
+  return out;
+}
+
+SuperGaussians MakeSuperGaussians(const std::vector<int>& superg_of_anchor, int num_superg,
+                                  const RowMatrix<float>& positions, const AnchorSegmentation& f) {
+  const int n = static_cast<int>(superg_of_anchor.size());
+  if (positions.rows() != n || f.instance.rows() != n || f.hierarchical.rows() != n)
+    throw Error("SuperGaussians", "assignment and anchor features differ in size");
+  SuperGaussians s;
+  s.num_superg = num_superg;
+  s.superg_of_anchor = superg_of_anchor;
+  s.centres = RowMatrix<float>::Zero(num_superg, 3);
+  s.instance = RowMatrix<float>::Zero(num_superg, f.instance.cols());
+  s.hierarchical = RowMatrix<float>::Zero(num_superg, f.hierarchical.cols());
+  std::vector<int> count(num_superg, 0);
+  for (int i = 0; i < n; ++i) {
+    const int j = superg_of_anchor[i];
+    if (j < 0 || j >= num_superg) throw Error("SuperGaussians", "SuperG index out of range");
+    s.centres.row(j) += positions.row(i);
+    s.instance.row(j) += f.instance.row(i);
+    s.hierarchical.row(j) += f.hierarchical.row(i);
+    ++count[j];
+  }
+  for (int j = 0; j < num_superg; ++j) {
+    if (count[j] == 0) throw Error("SuperGaussians", "SuperG " + std::to_string(j) + " has no anchors");
+    s.centres.row(j) /= float(count[j]);
+    s.instance.row(j) /= std::max(s.instance.row(j).norm(), 1e-12f);
+    s.hierarchical.row(j) /= std::max(s.hierarchical.row(j).norm(), 1e-12f);
+  }
+  s.instance_of_superg.assign(num_superg, 0);
+  s.part_of_superg.assign(num_superg, 0);
+  s.num_instances = s.num_parts = num_superg > 0 ? 1 : 0;
+  return s;
+}
+
+void GroupSuperGaussians(SuperGaussians* s, const GroupingOptions& o) {
+  std::vector<int> all(static_cast<size_t>(s->num_superg));
+  std::iota(all.begin(), all.end(), 0);
+  s->instance_of_superg = Components(s->centres, all, o.graph_k, [&](int a, int b) {
+    return s->instance.row(a).dot(s->instance.row(b)) > o.tau_ins;
+  });
+  s->num_instances = 0;
+  for (int v : s->instance_of_superg) s->num_instances = std::max(s->num_instances, v + 1);
+  std::vector<std::vector<int>> members(s->num_instances);
+  for (int j = 0; j < s->num_superg; ++j) members[s->instance_of_superg[j]].push_back(j);
+  s->num_parts = 0;
+  for (const std::vector<int>& m : members) {
+    const std::vector<int> parts = Components(s->centres, m, o.graph_k, [&](int a, int b) {
+      return s->hierarchical.row(a).dot(s->hierarchical.row(b)) > o.tau_hier;
+    });
+    int most = 0;
+    for (size_t a = 0; a < m.size(); ++a) {
+      s->part_of_superg[m[a]] = s->num_parts + parts[a];
+      most = std::max(most, parts[a] + 1);
+    }
+    s->num_parts += most;
+  }
+}
+
+std::vector<std::vector<int>> SuperGaussians::AnchorsOf() const {
+  std::vector<std::vector<int>> out(num_superg);
+  for (size_t i = 0; i < superg_of_anchor.size(); ++i) out[superg_of_anchor[i]].push_back(static_cast<int>(i));
+  return out;
+}
+
+std::vector<int> SuperGaussians::InstanceOfAnchor() const {
+  std::vector<int> out(superg_of_anchor.size());
+  for (size_t i = 0; i < out.size(); ++i) out[i] = instance_of_superg[superg_of_anchor[i]];
+  return out;
+}
+
+std::vector<int> SuperGaussians::PartOfAnchor() const {
+  std::vector<int> out(superg_of_anchor.size());
+  for (size_t i = 0; i < out.size(); ++i) out[i] = part_of_superg[superg_of_anchor[i]];
+  return out;
+}
+
+void AddSuperGaussianTensors(const SuperGaussians& s, ParameterStore* store) {
+  auto column = [](const std::vector<int>& v) { return std::vector<double>(v.begin(), v.end()); };
+  store->Add("superg.of_anchor", static_cast<int>(s.superg_of_anchor.size()), 1, column(s.superg_of_anchor));
+  store->Add("superg.instance", s.num_superg, 1, column(s.instance_of_superg));
+  store->Add("superg.part", s.num_superg, 1, column(s.part_of_superg));
+}
+
+SuperGaussians ReadSuperGaussians(const ParameterStore& stage2, const ParameterStore& stage1) {
+  auto ints = [&](const char* name, int rows, int limit) {
+    const TensorView t = stage2.Get(name);
+    if (t.cols != 1 || (rows >= 0 && t.rows != rows))
+      throw Error(name, "has " + std::to_string(t.rows) + " x " + std::to_string(t.cols) + " values");
+    std::vector<int> v(t.rows);
+    for (int i = 0; i < t.rows; ++i) {
+      if (!(t.data[i] >= 0 && t.data[i] < limit)) throw Error(name, "value out of range at row " + std::to_string(i));
+      v[i] = static_cast<int>(t.data[i]);
+    }
+    return v;
+  };
+  const int n = AnchorModel::Count(stage1);
+  const int S = stage2.Get("superg.instance").rows;
+  const std::vector<int> of_anchor = ints("superg.of_anchor", n, S);
+  const TensorView x = stage1.Get(AnchorModel::kPosition);
+  RowMatrix<float> positions(n, 3);
+  for (int i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a) positions(i, a) = static_cast<float>(x.at(i, a));
+  SuperGaussians s = MakeSuperGaussians(of_anchor, S, positions, DecodeAnchorSegmentation(stage1));
+  s.instance_of_superg = ints("superg.instance", S, S);
+  s.part_of_superg = ints("superg.part", S, S);
+  s.num_instances = s.num_parts = 0;
+  for (int j = 0; j < S; ++j) {
+    s.num_instances = std::max(s.num_instances, s.instance_of_superg[j] + 1);
+    s.num_parts = std::max(s.num_parts, s.part_of_superg[j] + 1);
+  }
+  return s;
+}
+
+}  // namespace sg
