@@ -40,6 +40,11 @@ find_package(glog REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(TBB REQUIRED)
+# PCL (the vccs clustering only). Debian 12's PCL config loads VTK, whose targets need MPI's C
+# target defined first, and finding that needs the C language.
+enable_language(C)
+find_package(MPI REQUIRED COMPONENTS C)
+find_package(PCL 1.13 REQUIRED COMPONENTS common segmentation)
 
 # Warnings for the project's own targets; dependencies come in as system headers.
 function(sg_set_warnings target)

@@ -1,5 +1,5 @@
-// A SuperG clustering method: anchors (position, geometry feature f^g, segmentation feature f^s) in,
-// a hard anchor -> SuperG assignment out. Every method of the stage-2 ablation has this shape.
+// A SuperG clustering method: anchors (position, geometry feature f^g, segmentation feature f^s)
+// in, a hard anchor -> SuperG assignment out. Every method of the stage-2 ablation has this shape.
 #pragma once
 
 #include <Eigen/Core>
@@ -15,9 +15,12 @@ namespace sg {
 using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 struct AnchorFeatures {
-  RowMatrixXf positions;      // N x 3
-  RowMatrixXf geometry;       // N x 32, f^g
-  RowMatrixXf segmentation;   // N x 32, f^s
+  RowMatrixXf positions;  // N x 3, x
+  RowMatrixXf geometry;   // N x |f^g|
+  // N x D_s, where D_s may be 0: config `stage2.features` chooses what the clustering sees
+  // (coordinates and geometry only, plus instance features, plus hierarchical features, or all of
+  // f^s) and the stage-2 pipeline fills the matching columns.
+  RowMatrixXf segmentation;
   int size() const { return static_cast<int>(positions.rows()); }
 };
 
@@ -32,6 +35,15 @@ class ClusteringMethod {
   // `target_superg` is S from config; a method may return fewer (or, per-anchor, N).
   virtual SuperGaussianAssignment Cluster(const AnchorFeatures& anchors, int target_superg) = 0;
 };
+
+// Throws sg::Error naming `method` unless there is at least one anchor, target_superg >= 1, every
+// matrix has one finite row per anchor (a block without columns may have no rows) and positions
+// have 3 columns.
+void CheckClusteringInput(const AnchorFeatures& anchors, int target_superg,
+                          const std::string& method);
+
+// Renumbers arbitrary integer labels to 0..S'-1 in order of first appearance.
+SuperGaussianAssignment CompactAssignment(const std::vector<int>& labels);
 
 using ClusteringFactory = std::function<std::unique_ptr<ClusteringMethod>()>;
 using ClusteringRegistry = Registry<ClusteringFactory>;
