@@ -325,15 +325,7 @@ SuperGaussianAssignment ClusteringNetwork::Assign(const ClusteringData& d, const
       if (A[size_t(i) * d.k + m] > A[size_t(i) * d.k + best]) best = m;
     raw[i] = d.candidates[size_t(i) * d.k + best];
   }
-  // Renumber the SuperGs that received anchors as 0..S'-1, in order of first appearance.
-  std::vector<int> renumber(static_cast<size_t>(d.superg()), -1);
-  SuperGaussianAssignment out;
-  out.superg_of_anchor.resize(raw.size());
-  for (size_t i = 0; i < raw.size(); ++i) {
-    if (renumber[raw[i]] < 0) renumber[raw[i]] = out.num_superg++;
-    out.superg_of_anchor[i] = renumber[raw[i]];
-  }
-  return out;
+  return CompactAssignment(raw);
 }
 
 #define SG_INSTANTIATE(S)                                                                                       \

@@ -11,6 +11,7 @@
 namespace sg {
 
 SuperGaussianAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int target_superg) {
+  CheckClusteringInput(anchors, target_superg, "learned");
   const Config& c = config_;
   ClusteringNetworkOptions o;
   o.k = static_cast<int>(c.GetInt("stage2.k"));

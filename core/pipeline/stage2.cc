@@ -3,10 +3,10 @@
 #include <chrono>
 #include <iomanip>
 #include <iostream>
-#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "clustering/purity.h"
 #include "core/error.h"
 #include "core/eval/anchor_labels.h"
 #include "core/eval/feature_grouping.h"
@@ -35,27 +35,6 @@ std::vector<cv::Vec3f> ColoursOf(const std::vector<int>& labels) {
   std::vector<cv::Vec3f> c;
   for (int l : labels) c.push_back(IdColor(l));
   return c;
-}
-
-// Fraction of labelled anchors whose SuperG's majority label is their own.
-double Purity(const std::vector<int>& superg_of_anchor, int num_superg, const std::vector<int>& truth, int* labelled) {
-  std::vector<std::map<int, int>> votes(num_superg);
-  for (size_t i = 0; i < truth.size(); ++i)
-    if (truth[i] >= 0) ++votes[superg_of_anchor[i]][truth[i]];
-  std::vector<int> majority(num_superg, -1);
-  for (int j = 0; j < num_superg; ++j) {
-    int best = 0;
-    for (const auto& [label, count] : votes[j])
-      if (count > best) best = count, majority[j] = label;
-  }
-  int right = 0;
-  *labelled = 0;
-  for (size_t i = 0; i < truth.size(); ++i) {
-    if (truth[i] < 0) continue;
-    ++*labelled;
-    right += majority[superg_of_anchor[i]] == truth[i];
-  }
-  return *labelled ? double(right) / *labelled : -1.0;
 }
 
 }  // namespace
@@ -135,12 +114,15 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
   // Scores against the ground truth, pictures and PLYs.
   const std::vector<int> truth = PointGroundTruth(d, inputs.positions, "instance");
   if (!truth.empty()) {
-    result.purity = Purity(superg.superg_of_anchor, superg.num_superg, truth, &result.labelled_anchors);
     std::vector<int> a, b;
     const std::vector<int> predicted = superg.InstanceOfAnchor();
     for (size_t i = 0; i < truth.size(); ++i)
       if (truth[i] >= 0) a.push_back(truth[i]), b.push_back(predicted[i]);
-    if (!a.empty()) result.instance_ari = AdjustedRandIndex(a, b);
+    result.labelled_anchors = static_cast<int>(a.size());
+    if (!a.empty()) {
+      result.purity = SuperGPurity(assignment, truth);
+      result.instance_ari = AdjustedRandIndex(a, b);
+    }
   }
   StagedDirectory out(run / "stage2", true);
   const std::vector<double> bg = config.GetDoubleList("scene.background");

@@ -182,7 +182,8 @@ TEST_F(Cli, BadCommandsAndOptions) {
                 {"stage1.losses", "dice", "photometric"}, out);
   ExpectFailure("demo --out " + Q(out) + " --config " + Q(scratch_ / "nope.yaml"), {"nope.yaml"}, out);
   ExpectFailure("train --stage 4 --data " + Q(*root_ / "scene") + " --out " + Q(out), {"--stage", "1, 2 or 3"}, out);
-  ExpectFailure("train --stage 2 --out " + Q(out), {"stage 2", "not built yet"}, out);
+  ExpectFailure("train --stage 2 --out " + Q(out), {"stage1.ckpt", "missing", "train --stage 1"}, out);
+  ExpectFailure("train --stage 3 --out " + Q(out), {"stage 3", "not built yet"}, out);
   ExpectFailure("train --stage 1 --out " + Q(out) + " --resume", {"--resume", "no stage-1 checkpoint"}, out);
   ExpectFailure("train --stage 1 --data " + Q(scratch_ / "missing") + " --out " + Q(out), {"missing"}, out);
   ExpectFailure("train --stage 1 --data " + Q(*root_ / "scene") + " --out " + Q(out) +
