@@ -6,6 +6,7 @@
 #include "core/error.h"
 #include "core/io/image.h"
 #include "core/model/anchor_model.h"
+#include "core/model/super_gaussians.h"
 
 namespace sg {
 
@@ -119,6 +120,41 @@ GaussianCloud NeuralGaussianCloud(const ParameterStore& store, const raster::Ras
     for (const std::vector<int>& labels : labels_of_anchor) cloud.extra.push_back(static_cast<float>(labels[g.anchor[q]]));
   }
   return cloud;
+}
+
+AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store, const std::vector<raster::RasterCamera>& cameras) {
+  const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
+  const int n = AnchorModel::Count(store), Di = sizes.instance_dim, Dh = sizes.hierarchical_dim;
+  const std::vector<const double*> params = Stage1Parameters(store);
+  RowMatrix<double> instance = RowMatrix<double>::Zero(n, Di), hierarchical = RowMatrix<double>::Zero(n, Dh);
+  const float black[3] = {0, 0, 0};
+  for (const raster::RasterCamera& camera : cameras) {
+    Stage1Render<float> r;
+    RenderStage1(sizes, n, params.data(), camera, black, true, &r);
+    const size_t plane = size_t(camera.width) * camera.height;
+    std::vector<float> upstream(r.output.image.size(), 0.0f);
+    for (const auto& [first, dim] : {std::pair{3, Di}, std::pair{3 + Di, Dh}})
+      for (size_t p = 0; p < plane; ++p) {
+        double n2 = 0;
+        for (int c = 0; c < dim; ++c) n2 += double(r.output.image[(first + c) * plane + p]) * r.output.image[(first + c) * plane + p];
+        const float inv = static_cast<float>(1.0 / std::sqrt(n2 + 1e-12));
+        for (int c = 0; c < dim; ++c) upstream[(first + c) * plane + p] = r.output.image[(first + c) * plane + p] * inv;
+      }
+    raster::GaussianGradients g;
+    r.rasterizer.Backward(upstream.data(), nullptr, nullptr, &g);
+    const int C = r.gaussians.channels;
+    for (int q = 0; q < r.gaussians.count; ++q) {
+      const int a = r.gaussians.anchor[q];
+      for (int c = 0; c < Di; ++c) instance(a, c) += g.values[size_t(q) * C + 3 + c];
+      for (int c = 0; c < Dh; ++c) hierarchical(a, c) += g.values[size_t(q) * C + 3 + Di + c];
+    }
+  }
+  AnchorSegmentation out = DecodeAnchorSegmentation(store);
+  for (int i = 0; i < n; ++i) {
+    if (instance.row(i).norm() > 1e-9) out.instance.row(i) = instance.row(i).normalized().cast<float>();
+    if (hierarchical.row(i).norm() > 1e-9) out.hierarchical.row(i) = hierarchical.row(i).normalized().cast<float>();
+  }
+  return out;
 }
 
 }  // namespace sg

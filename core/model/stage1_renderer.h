@@ -50,6 +50,15 @@ cv::Mat RenderAnchorColours(const ParameterStore& store, const raster::RasterCam
                             const std::vector<cv::Vec3f>& colour_of_anchor, const float background[3],
                             const std::vector<uint8_t>* keep = nullptr, cv::Mat* alpha = nullptr);
 
+// Per anchor: the rendered, per-pixel normalised instance and hierarchical features of the given
+// views, gathered back onto the anchors with the blend weights of their Gaussians (sum over
+// pixels p of w_gp f_p, which is the rasterizer's channel gradient for the upstream gradient f),
+// then normalised. Rendered features are what the contrastive losses shaped; a single Gaussian's
+// own feature is free in directions the blend does not see. Anchors no view draws get their
+// decoded features.
+struct AnchorSegmentation;
+AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store, const std::vector<raster::RasterCamera>& cameras);
+
 // The neural Gaussians decoded at `camera` (Scaffold-GS's Gaussians depend on the view) as a
 // standard 3DGS PLY cloud (SH degree 0) coloured by anchor, with `labels_of_anchor` written as
 // extra per-Gaussian properties named `label_names` (e.g. superg, instance, part).

@@ -44,18 +44,51 @@ std::vector<int> Components(const RowMatrix<float>& centres, const std::vector<i
   return label;
 }
 
-RowMatrix<float> SlotMeanNormalised(const RowMatrix<float>& per_slot, int k) {
-  const int dim = static_cast<int>(per_slot.cols()) / k;
+RowMatrix<float> SlotMeanNormalised(const RowMatrix<float>& per_slot, const RowMatrix<float>& weight) {
+  const int k = static_cast<int>(weight.cols()), dim = static_cast<int>(per_slot.cols()) / k;
   RowMatrix<float> out = RowMatrix<float>::Zero(per_slot.rows(), dim);
-  for (int j = 0; j < k; ++j) out += per_slot.middleCols(j * dim, dim);
-  for (int i = 0; i < out.rows(); ++i) out.row(i) /= std::max(out.row(i).norm(), 1e-12f);
+  for (int i = 0; i < out.rows(); ++i) {
+    for (int j = 0; j < k; ++j) out.row(i) += weight(i, j) * per_slot.block(i, j * dim, 1, dim);
+    out.row(i) /= std::max(out.row(i).norm(), 1e-12f);
+  }
   return out;
+}
+
+MlpWeights<float> Decoder(const ParameterStore& store, const char* name) {
+  std::vector<const double*> tensors;
+  for (const std::string& t : MlpTensorNames(name)) tensors.push_back(store.Get(t).data);
+  return MlpWeights<float>(ReadMlpShape(store, name), tensors.data());
+}
+
+// Mean over the viewpoints of max(0, tanh(opacity)) per slot (N x k); all ones without viewpoints.
+RowMatrix<float> SlotWeights(const ParameterStore& store, const std::vector<Eigen::Vector3d>& viewpoints) {
+  const TensorView x = store.Get(AnchorModel::kPosition), fg = store.Get(AnchorModel::kFeature);
+  const int n = x.rows, k = store.Get(AnchorModel::kOffsets).cols / 3;
+  if (viewpoints.empty()) return RowMatrix<float>::Ones(n, k);
+  const MlpWeights<float> opacity = Decoder(store, AnchorModel::kMlpOpacity);
+  RowMatrix<float> weight = RowMatrix<float>::Zero(n, k), input(n, fg.cols + 4), y, hidden;
+  for (int i = 0; i < n; ++i)
+    for (int c = 0; c < fg.cols; ++c) input(i, c) = static_cast<float>(fg.at(i, c));
+  for (const Eigen::Vector3d& centre : viewpoints) {
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d u = Eigen::Vector3d(x.at(i, 0), x.at(i, 1), x.at(i, 2)) - centre;
+      const double dist = std::max(u.norm(), 1e-12);
+      for (int a = 0; a < 3; ++a) input(i, fg.cols + a) = static_cast<float>(u[a] / dist);
+      input(i, fg.cols + 3) = static_cast<float>(dist);
+    }
+    opacity.Forward(input, &y, &hidden);
+    weight += (y.array().tanh().max(0.0f) / float(viewpoints.size())).matrix();
+  }
+  for (int i = 0; i < n; ++i)
+    if (weight.row(i).sum() <= 0) weight.row(i).setOnes();  // never drawn: all slots alike
+  return weight;
 }
 
 }  // namespace
 
-AnchorSegmentation DecodeAnchorSegmentation(const ParameterStore& store) {
-  const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
+AnchorSegmentation DecodeAnchorSegmentation(const ParameterStore& store, const std::vector<Eigen::Vector3d>& viewpoints) {
+  AnchorModel::ReadOptions(store);  // checks the tensors fit together
+  const RowMatrix<float> weight = SlotWeights(store, viewpoints);
   const TensorView x = store.Get(AnchorModel::kPosition), fs = store.Get(AnchorModel::kSegmentation);
   RowMatrix<float> input(x.rows, fs.cols + 3);
   for (int i = 0; i < x.rows; ++i) {
@@ -66,12 +99,9 @@ AnchorSegmentation DecodeAnchorSegmentation(const ParameterStore& store) {
   RowMatrix<float>* targets[2] = {&out.instance, &out.hierarchical};
   const char* decoders[2] = {AnchorModel::kDecoderInstance, AnchorModel::kDecoderHierarchical};
   for (int d = 0; d < 2; ++d) {
-    std::vector<const double*> tensors;
-    for (const std::string& name : MlpTensorNames(decoders[d])) tensors.push_back(store.Get(name).data);
-    const MlpWeights<float> mlp(ReadMlpShape(store, decoders[d]), tensors.data());
     RowMatrix<float> y, hidden;
-    mlp.Forward(input, &y, &hidden);
-    *targets[d] = SlotMeanNormalised(y, sizes.num_offsets);
+    Decoder(store, decoders[d]).Forward(input, &y, &hidden);
+    *targets[d] = SlotMeanNormalised(y, weight);
   }
   return out;
 }
@@ -150,11 +180,15 @@ std::vector<int> SuperGaussians::PartOfAnchor() const {
   return out;
 }
 
-void AddSuperGaussianTensors(const SuperGaussians& s, ParameterStore* store) {
+void AddSuperGaussianTensors(const SuperGaussians& s, const AnchorSegmentation& f, ParameterStore* store) {
   auto column = [](const std::vector<int>& v) { return std::vector<double>(v.begin(), v.end()); };
+  auto matrix = [](const RowMatrix<float>& m) { return std::vector<double>(m.data(), m.data() + m.size()); };
   store->Add("superg.of_anchor", static_cast<int>(s.superg_of_anchor.size()), 1, column(s.superg_of_anchor));
   store->Add("superg.instance", s.num_superg, 1, column(s.instance_of_superg));
   store->Add("superg.part", s.num_superg, 1, column(s.part_of_superg));
+  store->Add("superg.anchor_instance", static_cast<int>(f.instance.rows()), static_cast<int>(f.instance.cols()), matrix(f.instance));
+  store->Add("superg.anchor_hierarchical", static_cast<int>(f.hierarchical.rows()), static_cast<int>(f.hierarchical.cols()),
+             matrix(f.hierarchical));
 }
 
 SuperGaussians ReadSuperGaussians(const ParameterStore& stage2, const ParameterStore& stage1) {
@@ -176,7 +210,15 @@ SuperGaussians ReadSuperGaussians(const ParameterStore& stage2, const ParameterS
   RowMatrix<float> positions(n, 3);
   for (int i = 0; i < n; ++i)
     for (int a = 0; a < 3; ++a) positions(i, a) = static_cast<float>(x.at(i, a));
-  SuperGaussians s = MakeSuperGaussians(of_anchor, S, positions, DecodeAnchorSegmentation(stage1));
+  AnchorSegmentation features;
+  for (auto [name, target] : {std::pair{"superg.anchor_instance", &features.instance},
+                              std::pair{"superg.anchor_hierarchical", &features.hierarchical}}) {
+    const TensorView t = stage2.Get(name);
+    if (t.rows != n) throw Error(name, "has " + std::to_string(t.rows) + " rows for " + std::to_string(n) + " anchors");
+    target->resize(t.rows, t.cols);
+    for (int64_t e = 0; e < t.size(); ++e) target->data()[e] = static_cast<float>(t.data[e]);
+  }
+  SuperGaussians s = MakeSuperGaussians(of_anchor, S, positions, features);
   s.instance_of_superg = ints("superg.instance", S, S);
   s.part_of_superg = ints("superg.part", S, S);
   s.num_instances = s.num_parts = 0;

@@ -13,11 +13,14 @@
 namespace sg {
 
 // Per anchor, from a stage-1 model: the mean over its k neural Gaussians of F_I([f^s, x]) and of
-// F_H([f^s, x]), L2-normalised (the view-independent part of the segmentation field).
+// F_H([f^s, x]), each Gaussian weighted by its opacity averaged over the given camera centres
+// (slots whose opacity is never positive are never drawn, so their features were never trained),
+// L2-normalised. Without viewpoints every slot weighs the same.
 struct AnchorSegmentation {
   RowMatrix<float> instance, hierarchical;  // N x |g|, N x |h|
 };
-AnchorSegmentation DecodeAnchorSegmentation(const ParameterStore& stage1);
+AnchorSegmentation DecodeAnchorSegmentation(const ParameterStore& stage1,
+                                            const std::vector<Eigen::Vector3d>& viewpoints = {});
 
 struct SuperGaussians {
   int num_superg = 0;
@@ -46,8 +49,9 @@ struct GroupingOptions {
 void GroupSuperGaussians(SuperGaussians* superg, const GroupingOptions& options);
 
 // Stored in checkpoint 2 as store tensors "superg.of_anchor" (N x 1), "superg.instance" and
-// "superg.part" (S x 1); the rest is recomputed from the stage-1 model on load.
-void AddSuperGaussianTensors(const SuperGaussians& superg, ParameterStore* store);
+// "superg.part" (S x 1), with the anchor features "superg.anchor_instance" and
+// "superg.anchor_hierarchical" (N x D); the rest is recomputed on load.
+void AddSuperGaussianTensors(const SuperGaussians& superg, const AnchorSegmentation& features, ParameterStore* store);
 SuperGaussians ReadSuperGaussians(const ParameterStore& stage2, const ParameterStore& stage1);
 
 }  // namespace sg

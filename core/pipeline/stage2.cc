@@ -41,7 +41,8 @@ std::vector<cv::Vec3f> ColoursOf(const std::vector<int>& labels) {
 
 fs::path Stage2CheckpointPath(const fs::path& run) { return run / "checkpoints" / "stage2.ckpt"; }
 
-AnchorFeatures ClusteringInputs(const ParameterStore& stage1, const std::string& features) {
+AnchorFeatures ClusteringInputs(const ParameterStore& stage1, const std::string& features,
+                                const AnchorSegmentation& segmentation) {
   AnchorFeatures a;
   a.positions = ToFloat(stage1.Get(AnchorModel::kPosition));
   a.geometry = ToFloat(stage1.Get(AnchorModel::kFeature));
@@ -50,9 +51,8 @@ AnchorFeatures ClusteringInputs(const ParameterStore& stage1, const std::string&
   } else if (features == "all") {
     a.segmentation = ToFloat(stage1.Get(AnchorModel::kSegmentation));
   } else {
-    const AnchorSegmentation decoded = DecodeAnchorSegmentation(stage1);
-    if (features == "plus_instance") a.segmentation = decoded.instance;
-    else if (features == "plus_hierarchical") a.segmentation = decoded.hierarchical;
+    if (features == "plus_instance") a.segmentation = segmentation.instance;
+    else if (features == "plus_hierarchical") a.segmentation = segmentation.hierarchical;
     else throw Error("stage2.features", "unknown choice '" + features + "'");
   }
   return a;
@@ -78,15 +78,17 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
 
   Stage2Result result;
   result.clustering = config.GetString("stage2.clustering");
-  const AnchorFeatures inputs = ClusteringInputs(stage1, config.GetString("stage2.features"));
+  std::vector<raster::RasterCamera> cameras;
+  for (int v : d.train) cameras.push_back(ToRasterCamera(d.views[v].camera, d.views[v].pose));
+  const AnchorSegmentation features = LiftAnchorSegmentation(stage1, cameras);
+  const AnchorFeatures inputs = ClusteringInputs(stage1, config.GetString("stage2.features"), features);
   result.anchors = inputs.size();
   std::unique_ptr<ClusteringMethod> method = ClusteringMethods().Require(result.clustering, "stage2.clustering")(config);
   const auto cluster_start = std::chrono::steady_clock::now();
   const SuperGaussianAssignment assignment = method->Cluster(inputs, static_cast<int>(config.GetInt("stage2.num_superg")));
   result.clustering_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - cluster_start).count();
 
-  SuperGaussians superg = MakeSuperGaussians(assignment.superg_of_anchor, assignment.num_superg, inputs.positions,
-                                             DecodeAnchorSegmentation(stage1));
+  SuperGaussians superg = MakeSuperGaussians(assignment.superg_of_anchor, assignment.num_superg, inputs.positions, features);
   GroupingOptions grouping;
   grouping.graph_k = static_cast<int>(config.GetInt("query.graph_k"));
   grouping.tau_ins = config.GetDouble("query.tau_ins");
@@ -98,7 +100,7 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
 
   // Checkpoint 2: the assignment and groups, and the network when the method learned one.
   ParameterStore stage2;
-  AddSuperGaussianTensors(superg, &stage2);
+  AddSuperGaussianTensors(superg, features, &stage2);
   if (const ParameterStore* learned = method->parameters())
     for (int t = 0; t < learned->NumTensors(); ++t) {
       const TensorView v = learned->Get(t);

@@ -36,8 +36,10 @@ Stage2Result TrainStage2(const Dataset& dataset, const Config& config, const std
 // The anchors of a stage-1 store as the clustering sees them, per stage2.features: positions and
 // f^g always; then nothing (xyz_geometry), the decoded instance features (plus_instance), the
 // decoded hierarchical features (plus_hierarchical), or f^s (all: the paper's full model, whose
-// F_varphi reads f^s).
-AnchorFeatures ClusteringInputs(const ParameterStore& stage1, const std::string& features);
+// F_varphi reads f^s); instance and hierarchical features come from `segmentation` (the anchors'
+// lifted features, LiftAnchorSegmentation).
+AnchorFeatures ClusteringInputs(const ParameterStore& stage1, const std::string& features,
+                                const AnchorSegmentation& segmentation);
 
 // Both checkpoints of a run, read and checked.
 struct SuperGaussianRun {
