@@ -80,17 +80,19 @@ double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g
   std::vector<Eigen::MatrixXd> chunk_du(gradient ? chunks : 0);
   Eigen::MatrixXd d_hat = gradient ? Eigen::MatrixXd::Zero(M, D) : Eigen::MatrixXd();
   tbb::parallel_for(0, chunks, [&](int chunk) {
-    if (gradient) chunk_du[chunk] = Eigen::MatrixXd::Zero(G, D);
-    Eigen::VectorXd z(G), coefficient(G), prob(G);
-    for (int m = chunk * kChunk; m < std::min(M, (chunk + 1) * kChunk); ++m) {
-      const int p = g.group_of_pixel[members[m]];
-      z.noalias() = u_scaled * hat.row(m).transpose();
+    const int begin = chunk * kChunk, n = std::min(M, begin + kChunk) - begin;
+    // Logits of every pixel of the chunk against every prototype, in one product.
+    const Eigen::MatrixXd z = hat.middleRows(begin, n) * u_scaled.transpose();  // n x G
+    Eigen::MatrixXd prob = Eigen::MatrixXd::Zero(n, G);  // becomes d l / d z, weighted
+    Eigen::VectorXd coefficient(G), e(G);
+    for (int row = 0; row < n; ++row) {
+      const int p = g.group_of_pixel[members[begin + row]];
       double z_max = -1e300;
-      for (int q : live) z_max = std::max(z_max, z[q]);
+      for (int q : live) z_max = std::max(z_max, z(row, q));
       double sum = 0;
-      for (int q : live) sum += std::exp(z[q] - z_max);
+      for (int q : live) sum += (e[q] = std::exp(z(row, q) - z_max));
       const double lse = z_max + std::log(sum);
-      auto loss_of = [&](int r) { return lse - z[r]; };
+      auto loss_of = [&](int r) { return lse - z(row, r); };
       coefficient.setZero();
       double l = 0, level_weight = 1;
       double previous_max = 0;
@@ -119,11 +121,11 @@ double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g
       if (!gradient) continue;
       // d l / d z_q = (sum of coefficients) softmax_q - coefficient_q.
       const double total = coefficient.sum();
-      prob.setZero();
-      for (int q : live) prob[q] = pixel_weight * (total * std::exp(z[q] - lse) - coefficient[q]);
-      d_hat.row(m) = prob.transpose() * u_scaled;
-      chunk_du[chunk].noalias() += prob.cwiseProduct(inv_tau_vector) * hat.row(m);
+      for (int q : live) prob(row, q) = pixel_weight * (total * e[q] / sum - coefficient[q]);
     }
+    if (!gradient) return;
+    d_hat.middleRows(begin, n).noalias() = prob * u_scaled;
+    chunk_du[chunk].noalias() = (prob * inv_tau_vector.asDiagonal()).transpose() * hat.middleRows(begin, n);
   });
   double loss = 0;
   for (double v : chunk_loss) loss += v;
