@@ -6,6 +6,9 @@
 
 #include "core/io/image.h"
 #include "core/io/npy.h"
+#include "core/model/anchor_model.h"
+#include "core/model/stage1_renderer.h"
+#include "core/raster_camera.h"
 
 namespace sg {
 
@@ -45,6 +48,30 @@ std::vector<int> PointGroundTruth(const Dataset& d, const RowMatrix<float>& poin
       if (count > best) best = count, label[i] = id;
   }
   return label;
+}
+
+std::vector<int> AnchorGroundTruth(const Dataset& d, const ParameterStore& stage1, const std::string& kind) {
+  const View& view = d.views[d.train.empty() ? 0 : d.train.front()];
+  const std::vector<const double*> params = Stage1Parameters(stage1);
+  NeuralGaussianDecoder<float> decoder;
+  NeuralGaussians<float> g;
+  decoder.Decode(AnchorModel::ReadOptions(stage1), AnchorModel::Count(stage1), params.data(),
+                 ToRasterCamera(view.camera, view.pose), false, &g);
+  RowMatrix<float> means(g.count, 3);
+  for (int q = 0; q < g.count; ++q)
+    for (int a = 0; a < 3; ++a) means(q, a) = g.means[3 * q + a];
+  const std::vector<int> labels = PointGroundTruth(d, means, kind);
+  if (labels.empty()) return {};
+  std::vector<std::map<int, double>> votes(static_cast<size_t>(AnchorModel::Count(stage1)));
+  for (int q = 0; q < g.count; ++q)
+    if (labels[q] >= 0) votes[g.anchor[q]][labels[q]] += g.opacity[q];
+  std::vector<int> out(votes.size(), -1);
+  for (size_t i = 0; i < votes.size(); ++i) {
+    double best = 0;
+    for (const auto& [id, w] : votes[i])
+      if (w > best) best = w, out[i] = id;
+  }
+  return out;
 }
 
 }  // namespace sg

@@ -122,7 +122,8 @@ GaussianCloud NeuralGaussianCloud(const ParameterStore& store, const raster::Ras
   return cloud;
 }
 
-AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store, const std::vector<raster::RasterCamera>& cameras) {
+AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store, const std::vector<raster::RasterCamera>& cameras,
+                                          float interior_cosine) {
   const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
   const int n = AnchorModel::Count(store), Di = sizes.instance_dim, Dh = sizes.hierarchical_dim;
   const std::vector<const double*> params = Stage1Parameters(store);
@@ -133,13 +134,32 @@ AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store, const std
     RenderStage1(sizes, n, params.data(), camera, black, true, &r);
     const size_t plane = size_t(camera.width) * camera.height;
     std::vector<float> upstream(r.output.image.size(), 0.0f);
-    for (const auto& [first, dim] : {std::pair{3, Di}, std::pair{3 + Di, Dh}})
+    const int W = camera.width, H = camera.height;
+    for (const auto& [first, dim] : {std::pair{3, Di}, std::pair{3 + Di, Dh}}) {
+      std::vector<float> unit(size_t(dim) * plane);
       for (size_t p = 0; p < plane; ++p) {
         double n2 = 0;
         for (int c = 0; c < dim; ++c) n2 += double(r.output.image[(first + c) * plane + p]) * r.output.image[(first + c) * plane + p];
         const float inv = static_cast<float>(1.0 / std::sqrt(n2 + 1e-12));
-        for (int c = 0; c < dim; ++c) upstream[(first + c) * plane + p] = r.output.image[(first + c) * plane + p] * inv;
+        for (int c = 0; c < dim; ++c) unit[c * plane + p] = r.output.image[(first + c) * plane + p] * inv;
       }
+      // Only pixels inside a region of one feature lift: where a pixel's feature leaves its
+      // neighbours' (cosine <= interior_cosine), it is a blend across a boundary.
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+          const size_t p = size_t(y) * W + x;
+          bool interior = true;
+          for (int dy = -1; dy <= 1 && interior; ++dy)
+            for (int dx = -1; dx <= 1 && interior; ++dx) {
+              const int yy = std::clamp(y + dy, 0, H - 1), xx = std::clamp(x + dx, 0, W - 1);
+              float dot = 0;
+              for (int c = 0; c < dim; ++c) dot += unit[c * plane + p] * unit[c * plane + size_t(yy) * W + xx];
+              interior = dot > interior_cosine;
+            }
+          if (interior)
+            for (int c = 0; c < dim; ++c) upstream[(first + c) * plane + p] = unit[c * plane + p];
+        }
+    }
     raster::GaussianGradients g;
     r.rasterizer.Backward(upstream.data(), nullptr, nullptr, &g);
     const int C = r.gaussians.channels;

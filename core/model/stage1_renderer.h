@@ -54,10 +54,12 @@ cv::Mat RenderAnchorColours(const ParameterStore& store, const raster::RasterCam
 // views, gathered back onto the anchors with the blend weights of their Gaussians (sum over
 // pixels p of w_gp f_p, which is the rasterizer's channel gradient for the upstream gradient f),
 // then normalised. Rendered features are what the contrastive losses shaped; a single Gaussian's
-// own feature is free in directions the blend does not see. Anchors no view draws get their
-// decoded features.
+// own feature is free in directions the blend does not see. Pixels whose feature differs from a
+// neighbour's (cosine <= interior_cosine) are left out: they blend two regions across a boundary.
+// Anchors no view draws get their decoded features.
 struct AnchorSegmentation;
-AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store, const std::vector<raster::RasterCamera>& cameras);
+AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store, const std::vector<raster::RasterCamera>& cameras,
+                                          float interior_cosine = 0.95f);
 
 // The neural Gaussians decoded at `camera` (Scaffold-GS's Gaussians depend on the view) as a
 // standard 3DGS PLY cloud (SH degree 0) coloured by anchor, with `labels_of_anchor` written as

@@ -9,6 +9,7 @@
 #include "core/config/config.h"
 #include "core/dataset.h"
 #include "core/optim/parameter_store.h"
+#include "core/raster_camera.h"
 #include "rasterizer/rasterizer.h"
 
 namespace sg {
@@ -22,8 +23,6 @@ struct FitGaussiansResult {
   std::vector<double> test_psnr;          // per test view
   double mean_test_psnr = 0;
 };
-
-raster::RasterCamera ToRasterCamera(const Camera& camera, const Pose& pose);
 
 // PSNR (3DGS) between two CV_32FC3 images of one size.
 double ImagePsnr(const cv::Mat& rendered, const cv::Mat& target);

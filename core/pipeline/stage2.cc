@@ -114,7 +114,7 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
   WriteCheckpoint(Stage2CheckpointPath(run), info, stage2);
 
   // Scores against the ground truth, pictures and PLYs.
-  const std::vector<int> truth = PointGroundTruth(d, inputs.positions, "instance");
+  const std::vector<int> truth = AnchorGroundTruth(d, stage1, "instance");
   if (!truth.empty()) {
     std::vector<int> a, b;
     const std::vector<int> predicted = superg.InstanceOfAnchor();
@@ -182,6 +182,7 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
                                {"labelled_anchors", result.labelled_anchors}};
   WriteFileAtomic(out.path() / "metrics.json", metrics.dump(2) + "\n");
   WriteFileAtomic(out.path() / "summary.md", md.str());
+  config.Save(out.path() / "config.yaml");
   out.Commit();
   return result;
 }

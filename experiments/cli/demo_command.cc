@@ -17,6 +17,7 @@
 #include "core/io/ply.h"
 #include "core/mask_hierarchy.h"
 #include "core/pipeline/stage1.h"
+#include "core/pipeline/stage2.h"
 #include "core/synthetic/scene_writer.h"
 #include "core/visualize.h"
 #include "experiments/cli/command.h"
@@ -108,7 +109,7 @@ int RunDemo(const Invocation& invocation) {
 
   StagedDirectory run(FLAGS_out, FLAGS_overwrite);
   const fs::path scene_dir = run.path() / "scene";
-  std::cout << "[demo 1/4] synthetic scene: preset " << config.GetString("synth.preset")
+  std::cout << "[demo 1/5] synthetic scene: preset " << config.GetString("synth.preset")
             << ", seed " << config.GetInt("synth.seed") << "\n";
   synthetic::SynthOptions synth;
   synth.preset = config.GetString("synth.preset");
@@ -117,7 +118,7 @@ int RunDemo(const Invocation& invocation) {
   synth.progress = [&](int done, int total) { progress.Update(done, total); };
   synthetic::GenerateSyntheticScene(scene_dir, synth);
 
-  std::cout << "[demo 2/4] reading it back through the dataset readers\n";
+  std::cout << "[demo 2/5] reading it back through the dataset readers\n";
   const Dataset d = LoadDataset(scene_dir);
   std::string description = DescribeDataset(d);
   const std::string staged = run.path().string(), final_path = run.final_path().string();
@@ -136,7 +137,7 @@ int RunDemo(const Invocation& invocation) {
                  << hs.seconds / d.train.size() << " s per view)";
   std::cout << "  " << hierarchy_line.str() << "\n";
 
-  std::cout << "[demo 3/4] previews\n";
+  std::cout << "[demo 3/5] previews\n";
   const nlohmann::json scene = ReadJsonFile(scene_dir / "scene.json");
   const int hidden = scene.value("partly_hidden_object", -1);
   const fs::path previews = run.path() / "previews";
@@ -162,7 +163,7 @@ int RunDemo(const Invocation& invocation) {
   for (const std::string& file : sheets) md << "![" << file << "](previews/" << file << ")\n\n";
   md << "`previews/seed_points.ply`: the COLMAP seed points as small Gaussians (3DGS PLY).\n\n";
 
-  std::cout << "[demo 4/4] stage 1: " << config.GetInt("stage1.iterations") << " iterations\n";
+  std::cout << "[demo 4/5] stage 1: " << config.GetInt("stage1.iterations") << " iterations\n";
   const Stage1Result s1 = TrainStage1(d, config, run.path());
   std::ostringstream s1_line;
   s1_line << std::fixed << std::setprecision(2) << "stage 1: " << s1.anchors << " anchors after " << s1.iterations
@@ -173,8 +174,21 @@ int RunDemo(const Invocation& invocation) {
   md << "## Stage 1\n\n" << s1_line.str() << " (`stage1/summary.md`; checkpoint `checkpoints/stage1.ckpt`).\n\n";
   for (size_t i = 0; i < std::min<size_t>(2, s1.views.size()); ++i)
     md << "![" << s1.views[i].view << "](stage1/previews/" << s1.views[i].view << ".png)\n\n";
-  md << "Each stage-1 preview: render, image, instance features, hierarchical features (PCA colours).\n\n"
-     << "Stages 2 and 3 are not built yet: `supergseg train --stage 2` says so.\n";
+  md << "Each stage-1 preview: render, image, instance features, hierarchical features (PCA colours).\n\n";
+
+  std::cout << "[demo 5/5] stage 2: " << config.GetString("stage2.clustering") << " clustering into "
+            << config.GetInt("stage2.num_superg") << " SuperGs\n";
+  const Stage2Result s2 = TrainStage2(d, config, run.path());
+  std::ostringstream s2_line;
+  s2_line << std::fixed << std::setprecision(0) << "stage 2: " << s2.anchors << " anchors -> " << s2.superg
+          << " SuperGs -> " << s2.instances << " instances, " << s2.parts << " parts in " << s2.seconds
+          << " s; purity " << std::setprecision(3) << s2.purity << ", instance ARI " << s2.instance_ari;
+  std::cout << "  " << s2_line.str() << "\n";
+  md << "## Stage 2\n\n" << s2_line.str() << " (`stage2/summary.md`; checkpoint `checkpoints/stage2.ckpt`).\n\n";
+  for (size_t i = 0; i < std::min<size_t>(2, s1.views.size()); ++i)
+    md << "![" << s1.views[i].view << "](stage2/previews/" << s1.views[i].view << ".png)\n\n";
+  md << "Each stage-2 preview: image, SuperGs, instances, parts. `stage2/superg.ply`, `instances.ply`, "
+        "`parts.ply` open in 3DGS viewers.\n\nStage 3 is not built yet: `supergseg train --stage 3` says so.\n";
   WriteFileAtomic(run.path() / "summary.md", md.str());
   run.Commit();
   std::cout << "  wrote " << sheets.size() << " preview sheets to " << (run.final_path() / "previews").string()

@@ -79,7 +79,8 @@ int TrainStage1Command(const Invocation& invocation) {
 }
 
 // Stage 2 reads the run's saved config (its scene and stage-1 settings) unless --config is
-// given; --set overrides apply on top, e.g. --set stage2.clustering=kmeans.
+// given; --set overrides apply on top, e.g. --set stage2.clustering=kmeans. The config it ran
+// with goes to RUN/stage2/config.yaml, so RUN/config.yaml stays the run's base.
 int TrainStage2Command(const Invocation& invocation) {
   const fs::path run = FLAGS_out;
   Config config;
@@ -96,7 +97,6 @@ int TrainStage2Command(const Invocation& invocation) {
   std::cout << "train: stage 2 (" << config.GetString("stage2.clustering") << ", S = "
             << config.GetInt("stage2.num_superg") << ") on " << run.string() << "\n";
   const Stage2Result r = TrainStage2(d, config, run);
-  config.Save(run / "config.yaml");
   std::cout << std::fixed << std::setprecision(1) << "  " << r.anchors << " anchors -> " << r.superg << " SuperGs -> "
             << r.instances << " instances, " << r.parts << " parts in " << r.seconds << " s";
   if (r.purity >= 0) std::cout << std::setprecision(3) << "; purity " << r.purity << ", instance ARI " << r.instance_ari;

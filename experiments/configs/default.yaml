@@ -27,7 +27,8 @@ stage1:
 stage2:
   clustering: learned
   num_superg: 200       # paper: 1000 on scenes with ~100x more anchors
-  iterations: 1000      # paper: 30000
+  iterations: 500       # paper: 30000
+  anchor_batch: 2048    # anchors per Adam step (the paper trains on all of them)
 
 stage3:
   method: learned

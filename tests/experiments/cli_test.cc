@@ -115,11 +115,14 @@ TEST_F(Cli, ConfigAppliesOverrides) {
 
 TEST_F(Cli, DemoWritesARunFolder) {
   const fs::path run = scratch_ / "run";
-  const CliResult r = RunCli("demo --preset tiny --out " + Q(run) + " --set stage1.iterations=20", scratch_);
+  const CliResult r = RunCli("demo --preset tiny --out " + Q(run) + " --set stage1.iterations=20 --set stage2.iterations=5",
+                             scratch_);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(run / "config.yaml"));
   EXPECT_TRUE(fs::exists(run / "checkpoints" / "stage1.ckpt"));
   EXPECT_TRUE(fs::exists(run / "stage1" / "metrics.json"));
+  EXPECT_TRUE(fs::exists(run / "checkpoints" / "stage2.ckpt"));
+  EXPECT_TRUE(fs::exists(run / "stage2" / "superg.ply"));
   EXPECT_NE(r.out.find("stage 1: "), std::string::npos) << r.out;
   EXPECT_TRUE(fs::exists(run / "summary.md"));
   EXPECT_TRUE(fs::exists(run / "scene" / "sparse" / "0" / "images.txt"));

@@ -1,0 +1,102 @@
+#include "core/pipeline/stage2.h"
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "core/io/file.h"
+#include "core/io/ply.h"
+#include "core/pipeline/stage1.h"
+#include "core/synthetic/scene_writer.h"
+#include "tests/expect_error.h"
+#include "tests/test_paths.h"
+
+namespace fs = std::filesystem;
+
+namespace sg {
+namespace {
+
+TEST(SuperGaussianGrouping, InstancesAreFeatureComponentsAndPartsStayInside) {
+  // Six SuperGs on a line: 0-2 one object (parts {0, 1} and {2}), 3-5 another (one part).
+  RowMatrix<float> positions(6, 3), instance(6, 2), hierarchical(6, 2);
+  for (int i = 0; i < 6; ++i) {
+    positions.row(i) << float(i), 0, 0;
+    instance.row(i) << (i < 3 ? 1.0f : 0.0f), (i < 3 ? 0.0f : 1.0f);
+    hierarchical.row(i) << (i < 2 || i > 2 ? 1.0f : 0.0f), (i == 2 ? 1.0f : 0.0f);
+  }
+  std::vector<int> of_anchor = {0, 1, 2, 3, 4, 5};
+  SuperGaussians s = MakeSuperGaussians(of_anchor, 6, positions, {instance, hierarchical});
+  GroupingOptions o;
+  o.graph_k = 2;
+  GroupSuperGaussians(&s, o);
+  EXPECT_EQ(s.num_instances, 2);
+  EXPECT_EQ(s.instance_of_superg, (std::vector<int>{0, 0, 0, 1, 1, 1}));
+  EXPECT_EQ(s.num_parts, 3);
+  EXPECT_EQ(s.part_of_superg[0], s.part_of_superg[1]);
+  EXPECT_NE(s.part_of_superg[1], s.part_of_superg[2]);
+  EXPECT_EQ(s.part_of_superg[3], s.part_of_superg[5]);
+  EXPECT_NE(s.part_of_superg[3], s.part_of_superg[0]);  // the same hierarchical feature, another object
+}
+
+class Stage2Test : public ::testing::TestWithParam<const char*> {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = testing::MakeTempDir("stage2");
+    synthetic::SynthOptions synth;
+    synth.preset = "tiny";
+    synthetic::GenerateSyntheticScene(root_ / "scene", synth);
+    Config c;
+    c.Set("stage1.iterations", "30", "test");
+    Stage1Options quiet;
+    quiet.show_progress = false;
+    TrainStage1(LoadDataset(root_ / "scene"), c, root_ / "run", quiet);
+  }
+  static void TearDownTestSuite() { fs::remove_all(root_); }
+  static fs::path root_;
+};
+fs::path Stage2Test::root_;
+
+TEST_P(Stage2Test, ClustersGroupsAndWritesCheckpointTwo) {
+  Config c;
+  c.Set("stage2.clustering", GetParam(), "test");
+  c.Set("stage2.num_superg", "40", "test");
+  c.Set("stage2.iterations", "10", "test");
+  const Dataset d = LoadDataset(root_ / "scene");
+  const Stage2Result r = TrainStage2(d, c, root_ / "run", false);
+  EXPECT_EQ(r.clustering, GetParam());
+  EXPECT_GT(r.superg, 1);
+  EXPECT_GE(r.instances, 1);
+  EXPECT_GE(r.parts, r.instances);
+  EXPECT_GT(r.labelled_anchors, 0);
+  EXPECT_GE(r.purity, 0.0);
+  EXPECT_LE(r.purity, 1.0);
+  SuperGaussianRun loaded;
+  LoadSuperGaussianRun(root_ / "run", &loaded);
+  EXPECT_EQ(loaded.superg.num_superg, r.superg);
+  EXPECT_EQ(loaded.superg.num_instances, r.instances);
+  EXPECT_EQ(static_cast<int>(loaded.superg.superg_of_anchor.size()), r.anchors);
+  const fs::path out = root_ / "run" / "stage2";
+  for (const char* f : {"metrics.json", "summary.md", "config.yaml", "superg.ply", "instances.ply", "parts.ply"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  const GaussianCloud cloud = ReadGaussianPly(out / "superg.ply");
+  EXPECT_EQ(cloud.extra_names, (std::vector<std::string>{"superg", "instance", "part"}));
+  EXPECT_GT(cloud.size(), 0u);
+  const nlohmann::json m = nlohmann::json::parse(ReadFileBytes(out / "metrics.json"));
+  EXPECT_EQ(m["superg"].get<int>(), r.superg);
+}
+
+INSTANTIATE_TEST_SUITE_P(Methods, Stage2Test, ::testing::Values("learned", "kmeans", "vccs", "per_anchor"));
+
+TEST(Stage2, NeedsTheStageOneCheckpoint) {
+  const fs::path empty = testing::MakeTempDir("stage2_empty");
+  Dataset d;
+  testing::ExpectError([&] { TrainStage2(d, Config(), empty, false); }, "stage1.ckpt", "train --stage 1");
+  testing::ExpectError([&] {
+    SuperGaussianRun run;
+    LoadSuperGaussianRun(empty, &run);
+  }, "stage1.ckpt", "missing");
+  fs::remove_all(empty);
+}
+
+}  // namespace
+}  // namespace sg
