@@ -228,7 +228,8 @@ Stage1Result TrainStage1(const Dataset& d, const Config& config, const fs::path&
   for (int64_t it = first; it <= iterations; ++it) {
     const int k = sampler.Next(views);
     const double loss = driver.Step(k);
-    const Stage1ViewCost::Evaluation& e = costs[k]->last();
+    const Stage1ViewCost::Evaluation& e = costs[k]->last();  // valid until the next Rebuild
+    const int drawn = e.gaussians;
     const bool fresh = it == first;
     ema = fresh ? loss : 0.4 * loss + 0.6 * ema;
     psnr_ema = fresh ? e.psnr : 0.4 * e.psnr + 0.6 * psnr_ema;
@@ -247,7 +248,7 @@ Stage1Result TrainStage1(const Dataset& d, const Config& config, const fs::path&
       detail << std::fixed << std::setprecision(4) << "loss " << ema << " (";
       for (size_t t = 0; t < terms.size(); ++t) detail << (t ? " " : "") << terms[t].loss->name() << " " << term_ema[t];
       detail << std::setprecision(2) << ") PSNR " << psnr_ema << " anchors " << AnchorModel::Count(store)
-             << " Gaussians " << e.gaussians;
+             << " Gaussians " << drawn;
       progress.Update(static_cast<int>(it), iterations, detail.str());
     }
     const bool last = it == iterations;
