@@ -1,7 +1,5 @@
 #include "losses/stage1_view_cost.h"
 
-#include <ceres/gradient_checker.h>
-#include <ceres/manifold.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,6 +10,7 @@
 #include "core/model/stage1_renderer.h"
 #include "losses/contrastive_losses.h"
 #include "losses/photometric_loss.h"
+#include "tests/gradient_check.h"
 
 namespace sg {
 namespace {
@@ -80,24 +79,17 @@ ContrastiveOptions FixedTemperature() {
   return o;
 }
 
-// `precision`: the contrastive losses reach some components only weakly (|dL/dθ| ~ 1e-8, e.g. a
-// covariance-decoder weight seen through the feature maps), where Ridders' estimate carries about
-// 1e-11 of rounding noise, i.e. a few 1e-4 relative.
-void ExpectGradientsMatch(const SmallStage1Scene& s, const std::vector<Stage1ViewCost::Term>& terms,
-                          double precision = 1e-4) {
+void ExpectGradientsMatch(const SmallStage1Scene& s, const std::vector<Stage1ViewCost::Term>& terms) {
   Stage1ViewCost::Options options;
   options.double_precision = true;
   options.background = {0.2f, 0.5f, 0.9f};
   Stage1ViewCost cost(s.sizes, s.anchors(), s.camera, &s.target, &s.masks, terms, options);
-  // Steps small enough not to cross the blend thresholds (see photometric_cost_test.cc).
+  // Steps small enough not to cross the blend thresholds (see photometric_cost_test.cc). The
+  // contrastive losses reach some entries only weakly (|dL/dθ| ~ 1e-8, a covariance-decoder weight
+  // seen through the feature maps), where Ridders' estimate carries ~1e-11 of rounding: the floor.
   ceres::NumericDiffOptions numeric;
   numeric.ridders_relative_initial_step_size = 1e-6;
-  const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
-  ceres::GradientChecker checker(&cost, no_manifolds, numeric);
-  ceres::GradientChecker::ProbeResults results;
-  const std::vector<const double*> blocks = s.Blocks();
-  EXPECT_TRUE(checker.Probe(blocks.data(), precision, &results)) << results.error_log;
-  EXPECT_LT(results.maximum_relative_error, precision);
+  testing::ExpectGradientCheckerAgrees(cost, s.Blocks(), numeric, 1e-4, 1e-9);
 }
 
 TEST(Stage1ViewCost, SceneDrawsGaussiansAndBothObjects) {
@@ -124,7 +116,7 @@ TEST(Stage1ViewCost, InstanceContrastiveGradientCheckerPasses) {
   for (unsigned seed : {1u, 2u}) {
     const SmallStage1Scene s(seed);
     const ContrastiveViewLoss loss(ContrastiveViewLoss::Field::kInstance, FixedTemperature());
-    ExpectGradientsMatch(s, {{&loss, 1.0}}, 3e-3);
+    ExpectGradientsMatch(s, {{&loss, 1.0}});
   }
 }
 
@@ -132,7 +124,7 @@ TEST(Stage1ViewCost, HierarchicalContrastiveGradientCheckerPasses) {
   for (unsigned seed : {1u, 2u}) {
     const SmallStage1Scene s(seed);
     const ContrastiveViewLoss loss(ContrastiveViewLoss::Field::kHierarchical, FixedTemperature());
-    ExpectGradientsMatch(s, {{&loss, 1.0}}, 3e-3);
+    ExpectGradientsMatch(s, {{&loss, 1.0}});
   }
 }
 
@@ -141,7 +133,7 @@ TEST(Stage1ViewCost, WeightedSumOfAllThreeGradientCheckerPasses) {
   const PhotometricViewLoss rgb(PhotometricViewLoss::Options{});
   const ContrastiveViewLoss ins(ContrastiveViewLoss::Field::kInstance, FixedTemperature());
   const ContrastiveViewLoss hier(ContrastiveViewLoss::Field::kHierarchical, FixedTemperature());
-  ExpectGradientsMatch(s, {{&rgb, 1.0}, {&ins, 0.3}, {&hier, 2.0}}, 3e-3);
+  ExpectGradientsMatch(s, {{&rgb, 1.0}, {&ins, 0.3}, {&hier, 2.0}});
 }
 
 TEST(Stage1ViewCost, FloatTrainingPathAgreesWithDouble) {
