@@ -30,5 +30,6 @@ int RunConfig(const Invocation&);
 int RunFitGaussians(const Invocation&);
 int RunRender(const Invocation&);
 int RunTrain(const Invocation&);
+int RunClick(const Invocation&);
 
 }  // namespace sg::cli

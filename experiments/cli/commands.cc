@@ -20,7 +20,6 @@ template <const char* kWhat, const char* kIssue>
 int NotBuilt(const Invocation&) {
   throw NotBuiltError(kWhat, kIssue);
 }
-constexpr char kClick[] = "supergseg click", kStage2[] = "stage-2";
 constexpr char kQuery[] = "supergseg query", kEval[] = "supergseg eval", kStage3[] = "stage-3";
 constexpr char kTable[] = "supergseg table", kExperiments[] = "experiments";
 
@@ -111,8 +110,8 @@ const std::vector<Command>& Commands() {
        "--ply FILE --data DIR --out DIR [--config FILE] [--set scene.KEY=VALUE]...",
        {"ply", "data", "out", "config", "set", "overwrite"}, &RunRender},
       {"click", "select an instance or part by a click and render it in every test view",
-       "--run RUN --view V --pixel X,Y --level instance|part", {"run", "view", "pixel", "level"},
-       &NotBuilt<kClick, kStage2>},
+       "--run RUN --view V --pixel X,Y --level instance|part [--out DIR]", {"run", "view", "pixel", "level", "out"},
+       &RunClick},
       {"query", "open-vocabulary text query in 3D, overlay PNGs",
        "--run RUN --text \"...\" [--text-features FILE]", {"run", "text", "text_features"},
        &NotBuilt<kQuery, kStage3>},

@@ -123,6 +123,13 @@ TEST_F(Cli, DemoWritesARunFolder) {
   EXPECT_TRUE(fs::exists(run / "stage1" / "metrics.json"));
   EXPECT_TRUE(fs::exists(run / "checkpoints" / "stage2.ckpt"));
   EXPECT_TRUE(fs::exists(run / "stage2" / "superg.ply"));
+  // A click on the finished run, and clicks it refuses.
+  const CliResult click = RunCli("click --run " + Q(run) + " --view 0 --pixel 32,24 --level part", scratch_);
+  ASSERT_EQ(click.exit_code, 0) << click.err;
+  EXPECT_NE(click.out.find("its parent instance"), std::string::npos) << click.out;
+  EXPECT_TRUE(fs::exists(run / "clicks" / "view0_32_24_part" / "click.json"));
+  ExpectFailure("click --run " + Q(run) + " --view 0 --pixel 32 --level part", {"--pixel", "X,Y"});
+  ExpectFailure("click --run " + Q(run) + " --view 0 --pixel 32,24 --level whole", {"--level"});
   EXPECT_NE(r.out.find("stage 1: "), std::string::npos) << r.out;
   EXPECT_TRUE(fs::exists(run / "summary.md"));
   EXPECT_TRUE(fs::exists(run / "scene" / "sparse" / "0" / "images.txt"));

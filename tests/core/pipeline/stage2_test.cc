@@ -6,6 +6,7 @@
 
 #include "core/io/file.h"
 #include "core/io/ply.h"
+#include "core/pipeline/click.h"
 #include "core/pipeline/stage1.h"
 #include "core/synthetic/scene_writer.h"
 #include "tests/expect_error.h"
@@ -85,7 +86,41 @@ TEST_P(Stage2Test, ClustersGroupsAndWritesCheckpointTwo) {
   EXPECT_EQ(m["superg"].get<int>(), r.superg);
 }
 
+class Stage2ClickTest : public Stage2Test {};
+
+TEST_P(Stage2ClickTest, ClicksSelectAcrossLevelsAndViews) {
+  Config c;
+  c.Set("stage2.clustering", GetParam(), "test");
+  c.Set("stage2.num_superg", "40", "test");
+  const Dataset d = LoadDataset(root_ / "scene");
+  TrainStage2(d, c, root_ / "run", false);
+  SuperGaussianRun run;
+  LoadSuperGaussianRun(root_ / "run", &run);
+  const int v = d.test[0];
+  const int x = d.views[v].camera.width / 2, y = d.views[v].camera.height / 2;
+  const ClickResult part = Click(d, run, c, v, x, y, "part", root_ / "click_part");
+  const ClickResult object = Click(d, run, c, v, x, y, "instance", root_ / "click_instance");
+  // The same SuperG; the part's parent is the instance, and the instance's parts include the part.
+  EXPECT_EQ(part.superg, object.superg);
+  EXPECT_EQ(part.instance, object.instance);
+  EXPECT_EQ(run.superg.instance_of_superg[part.superg], object.instance);
+  EXPECT_NE(std::find(object.parts.begin(), object.parts.end(), part.part), object.parts.end());
+  EXPECT_EQ(part.parts, std::vector<int>{part.part});
+  // Rendered at every test view, with a mask where the object is seen, scored against the truth.
+  ASSERT_EQ(object.views.size(), d.test.size());
+  EXPECT_GT(object.views[0].pixels, 0);
+  EXPECT_GE(object.truth, 0);
+  EXPECT_GE(object.mean_iou, 0.0);
+  EXPECT_GE(object.views[0].pixels, part.views[0].pixels);
+  for (int t : d.test) EXPECT_TRUE(fs::exists(root_ / "click_instance" / (d.views[t].name + ".png")));
+  EXPECT_TRUE(fs::exists(root_ / "click_part" / "click.json"));
+  testing::ExpectError([&] { Click(d, run, c, v, -1, 0, "part", root_ / "x"); }, "--pixel", "outside");
+  testing::ExpectError([&] { Click(d, run, c, 999, 0, 0, "part", root_ / "x"); }, "--view");
+  testing::ExpectError([&] { Click(d, run, c, v, 0, 0, "object", root_ / "x"); }, "--level", "instance or part");
+}
+
 INSTANTIATE_TEST_SUITE_P(Methods, Stage2Test, ::testing::Values("learned", "kmeans", "vccs", "per_anchor"));
+INSTANTIATE_TEST_SUITE_P(OneMethod, Stage2ClickTest, ::testing::Values("kmeans"));
 
 TEST(Stage2, NeedsTheStageOneCheckpoint) {
   const fs::path empty = testing::MakeTempDir("stage2_empty");
