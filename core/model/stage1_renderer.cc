@@ -41,14 +41,8 @@ Stage1Image RenderStage1Image(const ParameterStore& store, const raster::RasterC
   const size_t plane = size_t(W) * H;
   Stage1Image image;
   image.gaussians = r.gaussians.count;
-  image.rgb.create(H, W, CV_32FC3);
-  image.alpha.create(H, W, CV_32FC1);
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      const size_t p = size_t(y) * W + x;
-      for (int c = 0; c < 3; ++c) image.rgb.at<cv::Vec3f>(y, x)[c] = r.output.image[c * plane + p];
-      image.alpha.at<float>(y, x) = r.output.alpha[p];
-    }
+  image.rgb = ImageFromPlanar(r.output.image.data(), H, W);
+  image.alpha = cv::Mat(H, W, CV_32FC1, r.output.alpha.data()).clone();
   if (segmentation) {
     image.instance_dim = sizes.instance_dim;
     image.hierarchical_dim = sizes.hierarchical_dim;

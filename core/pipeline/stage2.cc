@@ -68,8 +68,7 @@ void LoadSuperGaussianRun(const fs::path& run, SuperGaussianRun* out) {
   out->superg = ReadSuperGaussians(out->stage2, out->stage1);
 }
 
-Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path& run, bool show_progress) {
-  (void)show_progress;
+Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path& run) {
   const auto start = std::chrono::steady_clock::now();
   const fs::path checkpoint1 = Stage1CheckpointPath(run);
   if (!fs::exists(checkpoint1)) throw Error(checkpoint1, "missing: run `supergseg train --stage 1` first");

@@ -30,8 +30,7 @@ struct Stage2Result {
 
 std::filesystem::path Stage2CheckpointPath(const std::filesystem::path& run);
 
-Stage2Result TrainStage2(const Dataset& dataset, const Config& config, const std::filesystem::path& run,
-                         bool show_progress = true);
+Stage2Result TrainStage2(const Dataset& dataset, const Config& config, const std::filesystem::path& run);
 
 // The anchors of a stage-1 store as the clustering sees them, per stage2.features: positions and
 // f^g always; then nothing (xyz_geometry), the decoded instance features (plus_instance), the

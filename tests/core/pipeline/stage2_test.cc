@@ -63,7 +63,7 @@ TEST_P(Stage2Test, ClustersGroupsAndWritesCheckpointTwo) {
   c.Set("stage2.num_superg", "40", "test");
   c.Set("stage2.iterations", "10", "test");
   const Dataset d = LoadDataset(root_ / "scene");
-  const Stage2Result r = TrainStage2(d, c, root_ / "run", false);
+  const Stage2Result r = TrainStage2(d, c, root_ / "run");
   EXPECT_EQ(r.clustering, GetParam());
   EXPECT_GT(r.superg, 1);
   EXPECT_GE(r.instances, 1);
@@ -93,7 +93,7 @@ TEST_P(Stage2ClickTest, ClicksSelectAcrossLevelsAndViews) {
   c.Set("stage2.clustering", GetParam(), "test");
   c.Set("stage2.num_superg", "40", "test");
   const Dataset d = LoadDataset(root_ / "scene");
-  TrainStage2(d, c, root_ / "run", false);
+  TrainStage2(d, c, root_ / "run");
   SuperGaussianRun run;
   LoadSuperGaussianRun(root_ / "run", &run);
   const int v = d.test[0];
@@ -125,7 +125,7 @@ INSTANTIATE_TEST_SUITE_P(OneMethod, Stage2ClickTest, ::testing::Values("kmeans")
 TEST(Stage2, NeedsTheStageOneCheckpoint) {
   const fs::path empty = testing::MakeTempDir("stage2_empty");
   Dataset d;
-  testing::ExpectError([&] { TrainStage2(d, Config(), empty, false); }, "stage1.ckpt", "train --stage 1");
+  testing::ExpectError([&] { TrainStage2(d, Config(), empty); }, "stage1.ckpt", "train --stage 1");
   testing::ExpectError([&] {
     SuperGaussianRun run;
     LoadSuperGaussianRun(empty, &run);
