@@ -28,7 +28,9 @@ class Writer {
     Put(static_cast<uint32_t>(s.size()));
     bytes += s;
   }
-  void Doubles(const double* v, size_t n) { bytes.append(reinterpret_cast<const char*>(v), n * sizeof(double)); }
+  void Doubles(const double* v, size_t n) {
+    if (n > 0) bytes.append(reinterpret_cast<const char*>(v), n * sizeof(double));
+  }
   std::string bytes;
 };
 
@@ -55,7 +57,7 @@ class Reader {
     if (n < 0 || static_cast<uint64_t>(n) > (end_ - at_) / sizeof(double))
       throw Error(path_, "truncated or corrupt checkpoint (" + what + " needs " + std::to_string(n) + " values)");
     std::vector<double> v(static_cast<size_t>(n));
-    std::memcpy(v.data(), bytes_.data() + at_, v.size() * sizeof(double));
+    if (!v.empty()) std::memcpy(v.data(), bytes_.data() + at_, v.size() * sizeof(double));
     at_ += v.size() * sizeof(double);
     for (double x : v)
       if (!std::isfinite(x)) throw Error(path_, "non-finite value in " + what);
