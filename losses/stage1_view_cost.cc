@@ -12,12 +12,7 @@ namespace sg {
 std::vector<int32_t> Stage1ViewCost::BlockSizes(const AnchorModelOptions& z, int n) {
   const int k = z.num_offsets;
   std::vector<int32_t> sizes = {3 * n, 3 * k * n, z.feature_dim * n, 6 * n, z.segmentation_dim * n};
-  const MlpShape shapes[kNumDecoders] = {{z.feature_dim + 4, z.hidden, k},
-                                         {z.feature_dim + 4, z.hidden, 7 * k},
-                                         {z.feature_dim + 4, z.hidden, 3 * k},
-                                         {z.segmentation_dim + 3, z.hidden, k * z.instance_dim},
-                                         {z.segmentation_dim + 3, z.hidden, k * z.hierarchical_dim}};
-  for (const MlpShape& s : shapes)
+  for (const MlpShape& s : AnchorModel::DecoderShapes(z))
     sizes.insert(sizes.end(), {s.in * s.hidden, s.hidden, s.hidden * s.out, s.out});
   return sizes;
 }

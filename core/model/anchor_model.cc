@@ -39,6 +39,15 @@ std::vector<std::string> AnchorModel::TensorNames() {
   return names;
 }
 
+std::vector<MlpShape> AnchorModel::DecoderShapes(const AnchorModelOptions& o) {
+  const int k = o.num_offsets, geometry_in = o.feature_dim + 4, segmentation_in = o.segmentation_dim + 3;
+  return {{geometry_in, o.hidden, k},
+          {geometry_in, o.hidden, 7 * k},
+          {geometry_in, o.hidden, 3 * k},
+          {segmentation_in, o.hidden, k * o.instance_dim},
+          {segmentation_in, o.hidden, k * o.hierarchical_dim}};
+}
+
 int AnchorModel::Count(const ParameterStore& store) { return store.Get(kPosition).rows; }
 
 AnchorModelOptions AnchorModel::ReadOptions(const ParameterStore& store) {
@@ -50,16 +59,14 @@ AnchorModelOptions AnchorModel::ReadOptions(const ParameterStore& store) {
   const int k = o.num_offsets;
   o.instance_dim = ReadMlpShape(store, kDecoderInstance).out / k;
   o.hierarchical_dim = ReadMlpShape(store, kDecoderHierarchical).out / k;
-  const MlpShape opacity = ReadMlpShape(store, kMlpOpacity), cov = ReadMlpShape(store, kMlpCov),
-                 color = ReadMlpShape(store, kMlpColor);
-  const int geometry_in = o.feature_dim + 4, segmentation_in = o.segmentation_dim + 3;
-  if (store.Get(kOffsets).cols != 3 * k || store.Get(kScaling).cols != 6 || opacity.in != geometry_in ||
-      opacity.out != k || cov.in != geometry_in || cov.out != 7 * k || color.in != geometry_in ||
-      color.out != 3 * k || ReadMlpShape(store, kDecoderInstance).in != segmentation_in ||
-      ReadMlpShape(store, kDecoderHierarchical).in != segmentation_in ||
-      ReadMlpShape(store, kDecoderInstance).out != k * o.instance_dim ||
-      ReadMlpShape(store, kDecoderHierarchical).out != k * o.hierarchical_dim)
-    throw Error("anchor model", "tensor shapes do not fit one another (k = " + std::to_string(k) + ")");
+  const std::vector<std::string> decoders = Decoders();
+  const std::vector<MlpShape> expected = DecoderShapes(o);
+  bool fits = store.Get(kOffsets).cols == 3 * k && store.Get(kScaling).cols == 6;
+  for (size_t d = 0; d < decoders.size(); ++d) {
+    const MlpShape got = ReadMlpShape(store, decoders[d]);
+    fits = fits && got.in == expected[d].in && got.hidden == expected[d].hidden && got.out == expected[d].out;
+  }
+  if (!fits) throw Error("anchor model", "tensor shapes do not fit one another (k = " + std::to_string(k) + ")");
   for (const std::string& t : PerAnchorTensors())
     if (store.Get(t).rows != store.Get(kPosition).rows)
       throw Error(t, "has " + std::to_string(store.Get(t).rows) + " rows for " +
@@ -105,12 +112,9 @@ double AnchorModel::Initialize(ParameterStore* store, const std::vector<Eigen::V
   store->Add(kFeature, n, o.feature_dim);
   store->Add(kScaling, n, 6, scaling);
   store->Add(kSegmentation, n, o.segmentation_dim, segmentation);
-  const int geometry_in = o.feature_dim + 4, segmentation_in = o.segmentation_dim + 3;
-  AddMlp(store, kMlpOpacity, {geometry_in, o.hidden, k}, rng);
-  AddMlp(store, kMlpCov, {geometry_in, o.hidden, 7 * k}, rng);
-  AddMlp(store, kMlpColor, {geometry_in, o.hidden, 3 * k}, rng);
-  AddMlp(store, kDecoderInstance, {segmentation_in, o.hidden, k * o.instance_dim}, rng);
-  AddMlp(store, kDecoderHierarchical, {segmentation_in, o.hidden, k * o.hierarchical_dim}, rng);
+  const std::vector<std::string> decoders = Decoders();
+  const std::vector<MlpShape> shapes = DecoderShapes(o);
+  for (size_t d = 0; d < decoders.size(); ++d) AddMlp(store, decoders[d], shapes[d], rng);
   return voxel;
 }
 

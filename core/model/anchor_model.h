@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "core/model/mlp.h"
 #include "core/optim/parameter_store.h"
 
 namespace sg {
@@ -45,6 +46,9 @@ struct AnchorModel {
   static std::vector<std::string> Decoders();
   // Every stage-1 tensor in block order: the per-anchor ones, then each decoder's four.
   static std::vector<std::string> TensorNames();
+  // The decoders' shapes for these sizes, in Decoders() order: opacity (k), covariance (7k), colour
+  // (3k) on [f^g, direction, distance]; F_I (k |g|) and F_H (k |h|) on [f^s, x].
+  static std::vector<MlpShape> DecoderShapes(const AnchorModelOptions& options);
 
   static int Count(const ParameterStore& store);
   // The sizes a store was built with, read back from its tensors (voxel_size is left 0: the

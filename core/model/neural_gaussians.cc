@@ -82,11 +82,7 @@ void NeuralGaussianDecoder<S>::Decode(const AnchorModelOptions& sizes, int num_a
                                 params[kScalingBlock], k);
   const int n = static_cast<int>(visible_.size());
 
-  const MlpShape shapes[kNumDecoders] = {{F + 4, sizes.hidden, k},
-                                         {F + 4, sizes.hidden, 7 * k},
-                                         {F + 4, sizes.hidden, 3 * k},
-                                         {Fs + 3, sizes.hidden, k * Di},
-                                         {Fs + 3, sizes.hidden, k * Dh}};
+  const std::vector<MlpShape> shapes = AnchorModel::DecoderShapes(sizes);
   const int decoders = segmentation ? kNumDecoders : kInstanceDecoder;
   for (int d = 0; d < decoders; ++d) decoders_[d] = MlpWeights<S>(shapes[d], params + kFirstDecoderBlock + 4 * d);
 
@@ -192,8 +188,8 @@ void NeuralGaussianDecoder<S>::Backward(const NeuralGaussianGradients<S>& g, dou
   for (int d = 0; d < kNumDecoders; ++d) {
     double* const* block = grads + kFirstDecoderBlock + 4 * d;
     if (d >= decoders) {  // not decoded for this view: no influence
-      const int in = Fs + 3, out = k * (d == kInstanceDecoder ? Di : Dh);
-      const int sizes[4] = {in * z.hidden, z.hidden, z.hidden * out, out};
+      const MlpShape s = AnchorModel::DecoderShapes(z)[d];
+      const int sizes[4] = {s.in * s.hidden, s.hidden, s.hidden * s.out, s.out};
       for (int t = 0; t < 4; ++t)
         if (block[t]) std::fill_n(block[t], sizes[t], 0.0);
       continue;
