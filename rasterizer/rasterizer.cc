@@ -674,6 +674,79 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
   });
 }
 
+template <typename S>
+void BasicRasterizer<S>::Contributions(BasicPixelContributions<S>* out) const {
+  const RasterCamera& camera = camera_;
+  const int W = camera.width, H = camera.height;
+  const TileGrid grid(camera);
+  const int tiles = grid.count();
+  struct Entry {
+    uint16_t pixel;  // in the tile
+    uint32_t gaussian;
+    S weight;
+  };
+  // Per tile, its entries ordered by pixel, then front to back (a counting sort by pixel).
+  std::vector<std::vector<Entry>> by_tile(tiles);
+  tbb::parallel_for(0, tiles, [&](int t) {
+    const int x0 = (t % grid.cols) * kTile, y0 = (t / grid.cols) * kTile;
+    std::array<S, kTilePixels> T;
+    std::array<int32_t, kTilePixels> last, done;
+    for (int k = 0; k < kTilePixels; ++k) {
+      T[k] = 1;
+      last[k] = 0;
+      done[k] = x0 + k % kTile >= W || y0 + k / kTile >= H;
+    }
+    std::vector<Entry> entries;
+    S w[kTile];
+    for (uint32_t j = tile_ranges_[t]; j < tile_ranges_[t + 1]; ++j) {
+      const uint32_t g = pair_gaussian_[j];
+      const S* rec = &projected_[static_cast<size_t>(g) * kFields];
+      const SubRect box = Reach(rec, x0, y0);
+      if (box.empty()) continue;
+      int32_t stopped = 0;
+      for (int ly = box.y0; ly <= box.y1; ++ly) {
+        const S dy = (static_cast<S>(y0 + ly) + 0.5f) - rec[kV];
+        const int at = ly * kTile + box.x0;
+        if (BlendRow(x0 + box.x0, x0 + box.x1 + 1, dy, rec[kU], rec[kA], rec[kB], rec[kC], rec[kOpacity],
+                     static_cast<int32_t>(j - tile_ranges_[t] + 1), &T[at], w, &last[at], &done[at], &stopped) == 0)
+          continue;
+        for (int i = 0; i <= box.x1 - box.x0; ++i)
+          if (w[i] > 0) entries.push_back({static_cast<uint16_t>(at + i), g, w[i]});
+      }
+    }
+    std::array<uint32_t, kTilePixels + 1> start{};
+    for (const Entry& e : entries) ++start[e.pixel + 1];
+    std::partial_sum(start.begin(), start.end(), start.begin());
+    std::vector<Entry>& sorted = by_tile[t];
+    sorted.resize(entries.size());
+    for (const Entry& e : entries) sorted[start[e.pixel]++] = e;
+  });
+
+  out->width = W;
+  out->height = H;
+  out->offsets.assign(static_cast<size_t>(W) * H + 1, 0);
+  for (int t = 0; t < tiles; ++t)
+    for (const Entry& e : by_tile[t]) {
+      const int x = (t % grid.cols) * kTile + e.pixel % kTile, y = (t / grid.cols) * kTile + e.pixel / kTile;
+      ++out->offsets[static_cast<size_t>(y) * W + x + 1];
+    }
+  std::partial_sum(out->offsets.begin(), out->offsets.end(), out->offsets.begin());
+  out->gaussian.resize(out->offsets.back());
+  out->weight.resize(out->offsets.back());
+  tbb::parallel_for(0, tiles, [&](int t) {
+    const std::vector<Entry>& entries = by_tile[t];
+    for (size_t k = 0; k < entries.size();) {
+      const int local = entries[k].pixel;
+      const int x = (t % grid.cols) * kTile + local % kTile, y = (t / grid.cols) * kTile + local / kTile;
+      uint64_t at = out->offsets[static_cast<size_t>(y) * W + x];
+      for (; k < entries.size() && entries[k].pixel == local; ++k, ++at) {
+        out->gaussian[at] = entries[k].gaussian;
+        out->weight[at] = entries[k].weight;
+      }
+    }
+  });
+}
+
 template class BasicRasterizer<float>;
 template class BasicRasterizer<double>;
 

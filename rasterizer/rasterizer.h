@@ -61,6 +61,17 @@ struct RenderStats {
   int64_t evaluations = 0;        // pixel-Gaussian evaluations of the forward
 };
 
+// Per pixel of a forward, the Gaussians it blended front to back and their blend weights
+// w = alpha T (what the pixel's channels sum: value = sum w_g value_g + T_final background), in
+// compressed rows: pixel p (= y W + x) owns entries [offsets[p], offsets[p + 1]).
+template <typename S>
+struct BasicPixelContributions {
+  int width = 0, height = 0;
+  std::vector<uint64_t> offsets;  // H W + 1
+  std::vector<uint32_t> gaussian;
+  std::vector<S> weight;
+};
+
 // Holds the state of one forward (projection, tile lists, final transmittance) for its backward.
 // Results are bit-identical whatever the number of threads.
 template <typename S>
@@ -78,6 +89,10 @@ class BasicRasterizer {
   // (grad_alpha and grad_depth may be null). The inputs of that Forward must still be alive.
   void Backward(const S* grad_image, const S* grad_alpha, const S* grad_depth,
                 GaussianGradients* gradients);
+
+  // Replays the last Forward's blending (same arithmetic, so the same weights) and lists every
+  // pixel's contributions. The inputs of that Forward must still be alive.
+  void Contributions(BasicPixelContributions<S>* out) const;
 
   const RenderStats& stats() const { return stats_; }
   // Per Gaussian of the last Forward: 1 when it reached at least one tile (3DGS's radii > 0).
@@ -103,6 +118,7 @@ using GaussianInputs = BasicGaussianInputs<float>;
 using RenderOptions = BasicRenderOptions<float>;
 using RenderOutput = BasicRenderOutput<float>;
 using GaussianGradients = BasicGaussianGradients<float>;
+using PixelContributions = BasicPixelContributions<float>;
 using Rasterizer = BasicRasterizer<float>;
 
 }  // namespace sg::raster

@@ -269,6 +269,8 @@ void AddQuery(SchemaBuilder& b) {
            "rendered alpha above which a pixel belongs to the selection (OpenGaussian: 0.7)");
   b.StringList("query.relevance_negatives", "[object, things, stuff, texture]",
                "canonical negative phrases of the relevance score (LERF, LangSplat)");
+  b.Double("query.relevance_temperature", "10", 0.0, 1000.0,
+           "scale of the cosines in the relevance softmax (LangSplat: 10)");
 }
 
 void AddEval(SchemaBuilder& b) {

@@ -54,20 +54,20 @@ Stage1Image RenderStage1Image(const ParameterStore& store, const raster::RasterC
   return image;
 }
 
-cv::Mat RenderAnchorColours(const ParameterStore& store, const raster::RasterCamera& camera,
-                            const std::vector<cv::Vec3f>& colour_of_anchor, const float background[3],
-                            const std::vector<uint8_t>* keep, cv::Mat* alpha) {
+std::vector<float> RenderAnchorValues(const ParameterStore& store, const raster::RasterCamera& camera,
+                                      const RowMatrix<float>& values_of_anchor, const float* background,
+                                      const std::vector<uint8_t>* keep, std::vector<float>* alpha) {
   const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
-  const int n = AnchorModel::Count(store);
-  if (static_cast<int>(colour_of_anchor.size()) != n || (keep && static_cast<int>(keep->size()) != n))
-    throw Error("RenderAnchorColours", "one colour (and keep flag) per anchor expected");
+  const int n = AnchorModel::Count(store), C = static_cast<int>(values_of_anchor.cols());
+  if (values_of_anchor.rows() != n || C == 0 || (keep && static_cast<int>(keep->size()) != n))
+    throw Error("RenderAnchorValues", "one row of values (and keep flag) per anchor expected");
   const std::vector<const double*> params = Stage1Parameters(store);
   NeuralGaussianDecoder<float> decoder;
   NeuralGaussians<float> g;
   decoder.Decode(sizes, n, params.data(), camera, false, &g);
-  // Keep the selected Gaussians, coloured by anchor.
+  // Keep the selected Gaussians, with their anchor's values.
   NeuralGaussians<float> kept;
-  kept.channels = 3;
+  kept.channels = C;
   for (int q = 0; q < g.count; ++q) {
     const int a = g.anchor[q];
     if (keep && !(*keep)[a]) continue;
@@ -76,16 +76,28 @@ cv::Mat RenderAnchorColours(const ParameterStore& store, const raster::RasterCam
     kept.log_scales.insert(kept.log_scales.end(), &g.log_scales[3 * q], &g.log_scales[3 * q] + 3);
     kept.rotations.insert(kept.rotations.end(), &g.rotations[4 * q], &g.rotations[4 * q] + 4);
     kept.opacity_logits.push_back(g.opacity_logits[q]);
-    for (int c = 0; c < 3; ++c) kept.values.push_back(colour_of_anchor[a][c]);
+    kept.values.insert(kept.values.end(), values_of_anchor.row(a).data(), values_of_anchor.row(a).data() + C);
   }
   raster::Rasterizer rasterizer;
   raster::RenderOutput out;
   rasterizer.Forward(camera, kept.Inputs(), {background, false}, &out);
+  if (alpha) *alpha = std::move(out.alpha);
+  return std::move(out.image);
+}
+
+cv::Mat RenderAnchorColours(const ParameterStore& store, const raster::RasterCamera& camera,
+                            const std::vector<cv::Vec3f>& colour_of_anchor, const float background[3],
+                            const std::vector<uint8_t>* keep, cv::Mat* alpha) {
+  RowMatrix<float> colours(colour_of_anchor.size(), 3);
+  for (size_t a = 0; a < colour_of_anchor.size(); ++a)
+    for (int c = 0; c < 3; ++c) colours(a, c) = colour_of_anchor[a][c];
+  std::vector<float> a;
+  const std::vector<float> image = RenderAnchorValues(store, camera, colours, background, keep, alpha ? &a : nullptr);
   if (alpha) {
     alpha->create(camera.height, camera.width, CV_32FC1);
-    std::copy(out.alpha.begin(), out.alpha.end(), alpha->ptr<float>());
+    std::copy(a.begin(), a.end(), alpha->ptr<float>());
   }
-  return ImageFromPlanar(out.image.data(), camera.height, camera.width);
+  return ImageFromPlanar(image.data(), camera.height, camera.width);
 }
 
 GaussianCloud NeuralGaussianCloud(const ParameterStore& store, const raster::RasterCamera& camera,

@@ -43,6 +43,13 @@ struct Stage1Image {
 Stage1Image RenderStage1Image(const ParameterStore& store, const raster::RasterCamera& camera,
                               const float background[3], bool segmentation);
 
+// The model's geometry with every neural Gaussian carrying its anchor's row of `values_of_anchor`
+// (N x C), drawing only the anchors with keep[i] != 0 when `keep` is given: planar C x H x W
+// channels over `background` (C values, or null for zero), and alpha when asked.
+std::vector<float> RenderAnchorValues(const ParameterStore& store, const raster::RasterCamera& camera,
+                                      const RowMatrix<float>& values_of_anchor, const float* background = nullptr,
+                                      const std::vector<uint8_t>* keep = nullptr, std::vector<float>* alpha = nullptr);
+
 // The model's geometry with every neural Gaussian coloured by its anchor (`colour_of_anchor`, RGB
 // in [0, 1]), drawing only the anchors with keep[i] != 0 when `keep` is given (a selection). Writes
 // alpha (CV_32FC1) when asked. For SuperG, instance and part pictures and query masks.

@@ -16,7 +16,7 @@ namespace fs = std::filesystem;
 
 namespace sg::cli {
 
-int RunClick(const Invocation&) {
+int RunClick(const Invocation& invocation) {
   if (FLAGS_run.empty()) throw Error("--run", "required: a run folder with stages 1 and 2");
   const fs::path run = FLAGS_run;
   int x = 0, y = 0;
@@ -26,12 +26,11 @@ int RunClick(const Invocation&) {
     if (!(in >> x >> comma >> y) || comma != ',' || !in.eof())
       throw Error("--pixel", "expects X,Y (integers), got '" + FLAGS_pixel + "'");
   }
-  if (!fs::exists(run / "config.yaml")) throw Error(run / "config.yaml", "missing: not a run folder");
-  const Config config = Config::FromFile(run / "config.yaml");
+  const RunScene scene = LoadRunScene(run, invocation);
+  const Config& config = scene.config;
+  const Dataset& d = scene.dataset;
   SuperGaussianRun loaded;
   LoadSuperGaussianRun(run, &loaded);
-  const fs::path scene = config.GetString("scene.path").empty() ? run / "scene" : fs::path(config.GetString("scene.path"));
-  const Dataset d = LoadDataset(scene, DatasetOptions::FromConfig(config));
   const fs::path out = FLAGS_out.empty() ? run / "clicks" / ("view" + std::to_string(FLAGS_view) + "_" + std::to_string(x) +
                                                             "_" + std::to_string(y) + "_" + FLAGS_level)
                                          : fs::path(FLAGS_out);

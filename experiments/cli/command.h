@@ -31,5 +31,7 @@ int RunFitGaussians(const Invocation&);
 int RunRender(const Invocation&);
 int RunTrain(const Invocation&);
 int RunClick(const Invocation&);
+int RunQuery(const Invocation&);
+int RunEval(const Invocation&);
 
 }  // namespace sg::cli

@@ -20,7 +20,6 @@ template <const char* kWhat, const char* kIssue>
 int NotBuilt(const Invocation&) {
   throw NotBuiltError(kWhat, kIssue);
 }
-constexpr char kQuery[] = "supergseg query", kEval[] = "supergseg eval", kStage3[] = "stage-3";
 constexpr char kTable[] = "supergseg table", kExperiments[] = "experiments";
 
 const Command* FindCommand(const std::string& name) {
@@ -110,13 +109,14 @@ const std::vector<Command>& Commands() {
        "--ply FILE --data DIR --out DIR [--config FILE] [--set scene.KEY=VALUE]...",
        {"ply", "data", "out", "config", "set", "overwrite"}, &RunRender},
       {"click", "select an instance or part by a click and render it in every test view",
-       "--run RUN --view V --pixel X,Y --level instance|part [--out DIR]", {"run", "view", "pixel", "level", "out"},
-       &RunClick},
+       "--run RUN --view V --pixel X,Y --level instance|part [--out DIR] [--set KEY=VALUE]...",
+       {"run", "view", "pixel", "level", "out", "set"}, &RunClick},
       {"query", "open-vocabulary text query in 3D, overlay PNGs",
-       "--run RUN --text \"...\" [--text-features FILE]", {"run", "text", "text_features"},
-       &NotBuilt<kQuery, kStage3>},
+       "--run RUN --text \"...\" [--text-features FILE] [--out DIR] [--set query.KEY=VALUE]...",
+       {"run", "text", "text_features", "out", "set"}, &RunQuery},
       {"eval", "LERF-OVS or semantic-segmentation evaluation (JSON + Markdown)",
-       "--run RUN --protocol lerf-ovs|semantic", {"run", "protocol"}, &NotBuilt<kEval, kStage3>},
+       "--run RUN --protocol lerf-ovs|semantic [--text-features FILE] [--set KEY=VALUE]...",
+       {"run", "protocol", "text_features", "set"}, &RunEval},
       {"table", "run an ablation table file", "experiments/tables/NAME.yaml", {},
        &NotBuilt<kTable, kExperiments>},
   };

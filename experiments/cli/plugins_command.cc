@@ -1,7 +1,7 @@
 #include <iostream>
 
 #include "clustering/clustering_method.h"
-#include "core/language_method.h"
+#include "core/pipeline/language_method.h"
 #include "core/synthetic/scene_layout.h"
 #include "experiments/cli/command.h"
 #include "losses/loss_registry.h"

@@ -3,7 +3,8 @@
 #include <filesystem>
 
 #include "clustering/clustering_method.h"
-#include "core/language_method.h"
+#include "core/error.h"
+#include "core/pipeline/language_method.h"
 #include "experiments/cli/flags.h"
 #include "losses/loss_registry.h"
 
@@ -24,6 +25,18 @@ void ValidatePluginNames(const Config& config) {
     Losses().Get(loss, "config key stage1.losses");
   ClusteringMethods().Get(config.GetString("stage2.clustering"), "config key stage2.clustering");
   LanguageMethods().Get(config.GetString("stage3.method"), "config key stage3.method");
+}
+
+RunScene LoadRunScene(const std::filesystem::path& run, const Invocation& invocation) {
+  const std::filesystem::path saved = run / "config.yaml";
+  if (!std::filesystem::exists(saved)) throw Error(saved, "missing: not a run folder");
+  RunScene r;
+  r.config = Config::FromFile(saved);
+  r.config.ApplyOverrides(invocation.overrides);
+  ValidatePluginNames(r.config);
+  const std::string path = r.config.GetString("scene.path");
+  r.dataset = LoadDataset(path.empty() ? run / "scene" : std::filesystem::path(path), DatasetOptions::FromConfig(r.config));
+  return r;
 }
 
 }  // namespace sg::cli

@@ -2,12 +2,23 @@
 // name checked against its registry.
 #pragma once
 
+#include <filesystem>
+
 #include "core/config/config.h"
+#include "core/dataset.h"
 #include "experiments/cli/command.h"
 
 namespace sg::cli {
 
 Config LoadRunConfig(const Invocation& invocation);
 void ValidatePluginNames(const Config& config);
+
+// A trained run's saved config (RUN/config.yaml, then --set overrides) and its scene, for the
+// commands that read a run (click, query, eval).
+struct RunScene {
+  Config config;
+  Dataset dataset;
+};
+RunScene LoadRunScene(const std::filesystem::path& run, const Invocation& invocation);
 
 }  // namespace sg::cli

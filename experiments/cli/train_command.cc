@@ -10,6 +10,8 @@
 #include "core/io/checkpoint.h"
 #include "core/pipeline/stage1.h"
 #include "core/pipeline/stage2.h"
+#include "core/pipeline/language_method.h"
+#include "core/pipeline/stage3.h"
 #include "core/synthetic/scene_writer.h"
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
@@ -105,6 +107,33 @@ int TrainStage2Command(const Invocation& invocation) {
   return 0;
 }
 
+// Stage 3 reads the run's saved config like stage 2, and writes RUN/stage3/config.yaml.
+int TrainStage3Command(const Invocation& invocation) {
+  const fs::path run = FLAGS_out;
+  Config config;
+  if (FLAGS_config.empty() && fs::exists(run / "config.yaml")) {
+    config = Config::FromFile(run / "config.yaml");
+    config.ApplyOverrides(invocation.overrides);
+    ValidatePluginNames(config);
+  } else {
+    config = LoadRunConfig(invocation);
+  }
+  LanguageMethods().Require(config.GetString("stage3.method"), "stage3.method");  // a planned one fails here
+  if (!fs::exists(Stage2CheckpointPath(run)))
+    throw Error(Stage2CheckpointPath(run), "missing: run `supergseg train --stage 2 --out " + run.string() + "` first");
+  const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
+  std::cout << "train: stage 3 (" << config.GetString("stage3.method") << ", " << config.GetInt("stage3.iterations")
+            << " iterations) on " << run.string() << "\n";
+  const Stage3Result r = TrainStage3(d, config, run);
+  std::cout << std::fixed << std::setprecision(1) << "  " << r.superg << " SuperG features from " << r.views
+            << " views (" << r.supervised_pixels << " pixels, " << std::setprecision(2) << r.entries_per_pixel
+            << " SuperGs per pixel, weights " << std::setprecision(1) << r.weights_bytes / 1e6 << " MB in "
+            << r.weights_seconds << " s); fit " << r.fit_seconds << " s, total " << r.seconds << " s; mean 1 - cos "
+            << std::setprecision(4) << r.loss << "\n  wrote " << Stage3CheckpointPath(run).string() << " and "
+            << (run / "stage3").string() << "/ (metrics.json, summary.md, previews/)\n";
+  return 0;
+}
+
 }  // namespace
 
 int RunTrain(const Invocation& invocation) {
@@ -115,7 +144,7 @@ int RunTrain(const Invocation& invocation) {
     case 2:
       return TrainStage2Command(invocation);
     case 3:
-      throw NotBuiltError("supergseg train --stage 3", "stage-3");
+      return TrainStage3Command(invocation);
     default:
       throw Error("--stage", "must be 1, 2 or 3, got " + std::to_string(FLAGS_stage));
   }

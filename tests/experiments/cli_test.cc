@@ -193,12 +193,16 @@ TEST_F(Cli, BadCommandsAndOptions) {
   ExpectFailure("demo --out " + Q(out) + " --config " + Q(scratch_ / "nope.yaml"), {"nope.yaml"}, out);
   ExpectFailure("train --stage 4 --data " + Q(*root_ / "scene") + " --out " + Q(out), {"--stage", "1, 2 or 3"}, out);
   ExpectFailure("train --stage 2 --out " + Q(out), {"stage1.ckpt", "missing", "train --stage 1"}, out);
-  ExpectFailure("train --stage 3 --out " + Q(out), {"stage 3", "not built yet"}, out);
+  ExpectFailure("train --stage 3 --out " + Q(out), {"stage2.ckpt", "missing", "train --stage 2"}, out);
+  ExpectFailure("train --stage 3 --out " + Q(out) + " --set stage3.method=registration", {"registration", "not built yet"}, out);
   ExpectFailure("train --stage 1 --out " + Q(out) + " --resume", {"--resume", "no stage-1 checkpoint"}, out);
   ExpectFailure("train --stage 1 --data " + Q(scratch_ / "missing") + " --out " + Q(out), {"missing"}, out);
   ExpectFailure("train --stage 1 --data " + Q(*root_ / "scene") + " --out " + Q(out) +
                     " --set stage1.losses=[photometric,photometric]", {"stage1.losses", "twice"}, out);
-  ExpectFailure("query --run " + Q(out) + " --text mug", {"not built yet"}, out);
+  ExpectFailure("query --run " + Q(out) + " --text mug", {"config.yaml", "not a run folder"}, out);
+  ExpectFailure("query --run " + Q(out), {"--text", "required"}, out);
+  ExpectFailure("eval --run " + Q(out) + " --protocol scannet", {"--protocol", "lerf-ovs or semantic"}, out);
+  ExpectFailure("eval --run " + Q(out), {"config.yaml", "not a run folder"}, out);
   ExpectFailure("fit-gaussians --out " + Q(out), {"--data"}, out);
   ExpectFailure("fit-gaussians --data " + Q(*root_ / "scene") + " --out " + Q(out) +
                     " --set gaussians.sh_degree=4", {"gaussians.sh_degree"}, out);

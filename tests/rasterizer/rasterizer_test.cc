@@ -288,6 +288,35 @@ TEST(Rasterizer, BitIdenticalWithOneAndTwoThreads) {
   EXPECT_EQ(g1.values, g2.values);
 }
 
+// The replayed contributions are what the forward blended: per pixel, sum w_g value_g plus the
+// final transmittance times the background is the image, and sum w_g is alpha. With 2 threads, as
+// in training.
+TEST(Rasterizer, ContributionsReproduceTheForward) {
+  const Scene s = RandomScene(11);
+  Rasterizer r;
+  RenderOutput out;
+  r.Forward(s.camera, s.Inputs(), {kBackground, false}, &out);
+  PixelContributions pc;
+  r.Contributions(&pc);
+  const int W = s.camera.width, H = s.camera.height;
+  ASSERT_EQ(pc.offsets.size(), static_cast<size_t>(W * H + 1));
+  int64_t entries = 0;
+  for (int p = 0; p < W * H; ++p) {
+    double alpha = 0;
+    std::vector<double> value(s.channels, 0.0);
+    for (uint64_t k = pc.offsets[p]; k < pc.offsets[p + 1]; ++k, ++entries) {
+      ASSERT_LT(pc.gaussian[k], static_cast<uint32_t>(s.count()));
+      ASSERT_GT(pc.weight[k], 0.0f);
+      alpha += pc.weight[k];
+      for (int c = 0; c < s.channels; ++c) value[c] += pc.weight[k] * s.values[pc.gaussian[k] * s.channels + c];
+    }
+    ASSERT_NEAR(alpha, out.alpha[p], 1e-5) << p;
+    for (int c = 0; c < s.channels; ++c)
+      ASSERT_NEAR(value[c] + (1 - out.alpha[p]) * kBackground[c], out.image[c * W * H + p], 1e-5) << p << " " << c;
+  }
+  EXPECT_GT(entries, W * H);  // the scene overlaps: most pixels blend several Gaussians
+}
+
 TEST(Rasterizer, EmptySceneRendersTheBackground) {
   Scene s;
   s.camera = MakeCamera(20, 10);

@@ -1,12 +1,14 @@
-#include "core/language_method.h"
+#include "core/pipeline/language_method.h"
+
+#include "core/pipeline/learned_language.h"
 
 namespace sg {
 
 const LanguageMethodRegistry& LanguageMethods() {
   static const LanguageMethodRegistry registry = [] {
     LanguageMethodRegistry r("language method");
-    r.AddPlanned("learned", "per-SuperG latent + F_L trained with the cosine loss (paper stage 3)",
-                 "stage-3");
+    r.Add("learned", "per-SuperG latent + F_L trained with the cosine loss (paper stage 3)",
+          [](const Config& c) { return std::make_unique<LearnedLanguage>(c); });
     r.AddPlanned("registration", "closed-form sparse least squares on frozen pixel-to-SuperG weights",
                  "language-registration");
     return r;

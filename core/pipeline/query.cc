@@ -1,0 +1,140 @@
+#include "core/pipeline/query.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+
+#include "core/error.h"
+#include "core/io/checkpoint.h"
+#include "core/model/language_field.h"
+#include "core/model/stage1_renderer.h"
+#include "core/model/superg_weights.h"
+#include "core/pipeline/stage3.h"
+
+namespace fs = std::filesystem;
+
+namespace sg {
+
+size_t LanguageScene::bytes() const {
+  size_t b = language.size() * sizeof(float);
+  for (const ParameterStore* s : {&run.stage1, &run.stage2})
+    for (int t = 0; t < s->NumTensors(); ++t) b += static_cast<size_t>(s->Get(t).size()) * sizeof(double);
+  const SuperGaussians& g = run.superg;
+  b += (g.superg_of_anchor.size() + g.instance_of_superg.size() + g.part_of_superg.size()) * sizeof(int) +
+       (g.centres.size() + g.instance.size() + g.hierarchical.size()) * sizeof(float);
+  return b;
+}
+
+void LoadLanguageScene(const fs::path& run, LanguageScene* out) {
+  LoadSuperGaussianRun(run, &out->run);
+  const fs::path path = Stage3CheckpointPath(run);
+  if (!fs::exists(path)) throw Error(path, "missing: run `supergseg train --stage 3` first");
+  ParameterStore stage3;
+  if (ReadCheckpoint(path, &stage3).stage != 3) throw Error(path, "is not a stage-3 checkpoint");
+  const std::vector<std::string> names = stage3.Names();
+  if (std::find(names.begin(), names.end(), LanguageField::kFeatures) == names.end()) throw Error(path, std::string("lacks ") + LanguageField::kFeatures);
+  const TensorView f = stage3.Get(LanguageField::kFeatures);
+  if (f.rows != out->run.superg.num_superg)
+    throw Error(path, "has " + std::to_string(f.rows) + " SuperG features for " +
+                          std::to_string(out->run.superg.num_superg) + " SuperGs");
+  out->language.resize(f.rows, f.cols);
+  for (int64_t k = 0; k < f.size(); ++k) {
+    if (!std::isfinite(f.data[k])) throw Error(path, "non-finite language feature");
+    out->language.data()[k] = static_cast<float>(f.data[k]);
+  }
+}
+
+std::vector<float> Relevance(const RowMatrix<float>& language, const Eigen::VectorXf& query,
+                             const RowMatrix<float>& negatives, float temperature) {
+  if (query.size() != language.cols())
+    throw Error("query", "text embedding has " + std::to_string(query.size()) + " dimensions, the language features " +
+                             std::to_string(language.cols()));
+  const Eigen::VectorXf positive = language * query;
+  std::vector<float> relevance(positive.data(), positive.data() + positive.size());
+  if (negatives.rows() == 0) return relevance;
+  const RowMatrix<float> negative = language * negatives.transpose();
+  for (Eigen::Index j = 0; j < language.rows(); ++j) {
+    float worst = 1;
+    for (Eigen::Index n = 0; n < negatives.rows(); ++n)  // softmax of two = logistic of the gap
+      worst = std::min(worst, 1.0f / (1.0f + std::exp(temperature * (negative(j, n) - positive[j]))));
+    relevance[j] = worst;
+  }
+  return relevance;
+}
+
+RowMatrix<float> RelevanceNegatives(const TextFeatures& texts, const Config& config) {
+  std::vector<int> rows;
+  std::string missing;
+  for (const std::string& name : config.GetStringList("query.relevance_negatives")) {
+    const int r = texts.Find(name);
+    if (r >= 0) rows.push_back(r);
+    else missing += (missing.empty() ? "" : ", ") + name;
+  }
+  if (!missing.empty())
+    std::cout << "query: no text embedding for the relevance negatives " << missing << "; they are left out\n";
+  RowMatrix<float> n(rows.size(), texts.embeddings.cols());
+  for (size_t k = 0; k < rows.size(); ++k) n.row(k) = texts.embeddings.row(rows[k]).cast<float>();
+  return n;
+}
+
+TextSelection SelectByRelevance(const LanguageScene& scene, const std::vector<float>& relevance) {
+  const SuperGaussians& g = scene.run.superg;
+  if (static_cast<int>(relevance.size()) != g.num_superg || relevance.empty())
+    throw Error("query", "one relevance per SuperG expected");
+  TextSelection s;
+  s.superg = static_cast<int>(std::max_element(relevance.begin(), relevance.end()) - relevance.begin());
+  s.relevance = relevance[s.superg];
+  s.instance = g.instance_of_superg[s.superg];
+  std::vector<uint8_t> chosen(g.num_superg, 0);
+  for (int j = 0; j < g.num_superg; ++j)
+    if (g.instance_of_superg[j] == s.instance) chosen[j] = 1, ++s.superg_count;
+  s.keep_anchor.resize(g.superg_of_anchor.size());
+  for (size_t a = 0; a < g.superg_of_anchor.size(); ++a) s.keep_anchor[a] = chosen[g.superg_of_anchor[a]];
+  return s;
+}
+
+SelectionMasks RenderSelection(const LanguageScene& scene, const std::vector<uint8_t>& keep,
+                               const raster::RasterCamera& camera, double alpha_threshold, bool visible) {
+  const ParameterStore& stage1 = scene.run.stage1;
+  const int H = camera.height, W = camera.width;
+  SelectionMasks m;
+  std::vector<float> alpha;
+  RenderAnchorValues(stage1, camera, RowMatrix<float>::Zero(keep.size(), 1), nullptr, &keep, &alpha);
+  m.amodal.create(H, W, CV_8U);
+  for (int k = 0; k < H * W; ++k) m.amodal.data[k] = alpha[k] > alpha_threshold;
+  if (visible) {
+    // One channel, 1 on the selection: its blend weight in the full scene.
+    RowMatrix<float> indicator(keep.size(), 1);
+    for (size_t a = 0; a < keep.size(); ++a) indicator(a, 0) = keep[a] ? 1.0f : 0.0f;
+    const std::vector<float> weight = RenderAnchorValues(stage1, camera, indicator);
+    m.visible.create(H, W, CV_8U);
+    for (int k = 0; k < H * W; ++k) m.visible.data[k] = weight[k] > alpha_threshold;
+  }
+  return m;
+}
+
+cv::Mat SemanticMap(const LanguageScene& scene, const raster::RasterCamera& camera, const RowMatrix<float>& classes) {
+  if (classes.cols() != scene.language.cols() || classes.rows() == 0)
+    throw Error("semantic map", "class embeddings must match the language feature size");
+  const SuperGaussians& g = scene.run.superg;
+  const SuperGWeights w = RenderSuperGWeights(scene.run.stage1, g.superg_of_anchor, g.num_superg, camera);
+  const RowMatrix<float> scores = w.Apply<float>(scene.language * classes.transpose());
+  cv::Mat labels(camera.height, camera.width, CV_32S, cv::Scalar(-1));
+  for (int r = 0; r < w.rows(); ++r) {
+    Eigen::Index best;
+    scores.row(r).maxCoeff(&best);
+    labels.ptr<int>()[w.pixels[r]] = static_cast<int>(best);
+  }
+  return labels;
+}
+
+TextFeatures QueryTextFeatures(const Dataset& d, const fs::path& path) {
+  if (!path.empty()) {
+    if (path.extension() == ".json") return ReadTextFeaturesJson(path);
+    throw Error(path, "text features must be a text_features.json (query text -> 512-d embedding)");
+  }
+  if (!d.text_features) throw Error(d.root / "text_features.json", "missing: pass --text-features FILE");
+  return *d.text_features;
+}
+
+}  // namespace sg

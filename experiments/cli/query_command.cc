@@ -1,0 +1,107 @@
+// `supergseg query --run RUN --text "..." [--text-features FILE] [--out DIR]` and
+// `supergseg eval --run RUN --protocol lerf-ovs|semantic [--text-features FILE]`.
+#include <chrono>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/io/file.h"
+#include "core/io/image.h"
+#include "core/pipeline/evaluate.h"
+#include "core/pipeline/query.h"
+#include "core/raster_camera.h"
+#include "core/visualize.h"
+#include "experiments/cli/command.h"
+#include "experiments/cli/flags.h"
+#include "experiments/cli/run_config.h"
+
+namespace fs = std::filesystem;
+
+namespace sg::cli {
+namespace {
+
+std::string Slug(std::string s) {
+  for (char& c : s)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return s;
+}
+
+}  // namespace
+
+int RunQuery(const Invocation& invocation) {
+  if (FLAGS_run.empty()) throw Error("--run", "required: a run folder with stages 1 to 3");
+  if (FLAGS_text.empty()) throw Error("--text", "required: the text query");
+  const fs::path run = FLAGS_run;
+  const RunScene rs = LoadRunScene(run, invocation);
+  LanguageScene scene;
+  LoadLanguageScene(run, &scene);
+  const TextFeatures texts = QueryTextFeatures(rs.dataset, FLAGS_text_features);
+  const int row = texts.Require(FLAGS_text, "--text");
+  const Eigen::VectorXf query = texts.embeddings.row(row).transpose().cast<float>();
+  const RowMatrix<float> negatives = RelevanceNegatives(texts, rs.config);
+  const double threshold = rs.config.GetDouble("query.alpha_threshold");
+
+  const auto start = std::chrono::steady_clock::now();
+  const std::vector<float> relevance = Relevance(scene.language, query, negatives,
+                                                 static_cast<float>(rs.config.GetDouble("query.relevance_temperature")));
+  const TextSelection s = SelectByRelevance(scene, relevance);
+  const double select_ms = 1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  const fs::path out = FLAGS_out.empty() ? run / "queries" / Slug(FLAGS_text) : fs::path(FLAGS_out);
+  StagedDirectory staged(out, true);
+  const Dataset& d = rs.dataset;
+  const std::vector<int>& views = d.test.empty() ? d.train : d.test;
+  nlohmann::json j{{"text", FLAGS_text}, {"superg", s.superg}, {"instance", s.instance}, {"relevance", s.relevance},
+                   {"selected_superg", s.superg_count}, {"views", nlohmann::json::array()}};
+  double render_ms = 0;
+  for (int v : views) {
+    const View& view = d.views[v];
+    const auto t = std::chrono::steady_clock::now();
+    const SelectionMasks m = RenderSelection(scene, s.keep_anchor, ToRasterCamera(view.camera, view.pose), threshold, true);
+    render_ms += 1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    // Red: visible pixels of the selection; orange: what the rest of the scene hides (amodal only).
+    const cv::Mat hidden = m.amodal & ~m.visible;
+    WritePng(staged.path() / (Slug(view.name) + ".png"),
+             OverlayMask(OverlayMask(view.rgb * 0.7, hidden, {1.0f, 0.6f, 0.1f}, 0.45f), m.visible, {0.95f, 0.1f, 0.1f}));
+    j["views"].push_back({{"view", view.name}, {"pixels", cv::countNonZero(m.amodal)}, {"visible_pixels", cv::countNonZero(m.visible)}});
+  }
+  j["select_ms"] = select_ms;
+  j["render_ms_per_view"] = render_ms / views.size();
+  j["scene_state_mb"] = scene.bytes() / 1e6;
+  WriteFileAtomic(staged.path() / "query.json", j.dump(2) + "\n");
+  staged.Commit();
+  std::cout << std::fixed << std::setprecision(3) << "query \"" << FLAGS_text << "\": SuperG " << s.superg
+            << " (relevance " << s.relevance << "), instance " << s.instance << " of " << s.superg_count
+            << " SuperGs\n" << std::setprecision(1) << "  selection " << select_ms << " ms, mask render "
+            << render_ms / views.size() << " ms per view (amodal + visible); scene state " << scene.bytes() / 1e6
+            << " MB\n  wrote " << out.string() << "/ (a PNG per " << (d.test.empty() ? "training" : "test")
+            << " view, query.json)\n";
+  return 0;
+}
+
+int RunEval(const Invocation& invocation) {
+  if (FLAGS_run.empty()) throw Error("--run", "required: a run folder with stages 1 to 3");
+  if (FLAGS_protocol != "lerf-ovs" && FLAGS_protocol != "semantic")
+    throw Error("--protocol", "must be lerf-ovs or semantic, got '" + FLAGS_protocol + "'");
+  const fs::path run = FLAGS_run;
+  const RunScene rs = LoadRunScene(run, invocation);
+  LanguageScene scene;
+  LoadLanguageScene(run, &scene);
+  const TextFeatures texts = QueryTextFeatures(rs.dataset, FLAGS_text_features);
+  const fs::path out = run / "eval" / FLAGS_protocol;
+  const EvalResult r = Evaluate(rs.dataset, scene, rs.config, FLAGS_protocol, texts, out);
+  std::cout << std::fixed << std::setprecision(2) << "eval " << r.protocol << ": mIoU " << 100 * r.miou << ", mAcc"
+            << (r.protocol == "lerf-ovs" ? "@0.25 " : " ") << 100 * r.macc << " over "
+            << (r.protocol == "lerf-ovs" ? std::to_string(r.pairs) + " (frame, query) pairs" : std::to_string(r.classes.size()) + " classes")
+            << std::setprecision(1) << "; " << 1000 * r.seconds_per_query << " ms per query, peak memory "
+            << r.peak_rss_mb << " MB\n";
+  for (const AmodalScore& a : r.amodal)
+    std::cout << std::setprecision(2) << "  partly hidden " << a.category << ": amodal IoU " << 100 * a.amodal_iou
+              << " vs visible-only " << 100 * a.visible_only_iou << " (against its amodal mask)\n";
+  std::cout << "  wrote " << out.string() << "/ (metrics.json, results.md, overlays/)\n";
+  return 0;
+}
+
+}  // namespace sg::cli

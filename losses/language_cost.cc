@@ -1,0 +1,131 @@
+#include "losses/language_cost.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace sg {
+namespace {
+
+// Pixels whose blended feature is this short have no direction: they count as cos = 0.
+constexpr double kMinNorm = 1e-8;
+
+template <typename S>
+struct CosineTerms {
+  double loss = 0;
+  RowMatrix<S> A, B;  // dL/d(D) and dL/d(G) collected per SuperG pair (see the header)
+};
+
+// Rows cut into a fixed number of chunks (not per thread), each with its own A and B, summed in
+// chunk order: the result does not depend on the threads.
+template <typename S>
+CosineTerms<S> Cosines(const LanguageViewTargets& view, const RowMatrix<S>& G, const RowMatrix<S>& D, bool gradient) {
+  const SuperGWeights& w = view.weights;
+  const int R = w.rows(), S_count = static_cast<int>(G.rows()), M = static_cast<int>(D.cols());
+  const int chunks = std::clamp(R / 4096, 1, 8);
+  std::vector<CosineTerms<S>> parts(chunks);
+  tbb::parallel_for(0, chunks, [&](int c) {
+    CosineTerms<S>& part = parts[c];
+    if (gradient) {
+      part.A = RowMatrix<S>::Zero(S_count, M);
+      part.B = RowMatrix<S>::Zero(S_count, S_count);
+    }
+    const int r0 = static_cast<int>(int64_t{R} * c / chunks), r1 = static_cast<int>(int64_t{R} * (c + 1) / chunks);
+    for (int r = r0; r < r1; ++r) {
+      const uint32_t b = w.offsets[r], e = w.offsets[r + 1];
+      const int m = view.target_of_row[r];
+      S n2 = 0, d = 0;
+      for (uint32_t a = b; a < e; ++a) {
+        const S wa = w.weight[a];
+        const int ja = w.superg[a];
+        d += wa * D(ja, m);
+        S row = 0;
+        for (uint32_t k = b; k < e; ++k) row += S(w.weight[k]) * G(ja, w.superg[k]);
+        n2 += wa * row;
+      }
+      const S n = std::sqrt(std::max(n2, S(0)));
+      if (n < kMinNorm) {
+        part.loss += 1;
+        continue;
+      }
+      part.loss += 1 - d / n;
+      if (!gradient) continue;
+      // d(1 - d/n)/dD_am = -W_ra / n and d/dG_ab = d W_ra W_rb / (2 n³); B keeps twice the
+      // latter, since G = F Fᵀ turns a symmetric dL/dG into dL/dF = 2 dL/dG F = B F.
+      const S inv_n = 1 / n, c3 = d * inv_n * inv_n * inv_n;
+      for (uint32_t a = b; a < e; ++a) {
+        const S wa = w.weight[a];
+        const int ja = w.superg[a];
+        part.A(ja, m) -= wa * inv_n;
+        for (uint32_t k = b; k < e; ++k) part.B(ja, w.superg[k]) += c3 * wa * S(w.weight[k]);
+      }
+    }
+  });
+  CosineTerms<S> sum = std::move(parts[0]);
+  for (int c = 1; c < chunks; ++c) {
+    sum.loss += parts[c].loss;
+    if (gradient) {
+      sum.A += parts[c].A;
+      sum.B += parts[c].B;
+    }
+  }
+  return sum;
+}
+
+}  // namespace
+
+LanguageCosineCost::LanguageCosineCost(const LanguageViewTargets& view, const LanguageFieldShape& shape,
+                                       const double* position, bool double_precision)
+    : ScalarObjectiveCost({view.weights.num_superg * shape.latent, (shape.latent + 3) * shape.hidden, shape.hidden,
+                           shape.hidden * shape.out, shape.out}),
+      view_(view), shape_(shape), position_(position), double_precision_(double_precision) {
+  if (view.weights.rows() == 0) throw Error("stage 3", "a view without supervised pixels");
+  if (static_cast<int>(view.target_of_row.size()) != view.weights.rows() || view.targets.cols() != shape.out)
+    throw Error("stage 3", "targets do not match the weights or the feature size");
+}
+
+double LanguageCosineCost::Loss(const LanguageViewTargets& view, const RowMatrix<double>& features) {
+  const RowMatrix<double> T = view.targets.cast<double>();
+  const RowMatrix<double> G = features * features.transpose(), D = features * T.transpose();
+  return Cosines(view, G, D, false).loss / std::max(1, view.weights.rows());
+}
+
+bool LanguageCosineCost::EvaluateObjective(double const* const* parameters, double* objective, double** gradients) const {
+  return double_precision_ ? EvaluateAs<double>(parameters, objective, gradients)
+                           : EvaluateAs<float>(parameters, objective, gradients);
+}
+
+template <typename S>
+bool LanguageCosineCost::EvaluateAs(double const* const* parameters, double* objective, double** gradients) const {
+  const int S_count = view_.weights.num_superg;
+  LanguageDecoding<S> decoding;
+  DecodeLanguage<S>(shape_, S_count, parameters[0], parameters + 1, position_, &decoding);
+  const RowMatrix<S>& F = decoding.features;
+  const RowMatrix<S> T = view_.targets.template cast<S>();
+  const RowMatrix<S> G = F * F.transpose(), D = F * T.transpose();
+  const bool want = gradients != nullptr;
+  CosineTerms<S> terms = Cosines(view_, G, D, want);
+  const double R = view_.weights.rows();
+  *objective = terms.loss / R;
+  if (!std::isfinite(*objective)) return false;
+  if (!want) return true;
+  const RowMatrix<S> dF = (terms.A * T + terms.B * F) / S(R);
+  RowMatrix<S> d_latent;
+  MlpGradients<S> d_decoder;
+  DecodeLanguageBackward(decoding, dF, gradients[0] ? &d_latent : nullptr, &d_decoder);
+  auto put = [](const auto& m, double* out) {
+    if (!out) return;
+    for (Eigen::Index k = 0; k < m.size(); ++k) out[k] = static_cast<double>(m.data()[k]);
+  };
+  put(d_latent, gradients[0]);
+  put(d_decoder.w1, gradients[1]);
+  put(d_decoder.b1, gradients[2]);
+  put(d_decoder.w2, gradients[3]);
+  put(d_decoder.b2, gradients[4]);
+  return true;
+}
+
+}  // namespace sg

@@ -1,0 +1,45 @@
+// The stage-3 objective of one training view (paper: L_Lang = 1 - cos(L̂, L) over the masked
+// pixels), as a Ceres cost over the language field's tensors (LanguageField::TensorNames) in the
+// scalar-objective form:
+//   L = 1/R sum_r (1 - cos(L̂_r, t_r)),   L̂_r = sum_j W_rj l̂_j,
+// where r runs over the view's pixels under an instance mask, t_r is that mask's CLIP feature
+// and W the frozen pixel-to-SuperG weights (core/model/superg_weights.h).
+//
+// Evaluated without forming L̂: with G = l̂ l̂ᵀ (S x S) and D = l̂ Tᵀ (S x masks),
+// |L̂_r|² = sum_ab W_ra W_rb G_ab and L̂_r . t_r = sum_a W_ra D_a,m(r), so a step costs
+// O(S² 512 + sum_r nnz_r²) instead of O(512 sum_r nnz_r), and the gradient
+// dL/dl̂ = A T + B l̂ collects per-pixel terms into A (S x masks) and B (S x S).
+#pragma once
+
+#include <vector>
+
+#include "core/model/language_field.h"
+#include "core/model/superg_weights.h"
+#include "losses/scalar_objective_cost.h"
+
+namespace sg {
+
+class LanguageCosineCost : public ScalarObjectiveCost {
+ public:
+  // `view` and `position` (S x 3, the constant language.position tensor) must outlive the cost.
+  LanguageCosineCost(const LanguageViewTargets& view, const LanguageFieldShape& shape, const double* position,
+                     bool double_precision = false);
+
+  // The loss of given unit SuperG features F (S x D) on a view, without the decoder: what the
+  // cost evaluates, exposed for checks and for methods that produce F directly.
+  static double Loss(const LanguageViewTargets& view, const RowMatrix<double>& features);
+
+ protected:
+  bool EvaluateObjective(double const* const* parameters, double* objective, double** gradients) const override;
+
+ private:
+  template <typename S>
+  bool EvaluateAs(double const* const* parameters, double* objective, double** gradients) const;
+
+  const LanguageViewTargets& view_;
+  LanguageFieldShape shape_;
+  const double* position_;
+  bool double_precision_;
+};
+
+}  // namespace sg

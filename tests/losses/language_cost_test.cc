@@ -1,0 +1,112 @@
+#include "losses/language_cost.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/error.h"
+#include "tests/gradient_check.h"
+
+namespace sg {
+namespace {
+
+// A random view: `rows` pixels over S SuperGs (1 to 4 each, random blend weights) and M unit
+// targets of size D.
+LanguageViewTargets RandomView(int S, int rows, int M, int D, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.05f, 0.6f);
+  std::normal_distribution<float> n(0, 1);
+  LanguageViewTargets v;
+  v.weights.width = rows;
+  v.weights.height = 1;
+  v.weights.num_superg = S;
+  for (int r = 0; r < rows; ++r) {
+    v.weights.pixels.push_back(r);
+    std::vector<int> js(S);
+    for (int j = 0; j < S; ++j) js[j] = j;
+    std::shuffle(js.begin(), js.end(), rng);
+    const int count = 1 + static_cast<int>(rng() % 4);
+    std::sort(js.begin(), js.begin() + count);
+    for (int k = 0; k < count; ++k) {
+      v.weights.superg.push_back(js[k]);
+      v.weights.weight.push_back(u(rng));
+    }
+    v.weights.offsets.push_back(static_cast<uint32_t>(v.weights.superg.size()));
+    v.target_of_row.push_back(static_cast<int32_t>(rng() % M));
+  }
+  v.targets.resize(M, D);
+  for (int k = 0; k < v.targets.size(); ++k) v.targets.data()[k] = n(rng);
+  v.targets.rowwise().normalize();
+  return v;
+}
+
+struct Field {
+  LanguageFieldShape shape{4, 6, 8};
+  ParameterStore store;
+  explicit Field(int S) {
+    RowMatrix<float> centres(S, 3);
+    std::mt19937 g(5);
+    std::uniform_real_distribution<float> u(-2, 3);
+    for (int k = 0; k < centres.size(); ++k) centres.data()[k] = u(g);
+    std::mt19937_64 rng(3);
+    LanguageField::AddTensors(centres, shape, rng, &store);
+    // Larger latents than the initialisation, so that the ReLU units are spread out.
+    const TensorView latent = store.Get(LanguageField::kLatent);
+    std::normal_distribution<double> n(0, 1);
+    for (int64_t k = 0; k < latent.size(); ++k) latent.data[k] = n(rng);
+  }
+  std::vector<const double*> Blocks() const {
+    std::vector<const double*> b;
+    for (const std::string& name : LanguageField::TensorNames()) b.push_back(store.Get(name).data);
+    return b;
+  }
+  RowMatrix<double> Features(int S) const {
+    LanguageDecoding<double> d;
+    const std::vector<const double*> b = Blocks();
+    DecodeLanguage<double>(shape, S, b[0], b.data() + 1, store.Get(LanguageField::kPosition).data, &d);
+    return d.features;
+  }
+};
+
+TEST(LanguageCosineCost, GradientCheckerAgrees) {
+  const int S = 7;
+  const LanguageViewTargets view = RandomView(S, 40, 3, 8, 1);
+  Field field(S);
+  const LanguageCosineCost cost(view, field.shape, field.store.Get(LanguageField::kPosition).data, true);
+  ceres::NumericDiffOptions numeric;
+  numeric.ridders_relative_initial_step_size = 1e-6;  // small: the ReLU kinks
+  testing::ExpectGradientCheckerAgrees(cost, field.Blocks(), numeric, 1e-5, 1e-9);
+}
+
+// The Gram-matrix evaluation equals forming every pixel's blended feature and its cosine; the
+// float path agrees with the double one.
+TEST(LanguageCosineCost, EqualsThePerPixelCosineLoss) {
+  const int S = 9;
+  const LanguageViewTargets view = RandomView(S, 300, 4, 8, 2);
+  Field field(S);
+  const RowMatrix<double> F = field.Features(S);
+  const RowMatrix<double> blended = view.weights.Apply<double>(F);
+  double direct = 0;
+  for (int r = 0; r < view.weights.rows(); ++r)
+    direct += 1 - blended.row(r).dot(view.targets.row(view.target_of_row[r]).cast<double>()) / blended.row(r).norm();
+  direct /= view.weights.rows();
+  EXPECT_NEAR(LanguageCosineCost::Loss(view, F), direct, 1e-12);
+  const std::vector<const double*> blocks = field.Blocks();
+  for (bool precise : {true, false}) {
+    const LanguageCosineCost cost(view, field.shape, field.store.Get(LanguageField::kPosition).data, precise);
+    double residual = 0;
+    ASSERT_TRUE(cost.Evaluate(blocks.data(), &residual, nullptr));
+    EXPECT_NEAR(0.5 * residual * residual, direct, precise ? 1e-10 : 1e-5);
+  }
+}
+
+TEST(LanguageCosineCost, RefusesMismatchedTargets) {
+  LanguageViewTargets view = RandomView(4, 10, 2, 8, 3);
+  Field field(4);
+  view.target_of_row.pop_back();
+  const double* position = field.store.Get(LanguageField::kPosition).data;
+  EXPECT_THROW(LanguageCosineCost(view, field.shape, position), sg::Error);
+}
+
+}  // namespace
+}  // namespace sg
