@@ -17,7 +17,10 @@
 #include "core/io/ply.h"
 #include "core/mask_hierarchy.h"
 #include "core/pipeline/stage1.h"
+#include "core/pipeline/evaluate.h"
+#include "core/pipeline/query.h"
 #include "core/pipeline/stage2.h"
+#include "core/pipeline/stage3.h"
 #include "core/synthetic/scene_writer.h"
 #include "core/visualize.h"
 #include "experiments/cli/command.h"
@@ -109,7 +112,7 @@ int RunDemo(const Invocation& invocation) {
 
   StagedDirectory run(FLAGS_out, FLAGS_overwrite);
   const fs::path scene_dir = run.path() / "scene";
-  std::cout << "[demo 1/5] synthetic scene: preset " << config.GetString("synth.preset")
+  std::cout << "[demo 1/7] synthetic scene: preset " << config.GetString("synth.preset")
             << ", seed " << config.GetInt("synth.seed") << "\n";
   synthetic::SynthOptions synth;
   synth.preset = config.GetString("synth.preset");
@@ -118,7 +121,7 @@ int RunDemo(const Invocation& invocation) {
   synth.progress = [&](int done, int total) { progress.Update(done, total); };
   synthetic::GenerateSyntheticScene(scene_dir, synth);
 
-  std::cout << "[demo 2/5] reading it back through the dataset readers\n";
+  std::cout << "[demo 2/7] reading it back through the dataset readers\n";
   const Dataset d = LoadDataset(scene_dir);
   std::string description = DescribeDataset(d);
   const std::string staged = run.path().string(), final_path = run.final_path().string();
@@ -137,7 +140,7 @@ int RunDemo(const Invocation& invocation) {
                  << hs.seconds / d.train.size() << " s per view)";
   std::cout << "  " << hierarchy_line.str() << "\n";
 
-  std::cout << "[demo 3/5] previews\n";
+  std::cout << "[demo 3/7] previews\n";
   const nlohmann::json scene = ReadJsonFile(scene_dir / "scene.json");
   const int hidden = scene.value("partly_hidden_object", -1);
   const fs::path previews = run.path() / "previews";
@@ -163,7 +166,7 @@ int RunDemo(const Invocation& invocation) {
   for (const std::string& file : sheets) md << "![" << file << "](previews/" << file << ")\n\n";
   md << "`previews/seed_points.ply`: the COLMAP seed points as small Gaussians (3DGS PLY).\n\n";
 
-  std::cout << "[demo 4/5] stage 1: " << config.GetInt("stage1.iterations") << " iterations\n";
+  std::cout << "[demo 4/7] stage 1: " << config.GetInt("stage1.iterations") << " iterations\n";
   const Stage1Result s1 = TrainStage1(d, config, run.path());
   std::ostringstream s1_line;
   s1_line << std::fixed << std::setprecision(2) << "stage 1: " << s1.anchors << " anchors after " << s1.iterations
@@ -176,7 +179,7 @@ int RunDemo(const Invocation& invocation) {
     md << "![" << s1.views[i].view << "](stage1/previews/" << s1.views[i].view << ".png)\n\n";
   md << "Each stage-1 preview: render, image, instance features, hierarchical features (PCA colours).\n\n";
 
-  std::cout << "[demo 5/5] stage 2: " << config.GetString("stage2.clustering") << " clustering into "
+  std::cout << "[demo 5/7] stage 2: " << config.GetString("stage2.clustering") << " clustering into "
             << config.GetInt("stage2.num_superg") << " SuperGs\n";
   const Stage2Result s2 = TrainStage2(d, config, run.path());
   std::ostringstream s2_line;
@@ -188,7 +191,40 @@ int RunDemo(const Invocation& invocation) {
   for (size_t i = 0; i < std::min<size_t>(2, s1.views.size()); ++i)
     md << "![" << s1.views[i].view << "](stage2/previews/" << s1.views[i].view << ".png)\n\n";
   md << "Each stage-2 preview: image, SuperGs, instances, parts. `stage2/superg.ply`, `instances.ply`, "
-        "`parts.ply` open in 3DGS viewers.\n\nStage 3 is not built yet: `supergseg train --stage 3` says so.\n";
+        "`parts.ply` open in 3DGS viewers.\n\n";
+
+  std::cout << "[demo 6/7] stage 3: " << config.GetString("stage3.method") << " language field, "
+            << config.GetInt("stage3.iterations") << " iterations\n";
+  const Stage3Result s3 = TrainStage3(d, config, run.path());
+  std::ostringstream s3_line;
+  s3_line << std::fixed << std::setprecision(1) << "stage 3: " << s3.superg << " SuperG language features from "
+          << s3.views << " views in " << s3.seconds << " s (weights " << s3.weights_seconds << " s, fit "
+          << s3.fit_seconds << " s); mean 1 - cos " << std::setprecision(4) << s3.loss;
+  std::cout << "  " << s3_line.str() << "\n";
+  md << "## Stage 3\n\n" << s3_line.str() << " (`stage3/summary.md`; checkpoint `checkpoints/stage3.ckpt`).\n\n";
+
+  std::cout << "[demo 7/7] evaluation on the test views\n";
+  LanguageScene language;
+  LoadLanguageScene(run.path(), &language);
+  const TextFeatures texts = QueryTextFeatures(d, "");
+  std::ostringstream table;
+  table << std::fixed << std::setprecision(2) << "| protocol | mIoU | mAcc | ms per query |\n|---|---|---|---|\n";
+  std::string amodal_line;
+  for (const std::string protocol : {"lerf-ovs", "semantic"}) {
+    const EvalResult e = Evaluate(d, language, config, protocol, texts, run.path() / "eval" / protocol);
+    table << "| " << (protocol == "lerf-ovs" ? "3D selection (LERF-OVS, mAcc@0.25)" : "2D semantic (ScanNet protocol)")
+          << " | " << 100 * e.miou << " | " << 100 * e.macc << " | " << std::setprecision(1)
+          << 1000 * e.seconds_per_query << std::setprecision(2) << " |\n";
+    for (const AmodalScore& a : e.amodal) {
+      std::ostringstream line;
+      line << std::fixed << std::setprecision(2) << "partly hidden " << a.category << ": amodal IoU "
+           << 100 * a.amodal_iou << " against its amodal mask, visible-only " << 100 * a.visible_only_iou;
+      amodal_line = line.str();
+    }
+  }
+  std::cout << "\n" << table.str() << (amodal_line.empty() ? "" : "\n" + amodal_line + "\n");
+  md << "## Evaluation\n\n" << table.str() << "\n" << (amodal_line.empty() ? "" : amodal_line + ".\n\n")
+     << "Per query and class: `eval/lerf-ovs/results.md`, `eval/semantic/results.md`, with overlays.\n";
   WriteFileAtomic(run.path() / "summary.md", md.str());
   run.Commit();
   std::cout << "  wrote " << sheets.size() << " preview sheets to " << (run.final_path() / "previews").string()

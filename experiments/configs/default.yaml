@@ -26,10 +26,11 @@ stage1:
 
 stage2:
   clustering: learned
-  num_superg: 200       # paper: 1000 on scenes with ~100x more anchors
+  num_superg: 500       # paper: 1000 on scenes with ~100x more anchors
   iterations: 500       # paper: 30000
   anchor_batch: 2048    # anchors per Adam step (the paper trains on all of them)
 
 stage3:
   method: learned
-  iterations: 500       # paper: 10000
+  iterations: 1500      # paper: 10000
+  lr_final_factor: 0.1  # paper: 0.001 over 10000; a shorter run anneals less
