@@ -25,7 +25,10 @@ template <typename S>
 CosineTerms<S> Cosines(const LanguageViewTargets& view, const RowMatrix<S>& G, const RowMatrix<S>& D, bool gradient) {
   const SuperGWeights& w = view.weights;
   const int R = w.rows(), S_count = static_cast<int>(G.rows()), M = static_cast<int>(D.cols());
-  const int chunks = std::clamp(R / 4096, 1, 8);
+  // Each chunk's B is dense S x S: at most about 256 MB of them.
+  const int max_chunks = static_cast<int>(std::clamp<int64_t>(
+      (int64_t{256} << 20) / std::max<int64_t>(1, int64_t{S_count} * S_count * int64_t(sizeof(S))), 1, 8));
+  const int chunks = std::clamp(R / 4096, 1, gradient ? max_chunks : 8);
   std::vector<CosineTerms<S>> parts(chunks);
   tbb::parallel_for(0, chunks, [&](int c) {
     CosineTerms<S>& part = parts[c];
@@ -75,13 +78,37 @@ CosineTerms<S> Cosines(const LanguageViewTargets& view, const RowMatrix<S>& G, c
   return sum;
 }
 
+// G = F Fᵀ on the pairs of `pairs` (zero elsewhere: never read).
+template <typename S>
+RowMatrix<S> PairGram(const SuperGPairs& pairs, const RowMatrix<S>& F) {
+  RowMatrix<S> G = RowMatrix<S>::Zero(F.rows(), F.rows());
+  tbb::parallel_for(0, static_cast<int>(F.rows()), [&](int j) {
+    for (uint32_t k = pairs.offsets[j]; k < pairs.offsets[j + 1]; ++k) G(j, pairs.cols[k]) = F.row(j).dot(F.row(pairs.cols[k]));
+  });
+  return G;
+}
+
 }  // namespace
+
+SuperGPairs::SuperGPairs(const SuperGWeights& w) {
+  const size_t S = static_cast<size_t>(w.num_superg);
+  std::vector<uint8_t> seen(S * S, 0);  // S = 4000: 16 MB, once per view
+  for (int r = 0; r < w.rows(); ++r)
+    for (uint32_t a = w.offsets[r]; a < w.offsets[r + 1]; ++a)
+      for (uint32_t k = w.offsets[r]; k < w.offsets[r + 1]; ++k) seen[w.superg[a] * S + w.superg[k]] = 1;
+  offsets.assign(1, 0);
+  for (size_t j = 0; j < S; ++j) {
+    for (size_t k = 0; k < S; ++k)
+      if (seen[j * S + k]) cols.push_back(static_cast<int32_t>(k));
+    offsets.push_back(static_cast<uint32_t>(cols.size()));
+  }
+}
 
 LanguageCosineCost::LanguageCosineCost(const LanguageViewTargets& view, const LanguageFieldShape& shape,
                                        const double* position, bool double_precision)
     : ScalarObjectiveCost({view.weights.num_superg * shape.latent, (shape.latent + 3) * shape.hidden, shape.hidden,
                            shape.hidden * shape.out, shape.out}),
-      view_(view), shape_(shape), position_(position), double_precision_(double_precision) {
+      view_(view), pairs_(view.weights), shape_(shape), position_(position), double_precision_(double_precision) {
   if (view.weights.rows() == 0) throw Error("stage 3", "a view without supervised pixels");
   if (static_cast<int>(view.target_of_row.size()) != view.weights.rows() || view.targets.cols() != shape.out)
     throw Error("stage 3", "targets do not match the weights or the feature size");
@@ -89,7 +116,7 @@ LanguageCosineCost::LanguageCosineCost(const LanguageViewTargets& view, const La
 
 double LanguageCosineCost::Loss(const LanguageViewTargets& view, const RowMatrix<double>& features) {
   const RowMatrix<double> T = view.targets.cast<double>();
-  const RowMatrix<double> G = features * features.transpose(), D = features * T.transpose();
+  const RowMatrix<double> G = PairGram(SuperGPairs(view.weights), features), D = features * T.transpose();
   return Cosines(view, G, D, false).loss / std::max(1, view.weights.rows());
 }
 
@@ -105,14 +132,19 @@ bool LanguageCosineCost::EvaluateAs(double const* const* parameters, double* obj
   DecodeLanguage<S>(shape_, S_count, parameters[0], parameters + 1, position_, &decoding);
   const RowMatrix<S>& F = decoding.features;
   const RowMatrix<S> T = view_.targets.template cast<S>();
-  const RowMatrix<S> G = F * F.transpose(), D = F * T.transpose();
+  const RowMatrix<S> G = PairGram(pairs_, F), D = F * T.transpose();
   const bool want = gradients != nullptr;
   CosineTerms<S> terms = Cosines(view_, G, D, want);
   const double R = view_.weights.rows();
   *objective = terms.loss / R;
   if (!std::isfinite(*objective)) return false;
   if (!want) return true;
-  const RowMatrix<S> dF = (terms.A * T + terms.B * F) / S(R);
+  RowMatrix<S> dF = terms.A * T;
+  tbb::parallel_for(0, S_count, [&](int j) {  // B F on the pairs (B is zero elsewhere)
+    for (uint32_t k = pairs_.offsets[j]; k < pairs_.offsets[j + 1]; ++k)
+      dF.row(j) += terms.B(j, pairs_.cols[k]) * F.row(pairs_.cols[k]);
+  });
+  dF /= S(R);
   RowMatrix<S> d_latent;
   MlpGradients<S> d_decoder;
   DecodeLanguageBackward(decoding, dF, gradients[0] ? &d_latent : nullptr, &d_decoder);

@@ -5,10 +5,11 @@
 // where r runs over the view's pixels under an instance mask, t_r is that mask's CLIP feature
 // and W the frozen pixel-to-SuperG weights (core/model/superg_weights.h).
 //
-// Evaluated without forming L̂: with G = l̂ l̂ᵀ (S x S) and D = l̂ Tᵀ (S x masks),
-// |L̂_r|² = sum_ab W_ra W_rb G_ab and L̂_r . t_r = sum_a W_ra D_a,m(r), so a step costs
-// O(S² 512 + sum_r nnz_r²) instead of O(512 sum_r nnz_r), and the gradient
-// dL/dl̂ = A T + B l̂ collects per-pixel terms into A (S x masks) and B (S x S).
+// Evaluated without forming L̂: with G = l̂ l̂ᵀ and D = l̂ Tᵀ (S x masks),
+// |L̂_r|² = sum_ab W_ra W_rb G_ab and L̂_r . t_r = sum_a W_ra D_a,m(r). G is computed only on the
+// SuperG pairs that share a pixel of the view (SuperGPairs, found once per view), so a step costs
+// O(512 (pairs + S masks) + sum_r nnz_r²) instead of O(512 sum_r nnz_r); the gradient
+// dL/dl̂ = A T + B l̂ collects per-pixel terms into A (S x masks) and B (on the pairs).
 #pragma once
 
 #include <vector>
@@ -18,6 +19,14 @@
 #include "losses/scalar_objective_cost.h"
 
 namespace sg {
+
+// The SuperG pairs (j, k) that share a pixel of a view, j = k included: compressed rows over j,
+// k ascending.
+struct SuperGPairs {
+  explicit SuperGPairs(const SuperGWeights& weights);
+  std::vector<uint32_t> offsets;  // S + 1
+  std::vector<int32_t> cols;
+};
 
 class LanguageCosineCost : public ScalarObjectiveCost {
  public:
@@ -37,6 +46,7 @@ class LanguageCosineCost : public ScalarObjectiveCost {
   bool EvaluateAs(double const* const* parameters, double* objective, double** gradients) const;
 
   const LanguageViewTargets& view_;
+  SuperGPairs pairs_;
   LanguageFieldShape shape_;
   const double* position_;
   bool double_precision_;

@@ -265,6 +265,9 @@ void AddQuery(SchemaBuilder& b) {
            "instance-feature similarity that links SuperGs into instances (paper: 0.8)");
   b.Double("query.tau_hier", "0.9", -1.0, 1.0,
            "hierarchical-feature similarity that links SuperGs into parts (paper: 0.9)");
+  b.Choice("query.grouping_linkage", "single", {"single", "mean"},
+           "SuperG graph grouping: single = connected components (paper); mean = average linkage on the same "
+           "graph, merging while the groups' mean features pass tau (project option)");
   b.Double("query.alpha_threshold", "0.7", 0.0, 1.0,
            "rendered alpha above which a pixel belongs to the selection (OpenGaussian: 0.7)");
   b.StringList("query.relevance_negatives", "[object, things, stuff, texture]",

@@ -1,6 +1,9 @@
 #include "core/model/super_gaussians.h"
 
 #include <numeric>
+#include <queue>
+#include <set>
+#include <tuple>
 
 #include "core/error.h"
 #include "core/model/anchor_model.h"
@@ -38,6 +41,84 @@ std::vector<int> Components(const RowMatrix<float>& centres, const std::vector<i
   int next = 0;
   for (size_t a = 0; a < members.size(); ++a) {
     const int root = sets.Find(static_cast<int>(a));
+    if (number[root] < 0) number[root] = next++;
+    label[a] = number[root];
+  }
+  return label;
+}
+
+// The kNN edges (by centre) among `members`, as member indices a < b.
+std::vector<std::pair<int, int>> KnnEdges(const RowMatrix<float>& centres, const std::vector<int>& members, int k) {
+  std::vector<Eigen::Vector3f> points;
+  for (int j : members) points.push_back(centres.row(j).transpose());
+  const PointIndex index(points);
+  std::vector<std::pair<int, int>> edges;
+  std::vector<int> ids;
+  std::vector<float> d2;
+  for (size_t a = 0; a < members.size(); ++a) {
+    index.KNearest(points[a], k + 1, &ids, &d2);
+    for (int b : ids)
+      if (b != static_cast<int>(a)) edges.emplace_back(std::min<int>(a, b), std::max<int>(a, b));
+  }
+  std::sort(edges.begin(), edges.end());
+  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  return edges;
+}
+
+// Average linkage on the kNN graph: the adjacent pair of groups whose mean features (weighted
+// by anchor counts) have the highest cosine merge, while that cosine is > tau. A SuperG that
+// straddles two objects joins one of them but no longer links them, as it does under
+// single linkage. Ties break by the lower group ids, so the result is deterministic.
+std::vector<int> MeanLinkage(const RowMatrix<float>& centres, const std::vector<int>& members, int k,
+                             const RowMatrix<float>& features, const std::vector<int>& weight, double tau) {
+  const int n = static_cast<int>(members.size());
+  RowMatrix<double> sum(n, features.cols());
+  for (int a = 0; a < n; ++a) sum.row(a) = double(weight[members[a]]) * features.row(members[a]).cast<double>();
+  std::vector<std::set<int>> adjacent(n);
+  for (const auto& [a, b] : KnnEdges(centres, members, k)) adjacent[a].insert(b), adjacent[b].insert(a);
+  std::vector<int> version(n, 0);
+  UnionFind sets(n);
+  struct Candidate {
+    double cosine;
+    int a, b, version_a, version_b;
+    bool operator<(const Candidate& o) const {
+      return cosine != o.cosine ? cosine < o.cosine : std::tie(o.a, o.b) < std::tie(a, b);
+    }
+  };
+  auto cosine = [&](int a, int b) {
+    return sum.row(a).dot(sum.row(b)) / std::max(sum.row(a).norm() * sum.row(b).norm(), 1e-300);
+  };
+  std::priority_queue<Candidate> queue;
+  for (int a = 0; a < n; ++a)
+    for (int b : adjacent[a])
+      if (a < b) queue.push({cosine(a, b), a, b, 0, 0});
+  while (!queue.empty()) {
+    const Candidate c = queue.top();
+    queue.pop();
+    if (c.cosine <= tau) break;
+    if (version[c.a] != c.version_a || version[c.b] != c.version_b) continue;  // stale
+    // Merge b into a (a < b keeps the lower id as the representative).
+    sum.row(c.a) += sum.row(c.b);
+    sets.Join(c.a, c.b);
+    ++version[c.a];
+    version[c.b] = -1;
+    adjacent[c.a].erase(c.b);
+    for (int x : adjacent[c.b]) {
+      if (x == c.a) continue;
+      adjacent[x].erase(c.b);
+      adjacent[x].insert(c.a);
+      adjacent[c.a].insert(x);
+    }
+    adjacent[c.b].clear();
+    for (int x : adjacent[c.a]) {
+      const int lo = std::min(c.a, x), hi = std::max(c.a, x);
+      queue.push({cosine(lo, hi), lo, hi, version[lo], version[hi]});
+    }
+  }
+  std::vector<int> label(n), number(n, -1);
+  int next = 0;
+  for (int a = 0; a < n; ++a) {
+    const int root = sets.Find(a);
     if (number[root] < 0) number[root] = next++;
     label[a] = number[root];
   }
@@ -139,20 +220,24 @@ SuperGaussians MakeSuperGaussians(const std::vector<int>& superg_of_anchor, int 
 }
 
 void GroupSuperGaussians(SuperGaussians* s, const GroupingOptions& o) {
+  if (o.linkage != "single" && o.linkage != "mean")
+    throw Error("query.grouping_linkage", "must be single or mean, got '" + o.linkage + "'");
   std::vector<int> all(static_cast<size_t>(s->num_superg));
   std::iota(all.begin(), all.end(), 0);
-  s->instance_of_superg = Components(s->centres, all, o.graph_k, [&](int a, int b) {
-    return s->instance.row(a).dot(s->instance.row(b)) > o.tau_ins;
-  });
+  std::vector<int> anchors(s->num_superg, 0);
+  for (int j : s->superg_of_anchor) ++anchors[j];
+  auto groups = [&](const std::vector<int>& members, const RowMatrix<float>& f, double tau) {
+    if (o.linkage == "mean") return MeanLinkage(s->centres, members, o.graph_k, f, anchors, tau);
+    return Components(s->centres, members, o.graph_k, [&](int a, int b) { return f.row(a).dot(f.row(b)) > tau; });
+  };
+  s->instance_of_superg = groups(all, s->instance, o.tau_ins);
   s->num_instances = 0;
   for (int v : s->instance_of_superg) s->num_instances = std::max(s->num_instances, v + 1);
   std::vector<std::vector<int>> members(s->num_instances);
   for (int j = 0; j < s->num_superg; ++j) members[s->instance_of_superg[j]].push_back(j);
   s->num_parts = 0;
   for (const std::vector<int>& m : members) {
-    const std::vector<int> parts = Components(s->centres, m, o.graph_k, [&](int a, int b) {
-      return s->hierarchical.row(a).dot(s->hierarchical.row(b)) > o.tau_hier;
-    });
+    const std::vector<int> parts = groups(m, s->hierarchical, o.tau_hier);
     int most = 0;
     for (size_t a = 0; a < m.size(); ++a) {
       s->part_of_superg[m[a]] = s->num_parts + parts[a];

@@ -5,6 +5,7 @@
 // same graph restricted to the instance with hierarchical features and tau_Hier.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "core/model/mlp.h"
@@ -45,6 +46,9 @@ struct GroupingOptions {
   int graph_k = 3;         // query.graph_k
   double tau_ins = 0.8;    // query.tau_ins
   double tau_hier = 0.9;   // query.tau_hier
+  // query.grouping_linkage: "single" (the paper: connected components of the edges above tau) or
+  // "mean" (average linkage over the same kNN graph; see MeanLinkage in the .cc).
+  std::string linkage = "single";
 };
 void GroupSuperGaussians(SuperGaussians* superg, const GroupingOptions& options);
 

@@ -103,10 +103,10 @@ void EvaluateLerfOvs(const Dataset& d, const LanguageScene& scene, const Config&
       const Eigen::VectorXf query = texts.embeddings.row(row).transpose().cast<float>();
       const TextSelection selection = SelectByRelevance(scene, Relevance(scene.language, query, negatives, temperature));
       const bool hidden = category == hidden_category;
-      const SelectionMasks masks = RenderSelection(scene, selection.keep_anchor, camera, threshold, hidden);
+      const cv::Mat mask = SelectionMask(scene, selection.keep_anchor, camera, threshold);
       query_seconds += Since(start);
       const cv::Mat gt = AtSize(gt_mask, H, W);
-      const double iou = MaskIoU(masks.amodal, gt);
+      const double iou = MaskIoU(mask, gt);
       ClassScore& c = per_query[category];
       c.name = category;
       c.iou += iou;
@@ -118,13 +118,14 @@ void EvaluateLerfOvs(const Dataset& d, const LanguageScene& scene, const Config&
       if (hidden && fs::exists(d.root / "gt" / (view.name + "_amodal.npy"))) {
         const cv::Mat full = ObjectMask(d.root / "gt" / (view.name + "_amodal.npy"), hidden_object, H, W);
         const cv::Mat seen = ObjectMask(d.root / "gt" / (view.name + "_visible.npy"), hidden_object, H, W);
-        amodal.amodal_iou += MaskIoU(masks.amodal, full);
-        amodal.visible_only_iou += MaskIoU(masks.visible, full);
-        amodal.visible_iou += MaskIoU(masks.visible, seen);
+        const cv::Mat visible = VisibleSelectionMask(scene, selection.keep_anchor, camera, threshold);
+        amodal.amodal_iou += MaskIoU(mask, full);
+        amodal.visible_only_iou += MaskIoU(visible, full);
+        amodal.visible_iou += MaskIoU(visible, seen);
         amodal.protocol_iou += iou;
         ++amodal.frames;
       }
-      cv::Mat panel = OverlayMask(OverlayMask(view.rgb * 0.7, gt, {0.1f, 0.9f, 0.1f}, 0.35f), masks.amodal,
+      cv::Mat panel = OverlayMask(OverlayMask(view.rgb * 0.7, gt, {0.1f, 0.9f, 0.1f}, 0.35f), mask,
                                   {0.9f, 0.1f, 0.1f}, 0.45f);
       overlays.push_back(panel);
       WritePng(out / "overlays" / (FileName(view.name) + "_" + FileName(category) + ".png"), panel);

@@ -47,11 +47,12 @@ struct TextSelection {
 };
 TextSelection SelectByRelevance(const LanguageScene& scene, const std::vector<float>& relevance);
 
-struct SelectionMasks {
-  cv::Mat amodal, visible;  // CV_8U 0/1; visible is empty unless asked
-};
-SelectionMasks RenderSelection(const LanguageScene& scene, const std::vector<uint8_t>& keep_anchor,
-                               const raster::RasterCamera& camera, double alpha_threshold, bool visible);
+// CV_8U 0/1 masks: the selection rendered alone (the protocol's mask, amodal), and its visible
+// pixels in the whole scene.
+cv::Mat SelectionMask(const LanguageScene& scene, const std::vector<uint8_t>& keep_anchor,
+                      const raster::RasterCamera& camera, double alpha_threshold);
+cv::Mat VisibleSelectionMask(const LanguageScene& scene, const std::vector<uint8_t>& keep_anchor,
+                             const raster::RasterCamera& camera, double alpha_threshold);
 
 // CV_32S class per pixel (row of `classes`), -1 where no Gaussian is drawn.
 cv::Mat SemanticMap(const LanguageScene& scene, const raster::RasterCamera& camera, const RowMatrix<float>& classes);

@@ -92,6 +92,7 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
   grouping.graph_k = static_cast<int>(config.GetInt("query.graph_k"));
   grouping.tau_ins = config.GetDouble("query.tau_ins");
   grouping.tau_hier = config.GetDouble("query.tau_hier");
+  grouping.linkage = config.GetString("query.grouping_linkage");
   GroupSuperGaussians(&superg, grouping);
   result.superg = superg.num_superg;
   result.instances = superg.num_instances;
@@ -162,7 +163,7 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
   md << "# Stage 2\n\n`" << result.clustering << "` clustering of " << result.anchors << " anchors into "
      << result.superg << " SuperGs (" << std::fixed << std::setprecision(1) << result.clustering_seconds
      << " s), grouped into " << result.instances << " instances and " << result.parts
-     << " parts (SuperG graph, k = " << grouping.graph_k << ", tau_Ins = " << grouping.tau_ins
+     << " parts (SuperG graph, k = " << grouping.graph_k << ", " << grouping.linkage << " linkage, tau_Ins = " << grouping.tau_ins
      << ", tau_Hier = " << grouping.tau_hier << ").\n\n| metric | value |\n|---|---|\n| SuperG purity | "
      << score(result.purity) << " |\n| instance ARI over anchors | " << score(result.instance_ari)
      << " |\n| anchors with ground truth | " << result.labelled_anchors << " |\n\nPreviews: image, SuperGs, "

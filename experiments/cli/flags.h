@@ -15,6 +15,7 @@ DECLARE_int32(stage);
 DECLARE_string(text);
 DECLARE_string(text_features);
 DECLARE_int32(view);
+DECLARE_string(size);
 DECLARE_string(pixel);
 DECLARE_string(level);
 DECLARE_string(protocol);

@@ -5,6 +5,8 @@
 #include <iomanip>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "core/error.h"
 #include "core/io/file.h"
@@ -49,35 +51,59 @@ int RunQuery(const Invocation& invocation) {
   const TextSelection s = SelectByRelevance(scene, relevance);
   const double select_ms = 1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
+  // --size WxH renders the masks at another resolution (the intrinsics scaled with it).
+  int width = 0, height = 0;
+  if (!FLAGS_size.empty()) {
+    char x = 0;
+    std::istringstream in(FLAGS_size);
+    if (!(in >> width >> x >> height) || x != 'x' || !in.eof() || width <= 0 || height <= 0 || width > 16384 ||
+        height > 16384)
+      throw Error("--size", "expects WxH with sides in [1, 16384], got '" + FLAGS_size + "'");
+  }
   const fs::path out = FLAGS_out.empty() ? run / "queries" / Slug(FLAGS_text) : fs::path(FLAGS_out);
   StagedDirectory staged(out, true);
   const Dataset& d = rs.dataset;
   const std::vector<int>& views = d.test.empty() ? d.train : d.test;
   nlohmann::json j{{"text", FLAGS_text}, {"superg", s.superg}, {"instance", s.instance}, {"relevance", s.relevance},
                    {"selected_superg", s.superg_count}, {"views", nlohmann::json::array()}};
-  double render_ms = 0;
+  double mask_ms = 0;
   for (int v : views) {
     const View& view = d.views[v];
+    raster::RasterCamera camera = ToRasterCamera(view.camera, view.pose);
+    cv::Mat image = view.rgb;
+    if (width > 0) {
+      const float sx = float(width) / camera.width, sy = float(height) / camera.height;
+      camera.width = width, camera.height = height;
+      camera.fx *= sx, camera.cx *= sx, camera.fy *= sy, camera.cy *= sy;
+      cv::resize(view.rgb, image, cv::Size(width, height), 0, 0, cv::INTER_LINEAR);
+    }
     const auto t = std::chrono::steady_clock::now();
-    const SelectionMasks m = RenderSelection(scene, s.keep_anchor, ToRasterCamera(view.camera, view.pose), threshold, true);
-    render_ms += 1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-    // Red: visible pixels of the selection; orange: what the rest of the scene hides (amodal only).
-    const cv::Mat hidden = m.amodal & ~m.visible;
+    const cv::Mat amodal = SelectionMask(scene, s.keep_anchor, camera, threshold);
+    mask_ms += 1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    const cv::Mat visible = VisibleSelectionMask(scene, s.keep_anchor, camera, threshold);
+    // Red: visible pixels of the selection; orange: what the rest of the scene hides.
+    const cv::Mat hidden = amodal & ~visible;
     WritePng(staged.path() / (Slug(view.name) + ".png"),
-             OverlayMask(OverlayMask(view.rgb * 0.7, hidden, {1.0f, 0.6f, 0.1f}, 0.45f), m.visible, {0.95f, 0.1f, 0.1f}));
-    j["views"].push_back({{"view", view.name}, {"pixels", cv::countNonZero(m.amodal)}, {"visible_pixels", cv::countNonZero(m.visible)}});
+             OverlayMask(OverlayMask(image * 0.7, hidden, {1.0f, 0.6f, 0.1f}, 0.45f), visible, {0.95f, 0.1f, 0.1f}));
+    j["views"].push_back({{"view", view.name}, {"pixels", cv::countNonZero(amodal)}, {"visible_pixels", cv::countNonZero(visible)}});
   }
+  mask_ms /= views.size();
   j["select_ms"] = select_ms;
-  j["render_ms_per_view"] = render_ms / views.size();
+  j["mask_ms_per_view"] = mask_ms;
+  j["text_to_mask_ms"] = select_ms + mask_ms;
+  j["mask_size"] = {views.empty() ? 0 : (width > 0 ? width : d.views[views[0]].camera.width),
+                    views.empty() ? 0 : (height > 0 ? height : d.views[views[0]].camera.height)};
   j["scene_state_mb"] = scene.bytes() / 1e6;
+  j["peak_rss_mb"] = PeakResidentMb();
   WriteFileAtomic(staged.path() / "query.json", j.dump(2) + "\n");
   staged.Commit();
   std::cout << std::fixed << std::setprecision(3) << "query \"" << FLAGS_text << "\": SuperG " << s.superg
             << " (relevance " << s.relevance << "), instance " << s.instance << " of " << s.superg_count
-            << " SuperGs\n" << std::setprecision(1) << "  selection " << select_ms << " ms, mask render "
-            << render_ms / views.size() << " ms per view (amodal + visible); scene state " << scene.bytes() / 1e6
-            << " MB\n  wrote " << out.string() << "/ (a PNG per " << (d.test.empty() ? "training" : "test")
-            << " view, query.json)\n";
+            << " SuperGs\n" << std::setprecision(1) << "  text to mask " << select_ms + mask_ms << " ms per view ("
+            << select_ms << " ms selection, " << mask_ms << " ms mask at " << j["mask_size"][0] << "x"
+            << j["mask_size"][1] << "); scene state " << scene.bytes() / 1e6 << " MB, peak memory "
+            << PeakResidentMb() << " MB\n  wrote " << out.string() << "/ (a PNG per "
+            << (d.test.empty() ? "training" : "test") << " view, query.json)\n";
   return 0;
 }
 

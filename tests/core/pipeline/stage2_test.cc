@@ -39,6 +39,32 @@ TEST(SuperGaussianGrouping, InstancesAreFeatureComponentsAndPartsStayInside) {
   EXPECT_NE(s.part_of_superg[3], s.part_of_superg[0]);  // the same hierarchical feature, another object
 }
 
+// A SuperG that straddles two objects (its feature close to both) joins them under single
+// linkage; under mean linkage it joins one, and the objects stay apart.
+TEST(SuperGaussianGrouping, MeanLinkageDoesNotChainThroughAStraddlingSuperG) {
+  const int n = 7;
+  RowMatrix<float> positions(n, 3), instance(n, 2), hierarchical = RowMatrix<float>::Ones(n, 2);
+  for (int i = 0; i < n; ++i) {
+    positions.row(i) << float(i), 0, 0;
+    const float angle = i < 3 ? 0.0f : i == 3 ? 0.55f : 1.1f;  // cos(0.55) = 0.85, cos(1.1) = 0.45
+    instance.row(i) << std::cos(angle), std::sin(angle);
+  }
+  std::vector<int> of_anchor = {0, 1, 2, 3, 4, 5, 6};
+  SuperGaussians s = MakeSuperGaussians(of_anchor, n, positions, {instance, hierarchical});
+  GroupingOptions o;
+  o.graph_k = 2;
+  GroupSuperGaussians(&s, o);
+  EXPECT_EQ(s.num_instances, 1);
+  o.linkage = "mean";
+  GroupSuperGaussians(&s, o);
+  EXPECT_EQ(s.num_instances, 2);
+  EXPECT_EQ(s.instance_of_superg[0], s.instance_of_superg[2]);
+  EXPECT_EQ(s.instance_of_superg[4], s.instance_of_superg[6]);
+  EXPECT_NE(s.instance_of_superg[0], s.instance_of_superg[6]);
+  o.linkage = "complete";
+  EXPECT_THROW(GroupSuperGaussians(&s, o), Error);
+}
+
 class Stage2Test : public ::testing::TestWithParam<const char*> {
  protected:
   static void SetUpTestSuite() {

@@ -118,9 +118,11 @@ TEST_F(Stage3Test, TrainsWritesCheckpointThreeAndEvaluates) {
   EXPECT_GE(s.superg_count, 1);
   EXPECT_EQ(scene.run.superg.instance_of_superg[s.superg], s.instance);
   const View& view = d.views[d.test[0]];
-  const SelectionMasks m = RenderSelection(scene, s.keep_anchor, ToRasterCamera(view.camera, view.pose), 0.7, true);
-  EXPECT_GT(cv::countNonZero(m.amodal), 0);
-  EXPECT_LE(cv::countNonZero(m.visible & ~m.amodal), cv::countNonZero(m.visible) / 20 + 2);
+  const raster::RasterCamera camera = ToRasterCamera(view.camera, view.pose);
+  const cv::Mat amodal = SelectionMask(scene, s.keep_anchor, camera, 0.7);
+  const cv::Mat visible = VisibleSelectionMask(scene, s.keep_anchor, camera, 0.7);
+  EXPECT_GT(cv::countNonZero(amodal), 0);
+  EXPECT_LE(cv::countNonZero(visible & ~amodal), cv::countNonZero(visible) / 20 + 2);
 
   for (const std::string protocol : {"lerf-ovs", "semantic"}) {
     const fs::path out = root_ / "run" / "eval" / protocol;
