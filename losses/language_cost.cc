@@ -161,3 +161,43 @@ bool LanguageCosineCost::EvaluateAs(double const* const* parameters, double* obj
 }
 
 }  // namespace sg
+
+namespace sg {
+
+LanguageFeatureFitCost::LanguageFeatureFitCost(const RowMatrix<double>& features, const LanguageFieldShape& shape,
+                                               const double* position)
+    : ScalarObjectiveCost({static_cast<int>(features.rows()) * shape.latent, (shape.latent + 3) * shape.hidden,
+                           shape.hidden, shape.hidden * shape.out, shape.out}),
+      features_(features), shape_(shape), position_(position) {
+  if (features.cols() != shape.out) throw Error("stage 3", "initial features do not match the feature size");
+  for (Eigen::Index j = 0; j < features.rows(); ++j) fitted_ += features.row(j).squaredNorm() > 0;
+  if (fitted_ == 0) throw Error("stage 3", "no SuperG has an initial feature");
+}
+
+bool LanguageFeatureFitCost::EvaluateObjective(double const* const* parameters, double* objective,
+                                               double** gradients) const {
+  const int S = static_cast<int>(features_.rows());
+  LanguageDecoding<double> decoding;
+  DecodeLanguage<double>(shape_, S, parameters[0], parameters + 1, position_, &decoding);
+  // Zero rows of a contribute nothing (their dot products are 0, so L counts them as 1 - 0 in
+  // neither term: subtract their count).
+  const double dots = (decoding.features.array() * features_.array()).sum();
+  *objective = 1.0 - dots / fitted_;
+  if (!std::isfinite(*objective)) return false;
+  if (!gradients) return true;
+  const RowMatrix<double> dF = -features_ / double(fitted_);
+  RowMatrix<double> d_latent;
+  MlpGradients<double> d_decoder;
+  DecodeLanguageBackward(decoding, dF, gradients[0] ? &d_latent : nullptr, &d_decoder);
+  auto put = [](const auto& m, double* out) {
+    if (out) std::copy(m.data(), m.data() + m.size(), out);
+  };
+  put(d_latent, gradients[0]);
+  put(d_decoder.w1, gradients[1]);
+  put(d_decoder.b1, gradients[2]);
+  put(d_decoder.w2, gradients[3]);
+  put(d_decoder.b2, gradients[4]);
+  return true;
+}
+
+}  // namespace sg

@@ -53,3 +53,25 @@ class LanguageCosineCost : public ScalarObjectiveCost {
 };
 
 }  // namespace sg
+
+namespace sg {
+
+// Fits the language field to given per-SuperG unit features a_j (an initialisation, e.g. the
+// averaged targets): L = 1/S' sum_j (1 - l̂_j . a_j) over the S' SuperGs with a non-zero a_j,
+// over the same tensors as LanguageCosineCost.
+class LanguageFeatureFitCost : public ScalarObjectiveCost {
+ public:
+  // `features` (S x D) and `position` must outlive the cost.
+  LanguageFeatureFitCost(const RowMatrix<double>& features, const LanguageFieldShape& shape, const double* position);
+
+ protected:
+  bool EvaluateObjective(double const* const* parameters, double* objective, double** gradients) const override;
+
+ private:
+  const RowMatrix<double>& features_;
+  LanguageFieldShape shape_;
+  const double* position_;
+  int fitted_ = 0;
+};
+
+}  // namespace sg

@@ -251,8 +251,12 @@ void AddStage3(SchemaBuilder& b) {
            "latent and F_L learning rate, initial (paper appendix: 0.01)");
   b.Double("stage3.lr_final_factor", "0.001", 0.0, 1.0,
            "final / initial learning rate, exponential annealing (paper appendix: 0.001x)");
-  b.Choice("stage3.init", "random", {"random", "registration"},
-           "latent initialisation: random (paper) or fitted to the mask features (project option)");
+  b.Choice("stage3.init", "random", {"random", "average", "registration"},
+           "learned field's start: random (paper), or first fitted to the averaged targets of the `average` "
+           "method, or to the registration solution (project options)");
+  b.Int("stage3.init_iterations", 300, 1, kMaxIterations,
+        "full-batch Adam steps fitting the field to the initial features (stage3.init other than random)");
+  b.Double("stage3.init_lr", "0.01", 0.0, 10.0, "constant learning rate of those steps");
   b.Double("stage3.registration_lambda", "0.001", 0.0, 1e6,
            "ridge weight of the registration initialisation (project choice)");
   b.Int("stage3.seed", 0, 0, 4294967295.0, "random seed of the latent initialisation");

@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/io/file.h"
+#include "core/pipeline/run_outputs.h"
 #include "core/io/image.h"
 #include "core/io/json_file.h"
 #include "core/io/npy.h"
@@ -259,10 +260,7 @@ EvalResult Evaluate(const Dataset& d, const LanguageScene& scene, const Config& 
   md << "\n`overlays/`: " << (protocol == "lerf-ovs" ? "per frame and query, green: ground truth, red: selection"
                                                     : "per view, image, ground-truth classes, predicted classes")
      << ".\n";
-  WriteFileAtomic(out.path() / "metrics.json", j.dump(2) + "\n");
-  WriteFileAtomic(out.path() / "results.md", md.str());
-  config.Save(out.path() / "config.yaml");
-  out.Commit();
+  CommitRunFolder(&out, j, "results.md", md.str(), config);
   return r;
 }
 

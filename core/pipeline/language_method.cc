@@ -1,5 +1,6 @@
 #include "core/pipeline/language_method.h"
 
+#include "core/pipeline/average_language.h"
 #include "core/pipeline/learned_language.h"
 
 namespace sg {
@@ -9,6 +10,8 @@ const LanguageMethodRegistry& LanguageMethods() {
     LanguageMethodRegistry r("language method");
     r.Add("learned", "per-SuperG latent + F_L trained with the cosine loss (paper stage 3)",
           [](const Config& c) { return std::make_unique<LearnedLanguage>(c); });
+    r.Add("average", "visibility-weighted mean of the CLIP targets each SuperG is drawn into (no training)",
+          [](const Config&) { return std::make_unique<AverageLanguage>(); });
     r.AddPlanned("registration", "closed-form sparse least squares on frozen pixel-to-SuperG weights",
                  "language-registration");
     return r;

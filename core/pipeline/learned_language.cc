@@ -7,6 +7,7 @@
 #include "core/model/language_field.h"
 #include "core/optim/adam.h"
 #include "core/optim/stochastic_driver.h"
+#include "core/pipeline/average_language.h"
 #include "losses/language_cost.h"
 
 namespace sg {
@@ -31,6 +32,25 @@ double LearnedLanguage::Fit(const LanguageProblem& problem, ParameterStore* out)
   settings.lr = {lr, lr * c.GetDouble("stage3.lr_final_factor"), 0, 1.0, iterations};
   Adam adam(store, settings);
   const double* position = store.Get(LanguageField::kPosition).data;
+  if (c.GetString("stage3.init") == "average") {
+    // Fit the field to the averaged targets first (one full-batch cost), then train as usual.
+    const RowMatrix<double> average = AverageFeatures(problem);
+    AdamSettings fit_settings;
+    fit_settings.lr = ExponentialSchedule::Constant(c.GetDouble("stage3.init_lr"));
+    Adam fit_adam(store, fit_settings);
+    StochasticDriver fit(store, fit_adam, [&](ceres::Problem&, StochasticDriver& drv) {
+      drv.AddResidualBlock(0, new LanguageFeatureFitCost(average, shape, position), nullptr, LanguageField::TensorNames());
+    });
+    fit.SetConstant(LanguageField::kPosition);
+    RunOptions run;
+    run.iterations = static_cast<int>(c.GetInt("stage3.init_iterations"));
+    run.seed = seed;
+    run.stage = "stage 3 init (fit to the averaged targets)";
+    fit.Run(run);
+    for (int t = 0; t < store.NumTensors(); ++t)  // the main run starts with fresh moments
+      for (const char* m : {Adam::kFirstMoment, Adam::kSecondMoment})
+        if (double* moment = store.Companion(t, m)) std::fill(moment, moment + store.Get(t).size(), 0.0);
+  }
   StochasticDriver driver(store, adam, [&](ceres::Problem&, StochasticDriver& drv) {
     for (size_t v = 0; v < problem.views.size(); ++v)
       drv.AddResidualBlock(static_cast<int>(v), new LanguageCosineCost(problem.views[v], shape, position), nullptr,

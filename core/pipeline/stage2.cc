@@ -12,6 +12,7 @@
 #include "core/eval/feature_grouping.h"
 #include "core/io/checkpoint.h"
 #include "core/io/file.h"
+#include "core/pipeline/run_outputs.h"
 #include "core/io/image.h"
 #include "core/io/ply.h"
 #include "core/model/anchor_model.h"
@@ -180,10 +181,7 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
                                {"purity", result.purity},
                                {"instance_ari", result.instance_ari},
                                {"labelled_anchors", result.labelled_anchors}};
-  WriteFileAtomic(out.path() / "metrics.json", metrics.dump(2) + "\n");
-  WriteFileAtomic(out.path() / "summary.md", md.str());
-  config.Save(out.path() / "config.yaml");
-  out.Commit();
+  CommitRunFolder(&out, metrics, "summary.md", md.str(), config);
   return result;
 }
 

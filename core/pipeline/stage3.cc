@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/io/checkpoint.h"
 #include "core/io/file.h"
+#include "core/pipeline/run_outputs.h"
 #include "core/io/image.h"
 #include "core/mask_hierarchy.h"
 #include "core/model/language_field.h"
@@ -152,10 +153,7 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
      << std::setprecision(1) << "| weights rendering (s) | " << result.weights_seconds << " |\n| fitting (s) | "
      << result.fit_seconds << " |\n| stage total (s) | " << result.seconds << " |\n\n"
      << "Previews: image and the rendered language map (first three principal components).\n";
-  WriteFileAtomic(out.path() / "metrics.json", metrics.dump(2) + "\n");
-  WriteFileAtomic(out.path() / "summary.md", md.str());
-  config.Save(out.path() / "config.yaml");
-  out.Commit();
+  CommitRunFolder(&out, metrics, "summary.md", md.str(), config);
   return result;
 }
 

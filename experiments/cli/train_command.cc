@@ -80,19 +80,22 @@ int TrainStage1Command(const Invocation& invocation) {
   return 0;
 }
 
+// Later stages read the run's saved config (its scene and earlier settings) unless --config is
+// given; --set overrides apply on top.
+Config LaterStageConfig(const Invocation& invocation, const fs::path& run) {
+  if (!FLAGS_config.empty() || !fs::exists(run / "config.yaml")) return LoadRunConfig(invocation);
+  Config config = Config::FromFile(run / "config.yaml");
+  config.ApplyOverrides(invocation.overrides);
+  ValidatePluginNames(config);
+  return config;
+}
+
 // Stage 2 reads the run's saved config (its scene and stage-1 settings) unless --config is
 // given; --set overrides apply on top, e.g. --set stage2.clustering=kmeans. The config it ran
 // with goes to RUN/stage2/config.yaml, so RUN/config.yaml stays the run's base.
 int TrainStage2Command(const Invocation& invocation) {
   const fs::path run = FLAGS_out;
-  Config config;
-  if (FLAGS_config.empty() && fs::exists(run / "config.yaml")) {
-    config = Config::FromFile(run / "config.yaml");
-    config.ApplyOverrides(invocation.overrides);
-    ValidatePluginNames(config);
-  } else {
-    config = LoadRunConfig(invocation);
-  }
+  const Config config = LaterStageConfig(invocation, run);
   if (!fs::exists(Stage1CheckpointPath(run)))
     throw Error(Stage1CheckpointPath(run), "missing: run `supergseg train --stage 1 --out " + run.string() + "` first");
   const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
@@ -110,14 +113,7 @@ int TrainStage2Command(const Invocation& invocation) {
 // Stage 3 reads the run's saved config like stage 2, and writes RUN/stage3/config.yaml.
 int TrainStage3Command(const Invocation& invocation) {
   const fs::path run = FLAGS_out;
-  Config config;
-  if (FLAGS_config.empty() && fs::exists(run / "config.yaml")) {
-    config = Config::FromFile(run / "config.yaml");
-    config.ApplyOverrides(invocation.overrides);
-    ValidatePluginNames(config);
-  } else {
-    config = LoadRunConfig(invocation);
-  }
+  const Config config = LaterStageConfig(invocation, run);
   LanguageMethods().Require(config.GetString("stage3.method"), "stage3.method");  // a planned one fails here
   if (!fs::exists(Stage2CheckpointPath(run)))
     throw Error(Stage2CheckpointPath(run), "missing: run `supergseg train --stage 2 --out " + run.string() + "` first");

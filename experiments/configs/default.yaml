@@ -26,11 +26,21 @@ stage1:
 
 stage2:
   clustering: learned
-  num_superg: 500       # paper: 1000 on scenes with ~100x more anchors
+  num_superg: 1000      # paper: 1000
   iterations: 500       # paper: 30000
   anchor_batch: 2048    # anchors per Adam step (the paper trains on all of them)
 
 stage3:
   method: learned
-  iterations: 1500      # paper: 10000
+  # The cosine loss is flat along what tells the CLIP targets apart (they share the modality gap),
+  # so from a random start 10k steps are needed; fitting the field to the averaged targets first
+  # (stage3.method: average) and then training with the loss gets there in far fewer.
+  init: average         # paper: random
+  init_iterations: 300
+  iterations: 1000      # paper: 10000
   lr_final_factor: 0.1  # paper: 0.001 over 10000; a shorter run anneals less
+
+query:
+  # Average linkage on the SuperG graph instead of the paper's connected components: a SuperG that
+  # straddles two objects no longer merges them (README, stage 2).
+  grouping_linkage: mean

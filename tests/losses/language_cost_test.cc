@@ -100,6 +100,27 @@ TEST(LanguageCosineCost, EqualsThePerPixelCosineLoss) {
   }
 }
 
+TEST(LanguageFeatureFitCost, GradientCheckerAgreesAndZeroRowsAreLeftOut) {
+  const int S = 6;
+  Field field(S);
+  RowMatrix<double> target = RowMatrix<double>::Random(S, field.shape.out);
+  target.rowwise().normalize();
+  target.row(2).setZero();  // a SuperG no pixel sees
+  const double* position = field.store.Get(LanguageField::kPosition).data;
+  const LanguageFeatureFitCost cost(target, field.shape, position);
+  ceres::NumericDiffOptions numeric;
+  numeric.ridders_relative_initial_step_size = 1e-6;
+  testing::ExpectGradientCheckerAgrees(cost, field.Blocks(), numeric, 1e-5, 1e-9);
+  const RowMatrix<double> F = field.Features(S);
+  double expected = 0;
+  for (int j = 0; j < S; ++j)
+    if (j != 2) expected += 1 - F.row(j).dot(target.row(j));
+  double r = 0;
+  const std::vector<const double*> blocks = field.Blocks();
+  ASSERT_TRUE(cost.Evaluate(blocks.data(), &r, nullptr));
+  EXPECT_NEAR(0.5 * r * r, expected / (S - 1), 1e-10);
+}
+
 TEST(LanguageCosineCost, RefusesMismatchedTargets) {
   LanguageViewTargets view = RandomView(4, 10, 2, 8, 3);
   Field field(4);

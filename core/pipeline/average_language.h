@@ -1,0 +1,20 @@
+// `stage3.method: average`: each SuperG's feature is the visibility-weighted mean of the CLIP
+// targets it is blended into, l̂_j = normalise(sum_views sum_r W_rj t_r), with no training. It is
+// the registration method's regularisation target L̂_0 and its lambda -> infinity limit, and a
+// baseline for the learned field. SuperGs no supervised pixel sees get a zero feature (they
+// match no query).
+#pragma once
+
+#include "core/pipeline/language_method.h"
+
+namespace sg {
+
+// The averaged features (S x D; zero rows for SuperGs no supervised pixel sees).
+RowMatrix<double> AverageFeatures(const LanguageProblem& problem);
+
+class AverageLanguage : public LanguageMethod {
+ public:
+  double Fit(const LanguageProblem& problem, ParameterStore* out) override;
+};
+
+}  // namespace sg
