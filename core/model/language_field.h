@@ -28,6 +28,9 @@ struct LanguageField {
   // The decoded S x out unit features every language method writes to checkpoint 3 (what queries
   // and evaluation read).
   static constexpr const char* kFeatures = "language.features";
+  // S x 1: each SuperG's blend weight summed over the supervised pixels of the training views,
+  // i.e. how much supervision its feature had (0: none; its feature is a guess).
+  static constexpr const char* kSupport = "language.support";
 
   // Adds the latent (normal, sigma 0.1), F_L (nn.Linear initialisation) and the positions.
   static void AddTensors(const RowMatrix<float>& centres, const LanguageFieldShape& shape, std::mt19937_64& rng,

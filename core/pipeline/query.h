@@ -45,6 +45,7 @@ struct TextSelection {
   int superg_count = 0;              // SuperGs selected (the instance group)
   std::vector<uint8_t> keep_anchor;  // per anchor
 };
+// The most relevant SuperG and its instance group.
 TextSelection SelectByRelevance(const LanguageScene& scene, const std::vector<float>& relevance);
 
 // CV_8U 0/1 masks: the selection rendered alone (the protocol's mask, amodal), and its visible

@@ -1,5 +1,6 @@
 #include "core/pipeline/stage3.h"
 
+#include <algorithm>
 #include <chrono>
 #include <iomanip>
 #include <iostream>
@@ -100,6 +101,14 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
   ParameterStore stage3;
   result.loss = method->Fit(problem, &stage3);
   result.fit_seconds = Since(fit_start);
+  std::vector<double> support(problem.num_superg, 0.0);
+  for (const LanguageViewTargets& v : problem.views)
+    for (size_t k = 0; k < v.weights.entries(); ++k) support[v.weights.superg[k]] += v.weights.weight[k];
+  stage3.Add(LanguageField::kSupport, problem.num_superg, 1, support);
+  std::vector<double> sorted = support;
+  std::sort(sorted.begin(), sorted.end());
+  result.support_quartiles = {sorted[sorted.size() / 4], sorted[sorted.size() / 2], sorted[3 * sorted.size() / 4]};
+  result.unsupported = static_cast<int>(std::count_if(support.begin(), support.end(), [](double w) { return w < 1; }));
   const TensorView features = stage3.Get(LanguageField::kFeatures);
   if (features.rows != problem.num_superg || features.cols != problem.feature_dim)
     throw Error(result.method, "produced language features of the wrong shape");
@@ -143,7 +152,9 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
                                {"weights_seconds", result.weights_seconds},
                                {"fit_seconds", result.fit_seconds},
                                {"seconds", result.seconds},
-                               {"loss", result.loss}};
+                               {"loss", result.loss},
+                               {"support_quartiles", result.support_quartiles},
+                               {"superg_below_one_pixel_of_support", result.unsupported}};
   std::ostringstream md;
   md << std::fixed << std::setprecision(3) << "# Stage 3\n\n`" << result.method << "` language field on "
      << result.superg << " SuperGs from " << result.views << " training views (" << result.supervised_pixels

@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "core/config/config.h"
 #include "core/dataset.h"
@@ -29,6 +30,9 @@ struct Stage3Result {
   double weights_bytes = 0;      // the stored weights of all training views
   double weights_seconds = 0, fit_seconds = 0, seconds = 0;
   double loss = 0;  // mean 1 - cos over the training views after fitting
+  // LanguageField::kSupport over the SuperGs: quartiles, and how many have less than one pixel's.
+  std::vector<double> support_quartiles;
+  int unsupported = 0;
 };
 
 // A training view's supervision: the pixels under an instance mask, with the mask's CLIP feature.
