@@ -88,6 +88,20 @@ RowMatrix<S> PairGram(const SuperGPairs& pairs, const RowMatrix<S>& F) {
   return G;
 }
 
+// The gradients of the field's blocks (LanguageField::TensorNames order) into Ceres' buffers.
+template <typename S>
+void WriteFieldGradients(const RowMatrix<S>& d_latent, const MlpGradients<S>& d_decoder, double** gradients) {
+  auto put = [](const auto& m, double* out) {
+    if (!out) return;
+    for (Eigen::Index k = 0; k < m.size(); ++k) out[k] = static_cast<double>(m.data()[k]);
+  };
+  put(d_latent, gradients[0]);
+  put(d_decoder.w1, gradients[1]);
+  put(d_decoder.b1, gradients[2]);
+  put(d_decoder.w2, gradients[3]);
+  put(d_decoder.b2, gradients[4]);
+}
+
 }  // namespace
 
 SuperGPairs::SuperGPairs(const SuperGWeights& w) {
@@ -148,21 +162,10 @@ bool LanguageCosineCost::EvaluateAs(double const* const* parameters, double* obj
   RowMatrix<S> d_latent;
   MlpGradients<S> d_decoder;
   DecodeLanguageBackward(decoding, dF, gradients[0] ? &d_latent : nullptr, &d_decoder);
-  auto put = [](const auto& m, double* out) {
-    if (!out) return;
-    for (Eigen::Index k = 0; k < m.size(); ++k) out[k] = static_cast<double>(m.data()[k]);
-  };
-  put(d_latent, gradients[0]);
-  put(d_decoder.w1, gradients[1]);
-  put(d_decoder.b1, gradients[2]);
-  put(d_decoder.w2, gradients[3]);
-  put(d_decoder.b2, gradients[4]);
+  WriteFieldGradients(d_latent, d_decoder, gradients);
   return true;
 }
 
-}  // namespace sg
-
-namespace sg {
 
 LanguageFeatureFitCost::LanguageFeatureFitCost(const RowMatrix<double>& features, const LanguageFieldShape& shape,
                                                const double* position)
@@ -189,14 +192,7 @@ bool LanguageFeatureFitCost::EvaluateObjective(double const* const* parameters, 
   RowMatrix<double> d_latent;
   MlpGradients<double> d_decoder;
   DecodeLanguageBackward(decoding, dF, gradients[0] ? &d_latent : nullptr, &d_decoder);
-  auto put = [](const auto& m, double* out) {
-    if (out) std::copy(m.data(), m.data() + m.size(), out);
-  };
-  put(d_latent, gradients[0]);
-  put(d_decoder.w1, gradients[1]);
-  put(d_decoder.b1, gradients[2]);
-  put(d_decoder.w2, gradients[3]);
-  put(d_decoder.b2, gradients[4]);
+  WriteFieldGradients(d_latent, d_decoder, gradients);
   return true;
 }
 

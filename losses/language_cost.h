@@ -52,9 +52,6 @@ class LanguageCosineCost : public ScalarObjectiveCost {
   bool double_precision_;
 };
 
-}  // namespace sg
-
-namespace sg {
 
 // Fits the language field to given per-SuperG unit features a_j (an initialisation, e.g. the
 // averaged targets): L = 1/S' sum_j (1 - l̂_j . a_j) over the S' SuperGs with a non-zero a_j,
