@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "core/dataset.h"
 #include "core/error.h"
@@ -67,6 +68,8 @@ int TrainStage1Command(const Invocation& invocation) {
     fs::remove_all(run / "stage1");
   }
   fs::create_directories(run);
+  // The later stages, queries and evaluations read the scene from the saved config.
+  if (!FLAGS_data.empty()) config.Set("scene.path", nlohmann::json(fs::absolute(FLAGS_data).string()).dump(), "--data");
   config.Save(run / "config.yaml");
   std::cout << "train: stage 1 on " << d.root.string() << ": " << d.train.size() << " training views, "
             << d.test.size() << " test views, " << config.GetInt("stage1.iterations") << " iterations\n";

@@ -8,6 +8,7 @@
 #include <functional>
 #include <fstream>
 
+#include "core/config/config.h"
 #include "core/io/file.h"
 #include "core/io/npy.h"
 #include "tests/test_paths.h"
@@ -154,6 +155,21 @@ TEST_F(Cli, TrainStage1ResumesAndRefusesToOverwrite) {
   ASSERT_EQ(more.exit_code, 0) << more.err;
   EXPECT_NE(more.out.find("resuming stage 1"), std::string::npos) << more.out;
   EXPECT_NE(more.out.find("after 15 iterations"), std::string::npos) << more.out;
+  // The later stages, the query and the evaluation find the scene through the saved config.
+  EXPECT_EQ(Config::FromFile(run / "config.yaml").GetString("scene.path"), fs::absolute(*root_ / "scene").string());
+  const CliResult two = RunCli("train --stage 2 --out " + Q(run) + " --set stage2.clustering=kmeans --set stage2.num_superg=20", scratch_);
+  ASSERT_EQ(two.exit_code, 0) << two.err;
+  const CliResult three = RunCli("train --stage 3 --out " + Q(run) + " --set stage3.iterations=20", scratch_);
+  ASSERT_EQ(three.exit_code, 0) << three.err;
+  EXPECT_FALSE(fs::exists(run / "scene"));  // no synthetic scene generated in its place
+  const CliResult query = RunCli("query --run " + Q(run) + " --text table --size 96x72", scratch_);
+  ASSERT_EQ(query.exit_code, 0) << query.err;
+  EXPECT_NE(query.out.find("ms mask at 96x72"), std::string::npos) << query.out;
+  EXPECT_TRUE(fs::exists(run / "queries" / "table" / "query.json"));
+  const CliResult eval = RunCli("eval --run " + Q(run) + " --protocol semantic", scratch_);
+  ASSERT_EQ(eval.exit_code, 0) << eval.err;
+  EXPECT_NE(eval.out.find("eval semantic: mIoU"), std::string::npos) << eval.out;
+  EXPECT_TRUE(fs::exists(run / "eval" / "semantic" / "metrics.json"));
 }
 
 TEST_F(Cli, FitGaussiansThenRenderTheirPly) {
