@@ -10,6 +10,12 @@
 
 namespace sg {
 
+RowMatrix<float> TensorAsFloat(const TensorView& t) {
+  RowMatrix<float> m(t.rows, t.cols);
+  for (int64_t k = 0; k < t.size(); ++k) m.data()[k] = static_cast<float>(t.data[k]);
+  return m;
+}
+
 std::array<std::string, 4> MlpTensorNames(const std::string& name) {
   return {name + ".w1", name + ".b1", name + ".w2", name + ".b2"};
 }

@@ -22,6 +22,9 @@ struct MlpShape {
   int in = 0, hidden = 0, out = 0;
 };
 
+// A store tensor as a float matrix (the float paths' copy of double parameters).
+RowMatrix<float> TensorAsFloat(const TensorView& tensor);
+
 // Names of the four tensors of MLP `name`, in block order.
 std::array<std::string, 4> MlpTensorNames(const std::string& name);
 

@@ -12,10 +12,13 @@
 
 namespace sg {
 
+LearnedLanguage::LearnedLanguage(const Config& config) : config_(config) {
+  if (config.GetString("stage3.init") == "registration")
+    throw NotBuiltError("stage3.init: registration", "language-registration");
+}
+
 double LearnedLanguage::Fit(const LanguageProblem& problem, ParameterStore* out) {
   const Config& c = config_;
-  if (c.GetString("stage3.init") == "registration")
-    throw NotBuiltError("stage3.init: registration", "language-registration");
   if (problem.views.empty()) throw Error("stage 3", "no training view has supervised pixels");
   LanguageFieldShape shape;
   shape.latent = static_cast<int>(c.GetInt("stage3.latent_dim"));

@@ -37,11 +37,8 @@ void LoadLanguageScene(const fs::path& run, LanguageScene* out) {
   if (f.rows != out->run.superg.num_superg)
     throw Error(path, "has " + std::to_string(f.rows) + " SuperG features for " +
                           std::to_string(out->run.superg.num_superg) + " SuperGs");
-  out->language.resize(f.rows, f.cols);
-  for (int64_t k = 0; k < f.size(); ++k) {
-    if (!std::isfinite(f.data[k])) throw Error(path, "non-finite language feature");
-    out->language.data()[k] = static_cast<float>(f.data[k]);
-  }
+  out->language = TensorAsFloat(f);
+  if (!out->language.allFinite()) throw Error(path, "non-finite language feature");
 }
 
 std::vector<float> Relevance(const RowMatrix<float>& language, const Eigen::VectorXf& query,

@@ -26,12 +26,6 @@ namespace fs = std::filesystem;
 namespace sg {
 namespace {
 
-RowMatrix<float> ToFloat(const TensorView& t) {
-  RowMatrix<float> m(t.rows, t.cols);
-  for (int64_t k = 0; k < t.size(); ++k) m.data()[k] = static_cast<float>(t.data[k]);
-  return m;
-}
-
 std::vector<cv::Vec3f> ColoursOf(const std::vector<int>& labels) {
   std::vector<cv::Vec3f> c;
   for (int l : labels) c.push_back(IdColor(l));
@@ -45,12 +39,12 @@ fs::path Stage2CheckpointPath(const fs::path& run) { return run / "checkpoints" 
 AnchorFeatures ClusteringInputs(const ParameterStore& stage1, const std::string& features,
                                 const AnchorSegmentation& segmentation) {
   AnchorFeatures a;
-  a.positions = ToFloat(stage1.Get(AnchorModel::kPosition));
-  a.geometry = ToFloat(stage1.Get(AnchorModel::kFeature));
+  a.positions = TensorAsFloat(stage1.Get(AnchorModel::kPosition));
+  a.geometry = TensorAsFloat(stage1.Get(AnchorModel::kFeature));
   if (features == "xyz_geometry") {
     a.segmentation.resize(a.positions.rows(), 0);
   } else if (features == "all") {
-    a.segmentation = ToFloat(stage1.Get(AnchorModel::kSegmentation));
+    a.segmentation = TensorAsFloat(stage1.Get(AnchorModel::kSegmentation));
   } else {
     if (features == "plus_instance") a.segmentation = segmentation.instance;
     else if (features == "plus_hierarchical") a.segmentation = segmentation.hierarchical;

@@ -120,8 +120,7 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
   WriteCheckpoint(Stage3CheckpointPath(run_dir), info, stage3);
 
   // Previews: the language map of the test views (PCA colours shared by all views), beside the image.
-  RowMatrix<float> F(features.rows, features.cols);
-  for (int64_t k = 0; k < features.size(); ++k) F.data()[k] = static_cast<float>(features.data[k]);
+  const RowMatrix<float> F = TensorAsFloat(features);
   StagedDirectory out(run_dir / "stage3", true);
   const std::vector<int>& views = d.test.empty() ? d.train : d.test;
   std::vector<std::vector<float>> maps;
