@@ -40,6 +40,13 @@ find_package(glog REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(TBB REQUIRED)
+# CHOLMOD (SuiteSparse) for the stage-3 registration solve, through Eigen's CholmodSupport.
+# Debian's SuiteSparse 5 ships no CMake config, so it is located directly.
+find_path(SG_CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(SG_CHOLMOD_LIBRARY cholmod REQUIRED)
+add_library(sg_cholmod UNKNOWN IMPORTED)
+set_target_properties(sg_cholmod PROPERTIES IMPORTED_LOCATION ${SG_CHOLMOD_LIBRARY}
+                                            INTERFACE_INCLUDE_DIRECTORIES ${SG_CHOLMOD_INCLUDE_DIR})
 # PCL (the vccs clustering only). Debian 12's PCL config loads VTK, whose targets need MPI's C
 # target defined first, and finding that needs the C language.
 enable_language(C)

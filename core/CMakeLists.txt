@@ -23,5 +23,5 @@ target_sources(sg_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.
 file(GLOB SG_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/*.cc)
 add_library(sg_pipeline ${SG_PIPELINE_SOURCES})
 target_link_libraries(sg_pipeline PUBLIC sg_core sg_rasterizer sg_losses sg_clustering
-                                  PRIVATE nlohmann_json::nlohmann_json TBB::tbb)
+                                  PRIVATE nlohmann_json::nlohmann_json TBB::tbb sg_cholmod)
 sg_set_warnings(sg_pipeline)

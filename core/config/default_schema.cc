@@ -258,7 +258,8 @@ void AddStage3(SchemaBuilder& b) {
         "full-batch Adam steps fitting the field to the initial features (stage3.init other than random)");
   b.Double("stage3.init_lr", "0.01", 0.0, 10.0, "constant learning rate of those steps");
   b.Double("stage3.registration_lambda", "0.001", 0.0, 1e6,
-           "ridge weight of the registration initialisation (project choice)");
+           "prior weight of stage3.method / init registration, per supervised pixel: pulls each SuperG towards "
+           "the averaged targets (project choice; must be > 0)");
   b.Int("stage3.seed", 0, 0, 4294967295.0, "random seed of the latent initialisation");
 }
 

@@ -2,6 +2,7 @@
 
 #include "core/pipeline/average_language.h"
 #include "core/pipeline/learned_language.h"
+#include "core/pipeline/registration_language.h"
 
 namespace sg {
 
@@ -12,8 +13,8 @@ const LanguageMethodRegistry& LanguageMethods() {
           [](const Config& c) { return std::make_unique<LearnedLanguage>(c); });
     r.Add("average", "visibility-weighted mean of the CLIP targets each SuperG is drawn into (no training)",
           [](const Config&) { return std::make_unique<AverageLanguage>(); });
-    r.AddPlanned("registration", "closed-form sparse least squares on frozen pixel-to-SuperG weights",
-                 "language-registration");
+    r.Add("registration", "closed-form sparse least squares on the frozen pixel-to-SuperG weights (CHOLMOD)",
+          [](const Config& c) { return std::make_unique<RegistrationLanguage>(c); });
     return r;
   }();
   return registry;

@@ -8,6 +8,8 @@
 
 #include <functional>
 #include <memory>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "core/config/config.h"
@@ -29,6 +31,8 @@ class LanguageMethod {
   // Writes LanguageField::kFeatures (S x D, unit rows) into `out`, with whatever tensors of its
   // own the method keeps in checkpoint 3; returns the final mean training loss.
   virtual double Fit(const LanguageProblem& problem, ParameterStore* out) = 0;
+  // Method-specific numbers of the last Fit (solver sizes, timings), recorded in stage3/metrics.json.
+  virtual std::vector<std::pair<std::string, double>> Diagnostics() const { return {}; }
 };
 
 using LanguageMethodFactory = std::function<std::unique_ptr<LanguageMethod>(const Config&)>;

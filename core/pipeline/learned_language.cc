@@ -8,13 +8,13 @@
 #include "core/optim/adam.h"
 #include "core/optim/stochastic_driver.h"
 #include "core/pipeline/average_language.h"
+#include "core/pipeline/registration_language.h"
 #include "losses/language_cost.h"
 
 namespace sg {
 
 LearnedLanguage::LearnedLanguage(const Config& config) : config_(config) {
-  if (config.GetString("stage3.init") == "registration")
-    throw NotBuiltError("stage3.init: registration", "language-registration");
+  if (config.GetString("stage3.init") == "registration") RegistrationLambda(config);  // fail before rendering
 }
 
 double LearnedLanguage::Fit(const LanguageProblem& problem, ParameterStore* out) {
@@ -35,20 +35,23 @@ double LearnedLanguage::Fit(const LanguageProblem& problem, ParameterStore* out)
   settings.lr = {lr, lr * c.GetDouble("stage3.lr_final_factor"), 0, 1.0, iterations};
   Adam adam(store, settings);
   const double* position = store.Get(LanguageField::kPosition).data;
-  if (c.GetString("stage3.init") == "average") {
-    // Fit the field to the averaged targets first (one full-batch cost), then train as usual.
-    const RowMatrix<double> average = AverageFeatures(problem);
+  const std::string init = c.GetString("stage3.init");
+  if (init != "random") {
+    // Fit the field to the features of a training-free method first (one full-batch cost), then
+    // train as usual.
+    const RowMatrix<double> initial =
+        init == "average" ? AverageFeatures(problem) : RegisterFeatures(problem, RegistrationLambda(c));
     AdamSettings fit_settings;
     fit_settings.lr = ExponentialSchedule::Constant(c.GetDouble("stage3.init_lr"));
     Adam fit_adam(store, fit_settings);
     StochasticDriver fit(store, fit_adam, [&](ceres::Problem&, StochasticDriver& drv) {
-      drv.AddResidualBlock(0, new LanguageFeatureFitCost(average, shape, position), nullptr, LanguageField::TensorNames());
+      drv.AddResidualBlock(0, new LanguageFeatureFitCost(initial, shape, position), nullptr, LanguageField::TensorNames());
     });
     fit.SetConstant(LanguageField::kPosition);
     RunOptions run;
     run.iterations = static_cast<int>(c.GetInt("stage3.init_iterations"));
     run.seed = seed;
-    run.stage = "stage 3 init (fit to the averaged targets)";
+    run.stage = "stage 3 init (fit to the " + init + " features)";
     fit.Run(run);
     for (int t = 0; t < store.NumTensors(); ++t)  // the main run starts with fresh moments
       for (const char* m : {Adam::kFirstMoment, Adam::kSecondMoment})

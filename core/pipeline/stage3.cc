@@ -4,8 +4,10 @@
 #include <chrono>
 #include <iomanip>
 #include <iostream>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <tbb/parallel_for.h>
 
 #include "core/error.h"
 #include "core/io/checkpoint.h"
@@ -25,15 +27,6 @@ namespace {
 
 double Since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-// The language map of a view as PCA colours (fitted on the first view shown).
-std::vector<float> PlanarRows(const SuperGWeights& w, const RowMatrix<float>& rendered) {
-  const int D = static_cast<int>(rendered.cols()), plane = w.width * w.height;
-  std::vector<float> planar(static_cast<size_t>(D) * plane, 0.0f);
-  for (int r = 0; r < w.rows(); ++r)
-    for (int c = 0; c < D; ++c) planar[static_cast<size_t>(c) * plane + w.pixels[r]] = rendered(r, c);
-  return planar;
 }
 
 }  // namespace
@@ -66,14 +59,23 @@ LanguageProblem BuildLanguageProblem(const Dataset& d, const SuperGaussianRun& r
   LanguageProblem p;
   p.num_superg = run.superg.num_superg;
   p.centres = run.superg.centres;
+  // Views in parallel as well as tiles within a view: a single view leaves cores idle in the
+  // serial parts of rendering (projection, sorting).
+  const int n = static_cast<int>(d.train.size());
+  std::vector<LanguageViewTargets> views(n);
   Progress progress("stage 3: pixel-to-SuperG weights");
-  for (size_t k = 0; k < d.train.size(); ++k) {
-    LanguageViewTargets t = BuildLanguageTargets(d, d.train[k], run.stage1, run.superg, config);
-    if (p.feature_dim == 0) p.feature_dim = static_cast<int>(t.targets.cols());
-    if (t.targets.cols() != p.feature_dim)
+  std::mutex progress_mutex;
+  int done = 0;
+  tbb::parallel_for(0, n, [&](int k) {
+    views[k] = BuildLanguageTargets(d, d.train[k], run.stage1, run.superg, config);
+    const std::lock_guard<std::mutex> lock(progress_mutex);
+    progress.Update(++done, n);
+  });
+  for (int k = 0; k < n; ++k) {
+    if (p.feature_dim == 0) p.feature_dim = static_cast<int>(views[k].targets.cols());
+    if (views[k].targets.cols() != p.feature_dim)
       throw Error(d.views[d.train[k]].name, "CLIP feature size differs from the other views'");
-    if (t.weights.rows() > 0) p.views.push_back(std::move(t));
-    progress.Update(static_cast<int>(k + 1), static_cast<int>(d.train.size()));
+    if (views[k].weights.rows() > 0) p.views.push_back(std::move(views[k]));
   }
   if (seconds) *seconds = Since(start);
   return p;
@@ -81,11 +83,11 @@ LanguageProblem BuildLanguageProblem(const Dataset& d, const SuperGaussianRun& r
 
 Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path& run_dir) {
   const auto start = std::chrono::steady_clock::now();
-  SuperGaussianRun run;
-  LoadSuperGaussianRun(run_dir, &run);
   Stage3Result result;
   result.method = config.GetString("stage3.method");
   std::unique_ptr<LanguageMethod> method = LanguageMethods().Require(result.method, "stage3.method")(config);
+  SuperGaussianRun run;
+  LoadSuperGaussianRun(run_dir, &run);
   const LanguageProblem problem = BuildLanguageProblem(d, run, config, &result.weights_seconds);
   result.superg = problem.num_superg;
   result.views = static_cast<int>(problem.views.size());
@@ -101,6 +103,7 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
   ParameterStore stage3;
   result.loss = method->Fit(problem, &stage3);
   result.fit_seconds = Since(fit_start);
+  for (const auto& [key, value] : method->Diagnostics()) result.method_details[key] = value;
   std::vector<double> support(problem.num_superg, 0.0);
   for (const LanguageViewTargets& v : problem.views)
     for (size_t k = 0; k < v.weights.entries(); ++k) support[v.weights.superg[k]] += v.weights.weight[k];
@@ -119,27 +122,29 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
   info.metadata["method"] = result.method;
   WriteCheckpoint(Stage3CheckpointPath(run_dir), info, stage3);
 
-  // Previews: the language map of the test views (PCA colours shared by all views), beside the image.
+  // Previews: the language field in colour, beside the image. The first three principal
+  // components of the SuperG features give each SuperG a colour, blended into the views with W
+  // (three channels instead of 512).
   const RowMatrix<float> F = TensorAsFloat(features);
+  const RowMatrix<float> planar = F.transpose();  // D x S, the planar layout FitFeaturePca reads
+  const FeaturePca pca = FitFeaturePca({planar.data()}, problem.feature_dim, problem.num_superg);
+  const cv::Mat superg_rgb = ColorizeFeatures(pca, planar.data(), 1, problem.num_superg);
+  RowMatrix<float> colours(problem.num_superg, 3);
+  for (int j = 0; j < problem.num_superg; ++j)
+    for (int c = 0; c < 3; ++c) colours(j, c) = superg_rgb.at<cv::Vec3f>(0, j)[c];
   StagedDirectory out(run_dir / "stage3", true);
-  const std::vector<int>& views = d.test.empty() ? d.train : d.test;
-  std::vector<std::vector<float>> maps;
-  for (int v : views) {
+  for (int v : d.test.empty() ? d.train : d.test) {
     const View& view = d.views[v];
     const SuperGWeights w = RenderSuperGWeights(run.stage1, run.superg.superg_of_anchor, run.superg.num_superg,
                                                 ToRasterCamera(view.camera, view.pose));
-    maps.push_back(PlanarRows(w, w.Apply(F)));
-  }
-  if (!maps.empty()) {
-    const int H = d.views[views[0]].camera.height, W = d.views[views[0]].camera.width;
-    const FeaturePca pca = FitFeaturePca({maps[0].data()}, problem.feature_dim, H * W);
-    for (size_t k = 0; k < views.size(); ++k) {
-      const View& view = d.views[views[k]];
-      std::string file = view.name;
-      std::replace(file.begin(), file.end(), '/', '_');
-      WritePng(out.path() / "previews" / (file + ".png"),
-               TileImages({view.rgb, ColorizeFeatures(pca, maps[k].data(), view.camera.height, view.camera.width)}, 2));
-    }
+    const RowMatrix<float> rendered = w.Apply(colours);
+    cv::Mat image(view.camera.height, view.camera.width, CV_32FC3, cv::Scalar::all(0));
+    for (int r = 0; r < w.rows(); ++r)
+      image.at<cv::Vec3f>(w.pixels[r] / w.width, w.pixels[r] % w.width) =
+          cv::Vec3f(rendered(r, 0), rendered(r, 1), rendered(r, 2));
+    std::string file = view.name;
+    std::replace(file.begin(), file.end(), '/', '_');
+    WritePng(out.path() / "previews" / (file + ".png"), TileImages({view.rgb, image}, 2));
   }
   result.seconds = Since(start);
   const nlohmann::json metrics{{"method", result.method},
@@ -152,6 +157,7 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
                                {"fit_seconds", result.fit_seconds},
                                {"seconds", result.seconds},
                                {"loss", result.loss},
+                               {"method_details", result.method_details},
                                {"support_quartiles", result.support_quartiles},
                                {"superg_below_one_pixel_of_support", result.unsupported}};
   std::ostringstream md;
@@ -162,7 +168,7 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
      << "| mean 1 - cos over training views | " << std::setprecision(4) << result.loss << " |\n"
      << std::setprecision(1) << "| weights rendering (s) | " << result.weights_seconds << " |\n| fitting (s) | "
      << result.fit_seconds << " |\n| stage total (s) | " << result.seconds << " |\n\n"
-     << "Previews: image and the rendered language map (first three principal components).\n";
+     << "Previews: image and the language field (first three principal components of the SuperG features).\n";
   CommitRunFolder(&out, metrics, "summary.md", md.str(), config);
   return result;
 }

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,7 @@ struct Stage3Result {
   double weights_bytes = 0;      // the stored weights of all training views
   double weights_seconds = 0, fit_seconds = 0, seconds = 0;
   double loss = 0;  // mean 1 - cos over the training views after fitting
+  std::map<std::string, double> method_details;  // LanguageMethod::Diagnostics
   // LanguageField::kSupport over the SuperGs: quartiles, and how many have less than one pixel's.
   std::vector<double> support_quartiles;
   int unsupported = 0;

@@ -104,7 +104,6 @@ TEST_F(Cli, PluginsListsEveryRegistry) {
   for (const char* name : {"photometric", "instance_contrastive", "hierarchical_contrastive", "learned",
                            "kmeans", "vccs", "per_anchor", "registration", "tiny", "default", "large"})
     EXPECT_NE(r.out.find(name), std::string::npos) << name;
-  EXPECT_NE(r.out.find("not built yet"), std::string::npos);
 }
 
 TEST_F(Cli, ConfigAppliesOverrides) {
@@ -210,7 +209,8 @@ TEST_F(Cli, BadCommandsAndOptions) {
   ExpectFailure("train --stage 4 --data " + Q(*root_ / "scene") + " --out " + Q(out), {"--stage", "1, 2 or 3"}, out);
   ExpectFailure("train --stage 2 --out " + Q(out), {"stage1.ckpt", "missing", "train --stage 1"}, out);
   ExpectFailure("train --stage 3 --out " + Q(out), {"stage2.ckpt", "missing", "train --stage 2"}, out);
-  ExpectFailure("train --stage 3 --out " + Q(out) + " --set stage3.method=registration", {"registration", "not built yet"}, out);
+  ExpectFailure("train --stage 3 --out " + Q(out) + " --set stage3.method=registration --set stage3.registration_lambda=0",
+                {"stage3.registration_lambda", "> 0"}, out);
   ExpectFailure("train --stage 1 --out " + Q(out) + " --resume", {"--resume", "no stage-1 checkpoint"}, out);
   ExpectFailure("train --stage 1 --data " + Q(scratch_ / "missing") + " --out " + Q(out), {"missing"}, out);
   ExpectFailure("train --stage 1 --data " + Q(*root_ / "scene") + " --out " + Q(out) +

@@ -149,6 +149,28 @@ TEST_F(Stage3Test, TrainsWritesCheckpointThreeAndEvaluates) {
   EXPECT_FALSE(fs::exists(root_ / "x"));
 }
 
+// The training-free methods write the same checkpoint, and the learned field can start from the
+// registration: fitted to it before any cosine step, it is already far below a random start.
+TEST_F(Stage3Test, RegistrationAndTheLearnedFieldStartedFromIt) {
+  const Dataset d = LoadDataset(root_ / "scene");
+  Config c = ShortConfig();
+  c.Set("stage3.method", "registration", "test");
+  const Stage3Result reg = TrainStage3(d, c, root_ / "run");
+  EXPECT_GT(reg.method_details.at("factor_nonzeros"), 0.0);
+  EXPECT_EQ(ReadJsonFile(root_ / "run" / "stage3" / "metrics.json")["method_details"]["lambda"], 0.001);
+  LanguageScene scene;
+  LoadLanguageScene(root_ / "run", &scene);
+  EXPECT_NEAR(scene.language.row(0).norm(), 1.0f, 1e-5f);
+
+  Config learned = ShortConfig();
+  learned.Set("stage3.iterations", "0", "test");
+  const double random_start = TrainStage3(d, learned, root_ / "run").loss;
+  learned.Set("stage3.init", "registration", "test");
+  const double registered_start = TrainStage3(d, learned, root_ / "run").loss;
+  EXPECT_LT(registered_start, 0.5 * random_start);
+  EXPECT_LT(registered_start, reg.loss + 0.1);
+}
+
 TEST(Relevance, PrefersTheQueryOverTheNegatives) {
   RowMatrix<float> language(3, 2);
   language << 1, 0, 0, 1, 0.8f, 0.6f;
