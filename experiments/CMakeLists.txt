@@ -1,9 +1,16 @@
+# sg_sweep: ablation tables (table files, step plans, the local backend, reports).
+file(GLOB SG_SWEEP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sweep/*.cc)
+add_library(sg_sweep ${SG_SWEEP_SOURCES})
+target_link_libraries(sg_sweep PUBLIC sg_core sg_opencv_core sg_opencv_imgproc
+                               PRIVATE nlohmann_json::nlohmann_json yaml-cpp)
+sg_set_warnings(sg_sweep)
+
 # sg_cli: the subcommands of `supergseg` (a library, so tests can call them in-process);
 # supergseg: the executable.
 file(GLOB SG_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
 list(REMOVE_ITEM SG_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
 add_library(sg_cli ${SG_CLI_SOURCES})
-target_link_libraries(sg_cli PUBLIC sg_core sg_pipeline sg_losses sg_clustering gflags
+target_link_libraries(sg_cli PUBLIC sg_core sg_pipeline sg_losses sg_clustering sg_sweep gflags
                              PRIVATE nlohmann_json::nlohmann_json yaml-cpp)
 target_compile_definitions(sg_cli PRIVATE SG_DEFAULT_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/configs")
 sg_set_warnings(sg_cli)

@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 
 file(GLOB_RECURSE SG_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 add_executable(sg_tests ${SG_TEST_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/test_paths.cc)
-target_link_libraries(sg_tests PRIVATE sg_core sg_pipeline sg_rasterizer sg_losses sg_clustering sg_cli GTest::gtest_main TBB::tbb
+target_link_libraries(sg_tests PRIVATE sg_core sg_pipeline sg_rasterizer sg_losses sg_clustering sg_cli sg_sweep GTest::gtest_main TBB::tbb
                                        nlohmann_json::nlohmann_json yaml-cpp)
 target_compile_definitions(sg_tests PRIVATE
   SG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

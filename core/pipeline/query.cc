@@ -39,6 +39,12 @@ void LoadLanguageScene(const fs::path& run, LanguageScene* out) {
                           std::to_string(out->run.superg.num_superg) + " SuperGs");
   out->language = TensorAsFloat(f);
   if (!out->language.allFinite()) throw Error(path, "non-finite language feature");
+  out->support.assign(out->language.rows(), 0.0f);
+  if (std::find(names.begin(), names.end(), LanguageField::kSupport) != names.end()) {
+    const TensorView support = stage3.Get(LanguageField::kSupport);
+    if (support.rows == f.rows)
+      for (int j = 0; j < support.rows; ++j) out->support[j] = static_cast<float>(support.data[j]);
+  }
 }
 
 std::vector<float> Relevance(const RowMatrix<float>& language, const Eigen::VectorXf& query,

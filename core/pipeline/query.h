@@ -27,6 +27,7 @@ namespace sg {
 struct LanguageScene {
   SuperGaussianRun run;
   RowMatrix<float> language;  // S x D, unit rows
+  std::vector<float> support;  // per SuperG: its summed supervised blend weight (LanguageField::kSupport)
   size_t bytes() const;       // the scene state kept in memory
 };
 void LoadLanguageScene(const std::filesystem::path& run, LanguageScene* out);

@@ -33,5 +33,6 @@ int RunTrain(const Invocation&);
 int RunClick(const Invocation&);
 int RunQuery(const Invocation&);
 int RunEval(const Invocation&);
+int RunTable(const Invocation&);
 
 }  // namespace sg::cli

@@ -14,14 +14,6 @@
 namespace sg::cli {
 namespace {
 
-// Commands of later stages: listed with their usage so the interface is visible, and refusing to
-// run with a message naming the issue that builds them.
-template <const char* kWhat, const char* kIssue>
-int NotBuilt(const Invocation&) {
-  throw NotBuiltError(kWhat, kIssue);
-}
-constexpr char kTable[] = "supergseg table", kExperiments[] = "experiments";
-
 const Command* FindCommand(const std::string& name) {
   for (const Command& c : Commands())
     if (c.name == name) return &c;
@@ -117,8 +109,10 @@ const std::vector<Command>& Commands() {
       {"eval", "LERF-OVS or semantic-segmentation evaluation (JSON + Markdown)",
        "--run RUN --protocol lerf-ovs|semantic [--text-features FILE] [--set KEY=VALUE]...",
        {"run", "protocol", "text_features", "set"}, &RunEval},
-      {"table", "run an ablation table file", "experiments/tables/NAME.yaml", {},
-       &NotBuilt<kTable, kExperiments>},
+      {"table", "run an ablation table file: its variants, shared stages once, Markdown/CSV tables and plots",
+       "experiments/tables/NAME.yaml [--out DIR] [--scenes DIR,...] [--seeds N,...] [--set KEY=VALUE]... "
+       "[--resume | --overwrite] [--dry-run]",
+       {"out", "scenes", "seeds", "set", "resume", "overwrite", "dry_run"}, &RunTable},
   };
   return commands;
 }

@@ -16,5 +16,8 @@ DEFINE_string(pixel, "", "pixel as X,Y");
 DEFINE_string(level, "instance", "click level: instance or part");
 DEFINE_string(protocol, "lerf-ovs", "evaluation protocol: lerf-ovs or semantic");
 DEFINE_string(ply, "", "3DGS PLY file");
-DEFINE_bool(resume, false, "continue from the run's latest checkpoint of the stage");
+DEFINE_bool(resume, false, "continue interrupted work (train: from the latest checkpoint; table: skipping finished steps)");
+DEFINE_string(scenes, "", "real scene folders, comma-separated (default: the config's scene)");
+DEFINE_string(seeds, "", "seeds, comma-separated (default: the table's)");
+DEFINE_bool(dry_run, false, "print the steps and their commands without running them");
 

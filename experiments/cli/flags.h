@@ -21,4 +21,7 @@ DECLARE_string(level);
 DECLARE_string(protocol);
 DECLARE_string(ply);
 DECLARE_bool(resume);
+DECLARE_string(scenes);
+DECLARE_string(seeds);
+DECLARE_bool(dry_run);
 

@@ -64,7 +64,7 @@ int RunQuery(const Invocation& invocation) {
   StagedDirectory staged(out, true);
   const Dataset& d = rs.dataset;
   const std::vector<int>& views = d.test.empty() ? d.train : d.test;
-  nlohmann::json j{{"text", FLAGS_text}, {"superg", s.superg}, {"instance", s.instance}, {"relevance", s.relevance},
+  nlohmann::json j{{"text", FLAGS_text}, {"superg", s.superg}, {"instance", s.instance}, {"relevance", s.relevance}, {"support", scene.support[s.superg]},
                    {"selected_superg", s.superg_count}, {"views", nlohmann::json::array()}};
   double mask_ms = 0;
   for (int v : views) {

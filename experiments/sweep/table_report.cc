@@ -1,0 +1,211 @@
+#include "experiments/sweep/table_report.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+#include "core/config/config.h"
+#include "core/io/file.h"
+#include "core/io/image.h"
+#include "experiments/sweep/line_plot.h"
+
+namespace fs = std::filesystem;
+
+namespace sg::sweep {
+namespace {
+
+std::string Fixed(double v, int decimals) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(decimals) << v;
+  return o.str();
+}
+
+std::string Csv(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+MetricSummary Summarise(const std::vector<double>& values) {
+  MetricSummary s;
+  s.n = static_cast<int>(values.size());
+  if (values.empty()) return s;
+  for (double v : values) s.mean += v;
+  s.mean /= s.n;
+  if (s.n > 1) {
+    double ss = 0;
+    for (double v : values) ss += (v - s.mean) * (v - s.mean);
+    s.stddev = std::sqrt(ss / (s.n - 1));
+  }
+  return s;
+}
+
+// The variant's resolved config (as the plan built it, without the per-seed keys).
+Config VariantConfig(const TablePlan& plan, int v) {
+  Config c = Config::FromFile(plan.spec.base);
+  c.ApplyOverrides(plan.spec.overrides);
+  c.ApplyOverrides(plan.spec.variants[v].overrides);
+  c.ApplyOverrides(plan.options.overrides);
+  return c;
+}
+
+// "A > B > C" in the metric's better-first order.
+std::string Ranking(const std::vector<std::pair<std::string, double>>& rows, bool higher_is_better) {
+  std::vector<std::pair<std::string, double>> sorted = rows;
+  std::stable_sort(sorted.begin(), sorted.end(), [&](const auto& a, const auto& b) {
+    return higher_is_better ? a.second > b.second : a.second < b.second;
+  });
+  std::string out;
+  for (size_t i = 0; i < sorted.size(); ++i) out += (i ? " > " : "") + sorted[i].first;
+  return out;
+}
+
+}  // namespace
+
+TableResults WriteTableResults(const TablePlan& plan) {
+  const TableSpec& spec = plan.spec;
+  std::vector<MetricDef> metrics;
+  for (const std::string& m : spec.metrics) metrics.push_back(ResolveMetric(m, spec.file.string()));
+  const size_t V = spec.variants.size(), M = metrics.size();
+
+  // Every run's numbers.
+  std::vector<std::vector<std::vector<double>>> values(V, std::vector<std::vector<double>>(M));
+  std::ostringstream runs_csv;
+  runs_csv << "scene,seed,variant,metric,value,run\n";
+  for (const TableRun& run : plan.runs) {
+    const RunFolders folders = FoldersOf(plan, run);
+    for (size_t m = 0; m < M; ++m) {
+      const std::optional<double> value = ReadMetric(metrics[m], folders);
+      if (!value) continue;
+      values[run.variant][m].push_back(*value);
+      runs_csv << Csv(run.scene) << "," << run.seed << "," << Csv(spec.variants[run.variant].name) << ","
+               << metrics[m].name << "," << std::setprecision(10) << *value << ","
+               << Csv(fs::relative(folders.run, plan.options.out).string()) << "\n";
+    }
+  }
+  TableResults results;
+  results.summary.assign(V, std::vector<MetricSummary>(M));
+  std::vector<bool> has_paper(M, false);
+  for (size_t v = 0; v < V; ++v)
+    for (size_t m = 0; m < M; ++m) {
+      results.summary[v][m] = Summarise(values[v][m]);
+      const auto p = spec.variants[v].paper.find(metrics[m].name);
+      if (p != spec.variants[v].paper.end()) {
+        results.summary[v][m].paper = p->second;
+        has_paper[m] = true;
+      }
+    }
+
+  // Orderings: ours against the paper's, over the variants the paper reports.
+  for (size_t m = 0; m < M; ++m) {
+    std::vector<std::pair<std::string, double>> ours, paper;
+    for (size_t v = 0; v < V; ++v)
+      if (results.summary[v][m].paper && results.summary[v][m].n > 0) {
+        ours.emplace_back(spec.variants[v].name, results.summary[v][m].mean);
+        paper.emplace_back(spec.variants[v].name, *results.summary[v][m].paper);
+      }
+    if (ours.size() < 2) continue;
+    const std::string a = Ranking(ours, metrics[m].higher_is_better), b = Ranking(paper, metrics[m].higher_is_better);
+    results.ordering_notes.push_back(a == b ? metrics[m].label + ": same ordering as the paper's (" + a + ")."
+                                            : metrics[m].label + ": ordering differs from the paper's: ours " + a +
+                                                  "; paper " + b + ".");
+  }
+
+  // table.md and table.csv.
+  std::ostringstream md, csv;
+  std::string seeds;
+  for (int64_t s : plan.options.seeds) seeds += (seeds.empty() ? "" : ", ") + std::to_string(s);
+  std::string scenes;
+  for (const std::string& s : plan.scene_names) scenes += (scenes.empty() ? "" : ", ") + s;
+  md << "# " << (spec.title.empty() ? spec.name : spec.title) << "\n\n";
+  if (!spec.description.empty()) md << spec.description << "\n\n";
+  const size_t runs_per_variant = plan.scene_names.size() * plan.options.seeds.size();
+  md << "Scenes: " << scenes << "; seeds: " << seeds << ". "
+     << (runs_per_variant > 1 ? "Mean ± standard deviation over " + std::to_string(runs_per_variant) + " runs."
+                              : "One run.")
+     << (spec.paper_source.empty() ? "" : " Paper numbers: " + spec.paper_source + ".") << "\n\n| variant |";
+  csv << "variant";
+  for (size_t m = 0; m < M; ++m) {
+    md << " " << metrics[m].label << " |" << (has_paper[m] ? " paper |" : "");
+    csv << "," << metrics[m].name << "_mean," << metrics[m].name << "_std," << metrics[m].name << "_n,"
+        << metrics[m].name << "_paper";
+  }
+  md << "\n|---|";
+  for (size_t m = 0; m < M; ++m) md << "---|" << (has_paper[m] ? "---|" : "");
+  md << "\n";
+  csv << "\n";
+  for (size_t v = 0; v < V; ++v) {
+    md << "| " << spec.variants[v].name << " |";
+    csv << Csv(spec.variants[v].name);
+    for (size_t m = 0; m < M; ++m) {
+      const MetricSummary& s = results.summary[v][m];
+      const int d = metrics[m].decimals;
+      md << " " << (s.n == 0 ? std::string("–") : Fixed(s.mean, d) + (s.n > 1 ? " ± " + Fixed(s.stddev, d) : ""))
+         << " |";
+      if (has_paper[m]) md << " " << (s.paper ? Fixed(*s.paper, 2) : std::string("")) << " |";
+      csv << "," << (s.n ? Fixed(s.mean, 6) : "") << "," << (s.n ? Fixed(s.stddev, 6) : "") << "," << s.n << ","
+          << (s.paper ? Fixed(*s.paper, 6) : "");
+    }
+    md << "\n";
+    csv << "\n";
+  }
+  if (!results.ordering_notes.empty()) {
+    md << "\n";
+    for (const std::string& note : results.ordering_notes) md << "- " << note << "\n";
+  }
+  md << "\n## Variants\n\n| variant | overrides |\n|---|---|\n";
+  for (const TableVariant& v : spec.variants) {
+    std::string sets;
+    for (const std::string& kv : v.overrides) sets += (sets.empty() ? "`" : ", `") + kv + "`";
+    md << "| " << v.name << " | " << (sets.empty() ? "(base)" : sets) << " |\n";
+  }
+  md << "\nBase config `" << fs::relative(spec.base, spec.file.parent_path()).string() << "`";
+  if (!spec.overrides.empty()) {
+    md << ", with";
+    for (const std::string& kv : spec.overrides) md << " `" << kv << "`";
+  }
+  if (!plan.options.overrides.empty()) {
+    md << "; command line:";
+    for (const std::string& kv : plan.options.overrides) md << " `" << kv << "`";
+  }
+  md << ". Every run's numbers: `runs.csv`; run folders: `runs/`.\n";
+
+  // Plots.
+  for (const TablePlot& p : spec.plots) {
+    const size_t m = std::find(spec.metrics.begin(), spec.metrics.end(), p.y) - spec.metrics.begin();
+    PlotSeries ours{"ours", {}, {}, {}, cv::Scalar(31, 119, 180)}, paper{"paper", {}, {}, {}, cv::Scalar(255, 127, 14)};
+    for (size_t v = 0; v < V; ++v) {
+      const TableVariant& variant = spec.variants[v];
+      const bool listed = p.variants.empty()
+                              ? std::any_of(variant.overrides.begin(), variant.overrides.end(),
+                                            [&](const std::string& kv) { return kv.rfind(p.x + "=", 0) == 0; })
+                              : std::find(p.variants.begin(), p.variants.end(), variant.name) != p.variants.end();
+      if (!listed) continue;
+      const double x = VariantConfig(plan, static_cast<int>(v)).GetDouble(p.x);
+      const MetricSummary& s = results.summary[v][m];
+      if (s.n > 0) {
+        ours.x.push_back(x);
+        ours.y.push_back(s.mean);
+        ours.error.push_back(s.stddev);
+      }
+      if (s.paper) {
+        paper.x.push_back(x);
+        paper.y.push_back(*s.paper);
+      }
+    }
+    std::vector<PlotSeries> series{ours};
+    if (!paper.x.empty()) series.push_back(paper);
+    WritePng(plan.options.out / p.file, DrawLinePlot(metrics[m].label + " against " + p.x, p.x, metrics[m].label,
+                                                     series, p.log_x));
+    md << "\n![" << metrics[m].label << " against " << p.x << "](" << p.file << ")\n";
+  }
+  results.markdown = md.str();
+  WriteFileAtomic(plan.options.out / "table.md", results.markdown);
+  WriteFileAtomic(plan.options.out / "table.csv", csv.str());
+  WriteFileAtomic(plan.options.out / "runs.csv", runs_csv.str());
+  return results;
+}
+
+}  // namespace sg::sweep
