@@ -89,7 +89,8 @@ int RunTable(const Invocation& invocation) {
   WriteFileAtomic(plan_file, j.dump(2) + "\n");
   WriteFileAtomic(options.out / "table.yaml", ReadFileBytes(spec.file));
 
-  sweep::RunTableLocally(plan, fs::read_symlink("/proc/self/exe"));
+  // /proc/self/exe: the children run this very binary, even if a rebuild replaces the file meanwhile.
+  sweep::RunTableLocally(plan, "/proc/self/exe");
   const sweep::TableResults results = sweep::WriteTableResults(plan);
   std::cout << "\n" << results.markdown.substr(0, results.markdown.find("\n## Variants")) << "\n";
   std::cout << "wrote " << (options.out / "table.md").string() << " (and table.csv, runs.csv, plots)\n";

@@ -1,6 +1,7 @@
 #include "experiments/sweep/local_backend.h"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -104,6 +105,29 @@ std::string FormatSeconds(double s) {
   return o.str();
 }
 
+// Held while a step runs, so that two tables sharing a step never run it at the same time: the
+// second waits and then finds it done.
+class StepLock {
+ public:
+  explicit StepLock(const fs::path& dir) {
+    fs::create_directories(dir.parent_path());
+    const fs::path path = dir.string() + ".lock";
+    fd_ = open(path.c_str(), O_CREAT | O_RDWR, 0644);
+    if (fd_ < 0) throw Error(path, "cannot create the step's lock file");
+    while (flock(fd_, LOCK_EX) < 0 && errno == EINTR) {
+    }
+  }
+  ~StepLock() {
+    flock(fd_, LOCK_UN);
+    close(fd_);
+  }
+  StepLock(const StepLock&) = delete;
+  StepLock& operator=(const StepLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
 }  // namespace
 
 bool StepDone(const TableStep& step) { return fs::exists(step.dir / "step.json"); }
@@ -151,6 +175,11 @@ void RunTableLocally(const TablePlan& plan, const fs::path& executable) {
     std::cout << "[table " << done_before + k + 1 << "/" << total;
     if (k > 0) std::cout << ", ETA " << FormatSeconds(elapsed / double(k) * double(todo.size() - k));
     std::cout << "] " << step.id << " (" << step.label << ")" << std::endl;
+    const StepLock lock(step.dir);
+    if (StepDone(step)) {
+      std::cout << "  done meanwhile by another table" << std::endl;
+      continue;
+    }
     RunStep(plan, todo[k], executable);
     const nlohmann::json record = nlohmann::json::parse(ReadFileBytes(step.dir / "step.json"));
     std::cout << std::fixed << std::setprecision(1) << "  done in " << record["seconds"].get<double>() << " s, peak "

@@ -58,6 +58,7 @@ TablePlan MakeTablePlan(const TableSpec& spec, const TableOptions& options) {
   plan.spec = spec;
   plan.options = options;
   if (plan.options.seeds.empty()) plan.options.seeds = spec.seeds;
+  if (plan.options.steps_dir.empty()) plan.options.steps_dir = options.out.parent_path() / "steps";
   const Config base = Config::FromFile(spec.base);
   Config shared = base;  // what every variant has in common, for naming the scene
   shared.ApplyOverrides(spec.overrides);
@@ -118,7 +119,7 @@ TablePlan MakeTablePlan(const TableSpec& spec, const TableOptions& options) {
           TableStep step;
           step.id = id;
           step.stage = stage;
-          step.dir = options.out / "runs" / Slug(scene_name) / id;
+          step.dir = plan.options.steps_dir / Slug(scene_name) / id;
           step.parent = parent;
           step.label = scene_name + ", seed " + std::to_string(seed) + ", " + variant.name;
           auto with_sets = [&](std::vector<std::string> args) {

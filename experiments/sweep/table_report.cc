@@ -170,7 +170,7 @@ TableResults WriteTableResults(const TablePlan& plan) {
     md << "; command line:";
     for (const std::string& kv : plan.options.overrides) md << " `" << kv << "`";
   }
-  md << ". Every run's numbers: `runs.csv`; run folders: `runs/`.\n";
+  md << ". Every run's numbers: `runs.csv`, with its folder.\n";
 
   // Plots.
   for (const TablePlot& p : spec.plots) {

@@ -137,9 +137,9 @@ TEST(TableCommand, RunsATinyTableAndResumesIt) {
   EXPECT_NE(csv.find("selection_miou_mean"), std::string::npos);
   EXPECT_EQ(CountLines(ReadFileBytes(out / "runs.csv")), 1 + 3 * 6);  // every metric of every run was found
   EXPECT_GT(fs::file_size(out / "selection_miou_vs_stage2.num_superg.png"), 1000u);
-  const nlohmann::json step = nlohmann::json::parse(ReadFileBytes(out / "runs" / "synthetic-tiny" /
-                                                                  nlohmann::json::parse(ReadFileBytes(out / "plan.json"))["steps"][0]["id"].get<std::string>() /
-                                                                  "step.json"));
+  const fs::path first_step = nlohmann::json::parse(ReadFileBytes(out / "plan.json"))["steps"][0]["dir"].get<std::string>();
+  EXPECT_EQ(first_step.parent_path().parent_path(), dir / "steps");  // shared by the tables beside this one
+  const nlohmann::json step = nlohmann::json::parse(ReadFileBytes(first_step / "step.json"));
   EXPECT_GT(step["max_rss_mb"].get<double>(), 10.0);
 
   // Running it again needs --resume; an interrupted step (no step.json) is redone, and the
