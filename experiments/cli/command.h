@@ -34,5 +34,6 @@ int RunClick(const Invocation&);
 int RunQuery(const Invocation&);
 int RunEval(const Invocation&);
 int RunTable(const Invocation&);
+int RunReport(const Invocation&);
 
 }  // namespace sg::cli

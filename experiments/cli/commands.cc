@@ -109,6 +109,8 @@ const std::vector<Command>& Commands() {
       {"eval", "LERF-OVS or semantic-segmentation evaluation (JSON + Markdown)",
        "--run RUN --protocol lerf-ovs|semantic [--text-features FILE] [--set KEY=VALUE]...",
        {"run", "protocol", "text_features", "set"}, &RunEval},
+      {"report", "write RUN/report.md and a self-contained report.html (renders, SuperGs, queries, tables)",
+       "--run RUN", {"run"}, &RunReport},
       {"table", "run an ablation table file: its variants, shared stages once, Markdown/CSV tables and plots",
        "experiments/tables/NAME.yaml [--out DIR] [--scenes DIR,...] [--seeds N,...] [--set KEY=VALUE]... "
        "[--resume | --overwrite] [--dry-run]",

@@ -19,6 +19,7 @@
 #include "core/pipeline/stage1.h"
 #include "core/pipeline/evaluate.h"
 #include "core/pipeline/query.h"
+#include "core/pipeline/run_report.h"
 #include "core/pipeline/stage2.h"
 #include "core/pipeline/stage3.h"
 #include "core/synthetic/scene_writer.h"
@@ -226,9 +227,11 @@ int RunDemo(const Invocation& invocation) {
   md << "## Evaluation\n\n" << table.str() << "\n" << (amodal_line.empty() ? "" : amodal_line + ".\n\n")
      << "Per query and class: `eval/lerf-ovs/results.md`, `eval/semantic/results.md`, with overlays.\n";
   WriteFileAtomic(run.path() / "summary.md", md.str());
+  WriteRunReport(run.path());
   run.Commit();
   std::cout << "  wrote " << sheets.size() << " preview sheets to " << (run.final_path() / "previews").string()
-            << "\n  summary: " << (run.final_path() / "summary.md").string() << "\n";
+            << "\n  summary: " << (run.final_path() / "summary.md").string()
+            << "\n  report: " << (run.final_path() / "report.html").string() << " (and report.md)\n";
   return 0;
 }
 

@@ -83,7 +83,7 @@ fs::path* Cli::root_ = nullptr;
 TEST_F(Cli, HelpListsCommandsAndEachCommandHasHelp) {
   const CliResult r = RunCli("--help", scratch_);
   EXPECT_EQ(r.exit_code, 0);
-  for (const char* c : {"demo", "synth", "inspect", "plugins", "config", "train", "click", "query", "eval", "table"})
+  for (const char* c : {"demo", "synth", "inspect", "plugins", "config", "train", "click", "query", "eval", "table", "report"})
     EXPECT_NE(r.out.find(c), std::string::npos) << c;
   const CliResult s = RunCli("synth --help", scratch_);
   EXPECT_EQ(s.exit_code, 0);
@@ -132,6 +132,7 @@ TEST_F(Cli, DemoWritesARunFolder) {
   ExpectFailure("click --run " + Q(run) + " --view 0 --pixel 32,24 --level whole", {"--level"});
   EXPECT_NE(r.out.find("stage 1: "), std::string::npos) << r.out;
   EXPECT_TRUE(fs::exists(run / "summary.md"));
+  EXPECT_TRUE(fs::exists(run / "report.html"));
   EXPECT_TRUE(fs::exists(run / "scene" / "sparse" / "0" / "images.txt"));
   EXPECT_FALSE(fs::is_empty(run / "previews"));
   EXPECT_NE(ReadFileBytes(run / "config.yaml").find("preset: tiny"), std::string::npos);

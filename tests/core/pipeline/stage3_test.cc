@@ -14,6 +14,7 @@
 #include "core/model/stage1_renderer.h"
 #include "core/pipeline/evaluate.h"
 #include "core/pipeline/query.h"
+#include "core/pipeline/run_report.h"
 #include "core/pipeline/stage1.h"
 #include "core/raster_camera.h"
 #include "core/synthetic/scene_writer.h"
@@ -147,6 +148,15 @@ TEST_F(Stage3Test, TrainsWritesCheckpointThreeAndEvaluates) {
   }
   testing::ExpectError([&] { Evaluate(d, scene, c, "scannet", texts, root_ / "x"); }, "--protocol", "lerf-ovs, semantic");
   EXPECT_FALSE(fs::exists(root_ / "x"));
+
+  // The run report shows every stage's pictures and the evaluations' tables, self-contained in HTML.
+  EXPECT_GE(WriteRunReport(root_ / "run"), 6);
+  const std::string md = ReadFileBytes(root_ / "run" / "report.md"), html = ReadFileBytes(root_ / "run" / "report.html");
+  for (const char* part : {"3D selection (LERF-OVS)", "stage2/previews/", "eval/lerf-ovs/overlays/", "Per class"})
+    EXPECT_NE(md.find(part), std::string::npos) << part;
+  EXPECT_NE(html.find("<img src=\"data:image/png;base64,"), std::string::npos);
+  EXPECT_EQ(html.find("src=\"stage"), std::string::npos);  // no image is referenced by path
+  testing::ExpectError([&] { WriteRunReport(root_ / "nowhere"); }, "nowhere", "not a run folder");
 }
 
 // The training-free methods write the same checkpoint, and the learned field can start from the
