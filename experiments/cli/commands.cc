@@ -113,8 +113,10 @@ const std::vector<Command>& Commands() {
        "--run RUN", {"run"}, &RunReport},
       {"table", "run an ablation table file: its variants, shared stages once, Markdown/CSV tables and plots",
        "experiments/tables/NAME.yaml [--out DIR] [--scenes DIR,...] [--seeds N,...] [--set KEY=VALUE]... "
-       "[--resume | --overwrite] [--dry-run]",
-       {"out", "scenes", "seeds", "set", "resume", "overwrite", "dry_run"}, &RunTable},
+       "[--resume | --overwrite] [--dry-run] [--backend local|slurm [--partition P] [--time T] [--cpus C] [--mem M]]",
+       {"out", "scenes", "seeds", "set", "resume", "overwrite", "dry_run", "backend", "partition", "time", "cpus", "mem",
+        "step", "merge"},
+       &RunTable},
   };
   return commands;
 }

@@ -24,4 +24,11 @@ DECLARE_bool(resume);
 DECLARE_string(scenes);
 DECLARE_string(seeds);
 DECLARE_bool(dry_run);
+DECLARE_string(backend);
+DECLARE_string(partition);
+DECLARE_string(time);
+DECLARE_int32(cpus);
+DECLARE_string(mem);
+DECLARE_string(step);
+DECLARE_bool(merge);
 

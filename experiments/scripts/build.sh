@@ -8,7 +8,8 @@ build_dir=${SG_BUILD_DIR:-$root/build}
 packages=(build-essential cmake pkg-config
           libceres-dev libeigen3-dev libsuitesparse-dev libgoogle-glog-dev libgflags-dev
           libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
-          libyaml-cpp-dev nlohmann-json3-dev libtbb-dev libnanoflann-dev libpcl-dev libgtest-dev libbenchmark-dev)
+          libyaml-cpp-dev nlohmann-json3-dev libtbb-dev libnanoflann-dev libpcl-dev libgtest-dev libbenchmark-dev
+          slurm-wlm munge)  # the last two: the Slurm backend of `supergseg table` and its test
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -162,6 +162,15 @@ void RunStep(const TablePlan& plan, int index, const fs::path& executable) {
   WriteFileAtomic(step.dir / "step.json", record.dump(2) + "\n");
 }
 
+bool RunStepOnce(const TablePlan& plan, int index, const fs::path& executable) {
+  const TableStep& step = plan.steps[index];
+  if (StepDone(step)) return false;
+  const StepLock lock(step.dir);
+  if (StepDone(step)) return false;
+  RunStep(plan, index, executable);
+  return true;
+}
+
 void RunTableLocally(const TablePlan& plan, const fs::path& executable) {
   std::vector<int> todo;
   for (size_t i = 0; i < plan.steps.size(); ++i)
@@ -175,12 +184,10 @@ void RunTableLocally(const TablePlan& plan, const fs::path& executable) {
     std::cout << "[table " << done_before + k + 1 << "/" << total;
     if (k > 0) std::cout << ", ETA " << FormatSeconds(elapsed / double(k) * double(todo.size() - k));
     std::cout << "] " << step.id << " (" << step.label << ")" << std::endl;
-    const StepLock lock(step.dir);
-    if (StepDone(step)) {
-      std::cout << "  done meanwhile by another table" << std::endl;
+    if (!RunStepOnce(plan, todo[k], executable)) {
+      std::cout << "  done meanwhile by another run" << std::endl;
       continue;
     }
-    RunStep(plan, todo[k], executable);
     const nlohmann::json record = nlohmann::json::parse(ReadFileBytes(step.dir / "step.json"));
     std::cout << std::fixed << std::setprecision(1) << "  done in " << record["seconds"].get<double>() << " s, peak "
               << record["max_rss_mb"].get<double>() << " MB" << std::endl;

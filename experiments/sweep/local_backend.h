@@ -17,6 +17,10 @@ bool StepDone(const TableStep& step);
 // `executable`; output goes to the folder's log.txt. Throws naming the step and the log on failure.
 void RunStep(const TablePlan& plan, int step, const std::filesystem::path& executable);
 
+// RunStep under the step's lock, unless it is done (or gets done while waiting for the lock);
+// returns whether it ran.
+bool RunStepOnce(const TablePlan& plan, int step, const std::filesystem::path& executable);
+
 // Every step not yet done, in plan order, with a progress line per step.
 void RunTableLocally(const TablePlan& plan, const std::filesystem::path& executable);
 

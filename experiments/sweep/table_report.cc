@@ -151,6 +151,17 @@ TableResults WriteTableResults(const TablePlan& plan) {
     md << "\n";
     csv << "\n";
   }
+  std::vector<std::string> missing;
+  for (const TableRun& run : plan.runs)
+    if (!fs::exists(FoldersOf(plan, run).run / "step.json"))
+      missing.push_back(run.scene + " seed " + std::to_string(run.seed) + " " + spec.variants[run.variant].name);
+  if (!missing.empty()) {
+    md << "\n**" << missing.size() << " of " << plan.runs.size() << " runs have not finished** (rerun the table with "
+       << "`--resume`):";
+    for (const std::string& m : missing) md << " " << m << ";";
+    md << "\n";
+  }
+  results.missing_runs = static_cast<int>(missing.size());
   if (!results.ordering_notes.empty()) {
     md << "\n";
     for (const std::string& note : results.ordering_notes) md << "- " << note << "\n";
