@@ -7,8 +7,10 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
+#include <tbb/global_control.h>
 
 #include "core/error.h"
 #include "core/eval/feature_grouping.h"
@@ -131,6 +133,11 @@ fs::path LatestStage1Checkpoint(const fs::path& run) {
 
 Stage1Result TrainStage1(const Dataset& d, const Config& config, const fs::path& run, const Stage1Options& opt) {
   const auto start = std::chrono::steady_clock::now();
+  // Every parallel loop of the stage runs in at most stage1.threads workers; results do not
+  // depend on the count (each loop combines its partial results in a fixed order).
+  std::optional<tbb::global_control> thread_limit;
+  if (const int64_t threads = config.GetInt("stage1.threads"); threads > 0)
+    thread_limit.emplace(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
   const int iterations = static_cast<int>(config.GetInt("stage1.iterations"));
   const uint64_t seed = static_cast<uint64_t>(config.GetInt("stage1.seed"));
   const std::array<float, 3> background = Background(config);
