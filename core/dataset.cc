@@ -9,6 +9,7 @@
 #include "core/config/config.h"
 #include "core/error.h"
 #include "core/io/json_file.h"
+#include "core/io/npy.h"
 #include "core/io/blender.h"
 #include "core/io/colmap.h"
 #include "core/io/file.h"
@@ -214,8 +215,19 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
       if (!fs::exists(s)) throw Error(s, "masks missing for training view '" + d.views[v].name + "'");
     }
   }
-  if (fs::exists(Under(root, options.text_features)))
+  if (fs::exists(Under(root, options.text_features))) {
     d.text_features = ReadTextFeaturesJson(Under(root, options.text_features));
+    // Queries compare text embeddings with the masks' CLIP features: their sizes must agree.
+    const fs::path first = d.language_dir / (d.views[d.train[0]].name + "_f.npy");
+    if (d.has_language() && fs::exists(first)) {
+      const NpyArray f = ReadNpy(first);
+      if (f.shape.size() == 2 && f.shape[1] != d.text_features->embeddings.cols())
+        throw Error(Under(root, options.text_features),
+                    "text embeddings have " + std::to_string(d.text_features->embeddings.cols()) +
+                        " dimensions, the masks' CLIP features (" + first.filename().string() + ") " +
+                        std::to_string(f.shape[1]));
+    }
+  }
   const fs::path semantic = Under(root, options.semantic);
   if (fs::exists(semantic / "classes.json")) {
     d.class_map = ReadClassMap(semantic / "classes.json");

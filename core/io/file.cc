@@ -69,6 +69,11 @@ StagedDirectory::StagedDirectory(fs::path final_path, bool overwrite)
   if (fs::exists(final_, ec) && !overwrite_ && !fs::is_empty(final_, ec))
     throw Error(final_, "already exists and is not empty (choose another --out or remove it)");
   const fs::path parent = final_.has_parent_path() ? final_.parent_path() : fs::path(".");
+  // The folders created here are removed again if nothing is committed.
+  for (fs::path p = parent; !p.empty() && !fs::exists(p, ec); p = p.parent_path()) {
+    created_parents_.push_back(p);
+    if (p == p.parent_path()) break;
+  }
   fs::create_directories(parent, ec);
   if (ec) throw Error(parent, "cannot create folder: " + ec.message());
   staging_ = parent / ("." + final_.filename().string() + ".staging-" + UniqueSuffix());
@@ -80,6 +85,7 @@ StagedDirectory::~StagedDirectory() {
   if (!committed_) {
     std::error_code ec;
     fs::remove_all(staging_, ec);
+    for (const fs::path& p : created_parents_) fs::remove(p, ec);  // innermost first; only if empty
   }
 }
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <vector>
 #include <string>
 #include <string_view>
 
@@ -27,6 +28,7 @@ class StagedDirectory {
  private:
   std::filesystem::path final_;
   std::filesystem::path staging_;
+  std::vector<std::filesystem::path> created_parents_;  // innermost first
   bool overwrite_;
   bool committed_ = false;
 };

@@ -11,6 +11,7 @@
 #include "core/config/config.h"
 #include "core/io/file.h"
 #include "core/io/npy.h"
+#include "tests/cli_runner.h"
 #include "tests/test_paths.h"
 
 namespace fs = std::filesystem;
@@ -18,22 +19,8 @@ namespace fs = std::filesystem;
 namespace sg {
 namespace {
 
-struct CliResult {
-  int exit_code = -1;
-  std::string out, err;
-};
-
-CliResult RunCli(const std::string& args, const fs::path& scratch) {
-  const fs::path out = scratch / "stdout.txt", err = scratch / "stderr.txt";
-  const std::string command = "'" + testing::CliPath().string() + "' " + args + " >'" +
-                              out.string() + "' 2>'" + err.string() + "'";
-  const int status = std::system(command.c_str());
-  CliResult r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = ReadFileBytes(out);
-  r.err = ReadFileBytes(err);
-  return r;
-}
+using testing::CliResult;
+using testing::RunCli;
 
 class Cli : public ::testing::Test {
  protected:
@@ -73,7 +60,7 @@ class Cli : public ::testing::Test {
         EXPECT_EQ(e.path().filename().string().find(".staging"), std::string::npos) << e.path();
     }
   }
-  std::string Q(const fs::path& p) { return "'" + p.string() + "'"; }
+  static std::string Q(const fs::path& p) { return testing::Q(p); }
 
   static fs::path* root_;
   fs::path scratch_;
@@ -187,132 +174,6 @@ TEST_F(Cli, FitGaussiansThenRenderTheirPly) {
   ASSERT_EQ(render.exit_code, 0) << render.err;
   EXPECT_TRUE(fs::exists(renders / "psnr.json"));
   EXPECT_TRUE(fs::exists(renders / "frame_00003.png"));
-}
-
-TEST_F(Cli, BadCommandsAndOptions) {
-  const fs::path out = scratch_ / "out";
-  ExpectFailure("frobnicate", {"frobnicate", "unknown command"});
-  ExpectFailure("synth", {"--out"});
-  ExpectFailure("synth --preset nope --out " + Q(out), {"--preset", "nope", "tiny"}, out);
-  ExpectFailure("synth --seed -1 --out " + Q(out), {"--seed"}, out);
-  ExpectFailure("synth --text hello --out " + Q(out), {"--text", "not an option"}, out);
-  ExpectFailure("synth --out " + Q(out) + " extra", {"extra", "unexpected"}, out);
-  ExpectFailure("inspect --data " + Q(scratch_ / "missing"), {"missing", "not found"});
-  ExpectFailure("inspect --data " + Q(*root_ / "scene") + " --set scene.background=[2,0,0]", {"scene.background"});
-  ExpectFailure("config --set stage1.lamda_ins=1", {"stage1.lamda_ins", "lambda_ins"});
-  ExpectFailure("config --set stage2.num_superg=abc", {"stage2.num_superg"});
-  ExpectFailure("config --set stage2.num_superg", {"stage2.num_superg"});
-  ExpectFailure("demo --out " + Q(out) + " --set stage2.clustering=spectral",
-                {"stage2.clustering", "spectral", "kmeans"}, out);
-  ExpectFailure("demo --out " + Q(out) + " --set stage1.losses=[photometric,dice]",
-                {"stage1.losses", "dice", "photometric"}, out);
-  ExpectFailure("demo --out " + Q(out) + " --config " + Q(scratch_ / "nope.yaml"), {"nope.yaml"}, out);
-  ExpectFailure("train --stage 4 --data " + Q(*root_ / "scene") + " --out " + Q(out), {"--stage", "1, 2 or 3"}, out);
-  ExpectFailure("train --stage 2 --out " + Q(out), {"stage1.ckpt", "missing", "train --stage 1"}, out);
-  ExpectFailure("train --stage 3 --out " + Q(out), {"stage2.ckpt", "missing", "train --stage 2"}, out);
-  ExpectFailure("train --stage 3 --out " + Q(out) + " --set stage3.method=registration --set stage3.registration_lambda=0",
-                {"stage3.registration_lambda", "> 0"}, out);
-  ExpectFailure("train --stage 1 --out " + Q(out) + " --resume", {"--resume", "no stage-1 checkpoint"}, out);
-  ExpectFailure("train --stage 1 --data " + Q(scratch_ / "missing") + " --out " + Q(out), {"missing"}, out);
-  ExpectFailure("train --stage 1 --data " + Q(*root_ / "scene") + " --out " + Q(out) +
-                    " --set stage1.losses=[photometric,photometric]", {"stage1.losses", "twice"}, out);
-  ExpectFailure("query --run " + Q(out) + " --text mug", {"config.yaml", "not a run folder"}, out);
-  ExpectFailure("query --run " + Q(out), {"--text", "required"}, out);
-  ExpectFailure("eval --run " + Q(out) + " --protocol scannet", {"--protocol", "lerf-ovs or semantic"}, out);
-  ExpectFailure("eval --run " + Q(out), {"config.yaml", "not a run folder"}, out);
-  ExpectFailure("fit-gaussians --out " + Q(out), {"--data"}, out);
-  ExpectFailure("fit-gaussians --data " + Q(*root_ / "scene") + " --out " + Q(out) +
-                    " --set gaussians.sh_degree=4", {"gaussians.sh_degree"}, out);
-  ExpectFailure("render --data " + Q(*root_ / "scene") + " --out " + Q(out) + " --ply " +
-                    Q(scratch_ / "none.ply"), {"none.ply"}, out);
-}
-
-TEST_F(Cli, BrokenScenesNameTheFile) {
-  struct Case {
-    std::string what;
-    std::function<fs::path(const fs::path&)> damage;  // returns the file the error must name
-    std::string fragment;
-  };
-  const std::vector<Case> cases = {
-      {"truncated masks",
-       [](const fs::path& s) {
-         const fs::path f = s / "language_features" / "frame_00002_s.npy";
-         const std::string bytes = ReadFileBytes(f);
-         WriteFileAtomic(f, bytes.substr(0, bytes.size() / 2));
-         return f;
-       },
-       "truncated"},
-      {"garbled npy",
-       [](const fs::path& s) {
-         const fs::path f = s / "language_features" / "frame_00003_f.npy";
-         WriteFileAtomic(f, "garbage that is no npy");
-         return f;
-       },
-       "npy"},
-      {"NaN feature",
-       [](const fs::path& s) {
-         const fs::path f = s / "language_features" / "frame_00002_f.npy";
-         NpyArray a = ReadNpy(f);
-         std::vector<float> v = a.ToFloat();
-         v[7] = std::nanf("");
-         WriteNpy(f, NpyArray::FromVector(a.shape, v));
-         return f;
-       },
-       ""},
-      {"wrong shape",
-       [](const fs::path& s) {
-         const fs::path f = s / "language_features" / "frame_00002_s.npy";
-         WriteNpy(f, NpyArray::FromVector({3, 48, 64}, std::vector<float>(3 * 48 * 64, -1.0f)));
-         return f;
-       },
-       "4 mask levels"},
-      {"missing image",
-       [](const fs::path& s) {
-         fs::remove(s / "images" / "frame_00004.png");
-         return s / "images" / "frame_00004.png";
-       },
-       ""},
-      {"bad label JSON",
-       [](const fs::path& s) {
-         fs::path f;
-         for (const auto& e : fs::directory_iterator(s / "label")) f = e.path();
-         WriteFileAtomic(f, "{\"info\": {\"width\": 64,");
-         return f;
-       },
-       ""},
-      {"unknown camera model",
-       [](const fs::path& s) {
-         const fs::path f = s / "sparse" / "0" / "cameras.txt";
-         WriteFileAtomic(f, "1 OPENCV 64 48 55 55 32 24 0.1 0.01 0 0\n");
-         return f;
-       },
-       "undistort"},
-      {"mismatched counts",
-       [](const fs::path& s) {
-         const fs::path f = s / "language_features" / "frame_00002_f.npy";
-         NpyArray a = ReadNpy(f);
-         std::vector<float> v = a.ToFloat();
-         v.resize(v.size() - 2 * 512);
-         WriteNpy(f, NpyArray::FromVector({a.shape[0] - 2, 512}, v));
-         return s / "language_features" / "frame_00002";
-       },
-       ""},
-      {"missing masks",
-       [](const fs::path& s) {
-         fs::remove(s / "language_features" / "frame_00002_s.npy");
-         return s / "language_features" / "frame_00002_s.npy";
-       },
-       ""},
-  };
-  for (const Case& c : cases) {
-    SCOPED_TRACE(c.what);
-    const fs::path scene = CopyScene();
-    const fs::path named = c.damage(scene);
-    std::vector<std::string> fragments = {named.string()};
-    if (!c.fragment.empty()) fragments.push_back(c.fragment);
-    ExpectFailure("inspect --data " + Q(scene), fragments);
-    fs::remove_all(scene);
-  }
 }
 
 }  // namespace

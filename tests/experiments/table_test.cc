@@ -10,6 +10,7 @@
 #include "experiments/sweep/table_plan.h"
 #include "experiments/sweep/table_spec.h"
 #include "tests/expect_error.h"
+#include "tests/cli_runner.h"
 #include "tests/test_paths.h"
 
 namespace fs = std::filesystem;
@@ -105,18 +106,8 @@ TEST(TablePlan, SharesTheStagesVariantsAgreeOn) {
   fs::remove_all(dir);
 }
 
-struct CliResult {
-  int exit_code = -1;
-  std::string out, err;
-};
-
-CliResult RunCli(const std::string& args, const fs::path& scratch) {
-  const fs::path out = scratch / "stdout.txt", err = scratch / "stderr.txt";
-  const std::string command =
-      "'" + testing::CliPath().string() + "' " + args + " >'" + out.string() + "' 2>'" + err.string() + "'";
-  const int status = std::system(command.c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ReadFileBytes(out), ReadFileBytes(err)};
-}
+using testing::CliResult;
+using testing::RunCli;
 
 int CountLines(const std::string& text) { return static_cast<int>(std::count(text.begin(), text.end(), '\n')); }
 
