@@ -26,6 +26,13 @@ class Error : public std::runtime_error {
   std::string reason_;
 };
 
+// A training step whose loss or gradient is not finite: DivergenceGuard rolls back on it, other
+// code treats it as any Error.
+class NonFiniteError : public Error {
+ public:
+  using Error::Error;
+};
+
 // Thrown by commands and plugins that are planned but not built yet, so nothing pretends to work.
 class NotBuiltError : public Error {
  public:

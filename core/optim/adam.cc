@@ -74,7 +74,12 @@ void Adam::SetStepCount(int tensor, int64_t count) {
   step_counts_[tensor] = count;
 }
 
-double Adam::NextLearningRate(int tensor) const { return Settings(tensor).lr.At(iteration_ + 1); }
+double Adam::NextLearningRate(int tensor) const { return lr_scale_ * Settings(tensor).lr.At(iteration_ + 1); }
+
+void Adam::ScaleLearningRates(double factor) {
+  if (!(factor > 0) || !std::isfinite(factor)) throw Error("Adam", "learning-rate factor must be finite and > 0");
+  lr_scale_ *= factor;
+}
 
 void Adam::Step(const std::vector<const double*>& gradients) {
   const int n = store_.NumTensors();
@@ -89,7 +94,7 @@ void Adam::Step(const std::vector<const double*>& gradients) {
       continue;
     for (int64_t k = 0; k < x.size(); ++k) {
       if (!std::isfinite(gradients[i][k]))
-        throw Error("Adam::Step '" + store_.Name(i) + "'",
+        throw NonFiniteError("Adam::Step '" + store_.Name(i) + "'",
                     "gradient not finite at row " + std::to_string(k / x.cols) + ", column " +
                         std::to_string(k % x.cols) + " (" + std::to_string(gradients[i][k]) + ")");
     }
@@ -109,7 +114,7 @@ void Adam::Step(const std::vector<const double*>& gradients) {
     const double bias1 = 1.0 - std::pow(s.beta1, static_cast<double>(t));
     const double inverse_bias2_sqrt =
         1.0 / std::sqrt(1.0 - std::pow(s.beta2, static_cast<double>(t)));
-    const double step_size = s.lr.At(step) / bias1;
+    const double step_size = lr_scale_ * s.lr.At(step) / bias1;
     // Eigen, because its sqrt vectorises where std::sqrt (which may set errno) does not; in
     // chunks that stay in L1, so that each array is read and written once.
     constexpr int64_t kChunk = 1024;

@@ -60,6 +60,9 @@ class Adam {
   int64_t StepCount(int tensor) const;  // steps this tensor took (the t of the bias corrections)
   void SetStepCount(int tensor, int64_t count);  // to resume a run
   double NextLearningRate(int tensor) const;     // the rate the next Step would use
+  // Multiplies every tensor's learning rate from now on (the divergence guard lowers them).
+  void ScaleLearningRates(double factor);
+  double learning_rate_scale() const { return lr_scale_; }
 
   // The moments (same layout as the tensor), zero-filled if the tensor never stepped.
   const double* FirstMoment(int tensor) { return store_.Companion(tensor, kFirstMoment); }
@@ -74,6 +77,7 @@ class Adam {
   std::map<std::string, AdamSettings> settings_;  // by name, so settings may precede the tensor
   std::vector<int64_t> step_counts_;              // by tensor index, grown on demand
   int64_t iteration_ = 0;
+  double lr_scale_ = 1.0;
 };
 
 }  // namespace sg

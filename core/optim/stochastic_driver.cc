@@ -292,7 +292,7 @@ double StochasticDriver::EvaluateView(int view) {
       }
     }
   }
-  if (!std::isfinite(cost)) throw Error(ViewWhere(view), "cost not finite");
+  if (!std::isfinite(cost)) throw NonFiniteError(ViewWhere(view), "cost not finite");
   return cost;
 }
 
@@ -325,12 +325,22 @@ RunResult StochasticDriver::Run(const RunOptions& options) {
   Progress progress(options.stage);
   std::vector<int> views = Views();
   RunResult result;
+  DivergenceGuardOptions guard_options = options.guard;
+  guard_options.stage = options.stage;
+  DivergenceGuard guard(store_, adam_, guard_options);
   for (int it = 1; it <= options.iterations; ++it) {
     if (store_.layout_version() != built_layout_) {
       Rebuild();
       views = Views();
     }
-    result.last_loss = Step(sampler.Next(views));
+    if (options.divergence_guard) guard.BeforeStep(it);
+    try {
+      result.last_loss = Step(sampler.Next(views));
+    } catch (const NonFiniteError& e) {
+      if (!options.divergence_guard) throw;
+      it = static_cast<int>(guard.Recover(it, e.what())) - 1;
+      continue;
+    }
     result.ema_loss =
         it == 1 ? result.last_loss
                 : options.loss_ema * result.last_loss + (1.0 - options.loss_ema) * result.ema_loss;

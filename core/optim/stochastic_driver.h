@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "core/optim/adam.h"
+#include "core/optim/divergence_guard.h"
 #include "core/optim/parameter_store.h"
 
 namespace sg {
@@ -76,6 +77,10 @@ struct RunOptions {
   // the problem before the next step.
   int callback_every = 0;
   std::function<void(int iteration, double ema_loss)> callback;
+  // Rolls back a step whose loss or gradient is not finite (core/optim/divergence_guard.h); its
+  // stage label is `stage`.
+  bool divergence_guard = true;
+  DivergenceGuardOptions guard;
 };
 
 struct RunResult {

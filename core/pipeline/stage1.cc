@@ -23,6 +23,7 @@
 #include "core/model/mlp.h"
 #include "core/model/stage1_renderer.h"
 #include "core/optim/adam.h"
+#include "core/optim/divergence_guard.h"
 #include "core/optim/stochastic_driver.h"
 #include "core/pipeline/fit_gaussians.h"
 #include "core/progress.h"
@@ -232,9 +233,19 @@ Stage1Result TrainStage1(const Dataset& d, const Config& config, const fs::path&
   double ema = 0, psnr_ema = 0;
   std::vector<double> term_ema(terms.size(), 0.0);
   uint64_t built = store.layout_version();
+  DivergenceGuardOptions guard_options;
+  guard_options.stage = "stage 1";
+  DivergenceGuard guard(store, adam, guard_options);
   for (int64_t it = first; it <= iterations; ++it) {
     const int k = sampler.Next(views);
-    const double loss = driver.Step(k);
+    guard.BeforeStep(it);
+    double loss = 0;
+    try {
+      loss = driver.Step(k);
+    } catch (const NonFiniteError& e) {
+      it = guard.Recover(it, e.what()) - 1;
+      continue;
+    }
     const Stage1ViewCost::Evaluation& e = costs[k]->last();  // valid until the next Rebuild
     const int drawn = e.gaussians;
     const bool fresh = it == first;
