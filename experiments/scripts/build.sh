@@ -9,7 +9,8 @@ packages=(build-essential cmake pkg-config
           libceres-dev libeigen3-dev libsuitesparse-dev libgoogle-glog-dev libgflags-dev
           libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
           libyaml-cpp-dev nlohmann-json3-dev libtbb-dev libnanoflann-dev libpcl-dev libgtest-dev libbenchmark-dev
-          slurm-wlm munge)  # the last two: the Slurm backend of `supergseg table` and its test
+          slurm-wlm munge  # the Slurm backend of `supergseg table` and its test
+          clang)           # the readers' fuzz targets (libFuzzer)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "core/error.h"
 #include "core/io/checkpoint.h"
 #include "core/io/colmap.h"
 #include "core/io/file.h"

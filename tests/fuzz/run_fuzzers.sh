@@ -17,7 +17,7 @@ cmake --build "$build" -j"$(nproc)" >/dev/null
 
 rm -rf "$run"
 mkdir -p "$run"/{corpus,findings}
-"$cli" synth --preset tiny --out "$run/scene" >/dev/null
+"$cli" synth --preset tiny --out "$run/scene" >/dev/null 2>&1
 "$build/tests/fuzz/fuzz_make_seeds" "$run/scene" "$run/corpus"
 seed() {  # seed TARGET FILE...: copies the files that exist into the target's corpus
   local target=$1
