@@ -13,9 +13,12 @@ sg_set_warnings(sg_core)
 set(SG_VOCAB_JSON ${CMAKE_CURRENT_SOURCE_DIR}/synthetic/clip_vocabulary.json)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SG_VOCAB_JSON})
 file(READ ${SG_VOCAB_JSON} SG_VOCAB_TEXT)
-file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc
+# Written beside and copied only when it changed, so a reconfigure does not rebuild everything.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc.new
   "namespace sg::synthetic {\nextern const char kClipVocabularyJson[];\n"
   "const char kClipVocabularyJson[] = R\"sgvocab(${SG_VOCAB_TEXT})sgvocab\";\n}\n")
+configure_file(${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc.new ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc
+               COPYONLY)
 target_sources(sg_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc)
 
 # sg_pipeline: the training stages, which use the rasterizer, the losses and the clustering
