@@ -11,6 +11,7 @@
 #include "core/pipeline/stage2.h"
 #include "core/pipeline/stage3.h"
 #include "core/synthetic/scene_writer.h"
+#include "tests/short_stage1.h"
 #include "tests/test_paths.h"
 
 namespace fs = std::filesystem;
@@ -20,15 +21,8 @@ namespace {
 
 void TrainAllStages(const Dataset& d, const fs::path& run, int threads) {
   const tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
-  Config c;
-  c.Set("stage1.iterations", "40", "test");
   // Anchor growing and pruning inside the run, so their statistics are covered too.
-  c.Set("stage1.densify_stats_start", "2", "test");
-  c.Set("stage1.densify_from", "6", "test");
-  c.Set("stage1.densify_interval", "4", "test");
-  c.Set("stage1.densify_until", "30", "test");
-  c.Set("stage1.prune_min_visits", "3", "test");
-  c.Set("stage1.densify_grad_threshold", "0.00002", "test");
+  Config c = testing::ShortStage1(40);
   c.Set("stage2.num_superg", "30", "test");
   c.Set("stage2.iterations", "20", "test");
   c.Set("stage3.iterations", "20", "test");

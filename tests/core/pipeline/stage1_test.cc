@@ -11,6 +11,7 @@
 #include "core/synthetic/scene_writer.h"
 #include "losses/loss_registry.h"
 #include "tests/expect_error.h"
+#include "tests/short_stage1.h"
 #include "tests/test_paths.h"
 
 namespace fs = std::filesystem;
@@ -30,19 +31,7 @@ class Stage1Test : public ::testing::Test {
   }
   static void TearDownTestSuite() { fs::remove_all(root_); }
 
-  // A short run with anchor growing and pruning inside its window and a checkpoint half way.
-  static Config ShortRun(int iterations) {
-    Config c;
-    c.Set("stage1.iterations", std::to_string(iterations), "test");
-    c.Set("stage1.densify_stats_start", "2", "test");
-    c.Set("stage1.densify_from", "6", "test");
-    c.Set("stage1.densify_interval", "4", "test");
-    c.Set("stage1.densify_until", "30", "test");
-    c.Set("stage1.prune_min_visits", "3", "test");
-    c.Set("stage1.densify_grad_threshold", "0.00002", "test");
-    c.Set("stage1.checkpoint_every", "10", "test");
-    return c;
-  }
+  static Config ShortRun(int iterations) { return testing::ShortStage1(iterations); }
   static Stage1Options Quiet() {
     Stage1Options o;
     o.show_progress = false;
