@@ -10,7 +10,7 @@ namespace sg {
 
 class LearnedLanguage : public LanguageMethod {
  public:
-  explicit LearnedLanguage(const Config& config);  // a planned stage3.init fails here
+  explicit LearnedLanguage(const Config& config);  // a bad stage3.init setting fails here
   double Fit(const LanguageProblem& problem, ParameterStore* out) override;
 
  private:

@@ -117,7 +117,7 @@ int TrainStage2Command(const Invocation& invocation) {
 int TrainStage3Command(const Invocation& invocation) {
   const fs::path run = FLAGS_out;
   const Config config = LaterStageConfig(invocation, run);
-  LanguageMethods().Require(config.GetString("stage3.method"), "stage3.method")(config);  // planned choices fail here
+  LanguageMethods().Require(config.GetString("stage3.method"), "stage3.method")(config);  // bad settings fail here
   if (!fs::exists(Stage2CheckpointPath(run)))
     throw Error(Stage2CheckpointPath(run), "missing: run `supergseg train --stage 2 --out " + run.string() + "` first");
   const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
