@@ -16,51 +16,37 @@ constexpr double kMinNorm = 1e-8;
 template <typename S>
 struct CosineTerms {
   double loss = 0;
-  RowMatrix<S> A;        // dL/d(D)
-  std::vector<S> B;      // dL/d(G), one value per SuperG pair (see the header)
+  RowMatrix<S> A, B;  // dL/d(D) and dL/d(G) collected per SuperG pair (see the header)
 };
 
-// Where pair (j, k) sits in `pairs`, for the ascending SuperGs of one pixel starting at k_first:
-// a search for the first, then a walk (the pixel's SuperGs all appear in j's row, in order).
-inline uint32_t PairStart(const SuperGPairs& pairs, int j, int k_first) {
-  const int32_t* row = pairs.cols.data();
-  return static_cast<uint32_t>(std::lower_bound(row + pairs.offsets[j], row + pairs.offsets[j + 1], k_first) - row);
-}
-
 // Rows cut into a fixed number of chunks (not per thread), each with its own A and B, summed in
-// chunk order: the result does not depend on the threads. G and B live on the view's SuperG
-// pairs, so memory is linear in the pairs, not quadratic in S.
+// chunk order: the result does not depend on the threads.
 template <typename S>
-CosineTerms<S> Cosines(const LanguageViewTargets& view, const SuperGPairs& pairs, const std::vector<S>& G,
-                       const RowMatrix<S>& D, bool gradient) {
+CosineTerms<S> Cosines(const LanguageViewTargets& view, const RowMatrix<S>& G, const RowMatrix<S>& D, bool gradient) {
   const SuperGWeights& w = view.weights;
-  const int R = w.rows(), S_count = static_cast<int>(D.rows()), M = static_cast<int>(D.cols());
-  const int chunks = std::clamp(R / 4096, 1, 8);
+  const int R = w.rows(), S_count = static_cast<int>(G.rows()), M = static_cast<int>(D.cols());
+  // Each chunk's B is dense S x S: at most about 256 MB of them.
+  const int max_chunks = static_cast<int>(std::clamp<int64_t>(
+      (int64_t{256} << 20) / std::max<int64_t>(1, int64_t{S_count} * S_count * int64_t(sizeof(S))), 1, 8));
+  const int chunks = std::clamp(R / 4096, 1, gradient ? max_chunks : 8);
   std::vector<CosineTerms<S>> parts(chunks);
   tbb::parallel_for(0, chunks, [&](int c) {
     CosineTerms<S>& part = parts[c];
     if (gradient) {
       part.A = RowMatrix<S>::Zero(S_count, M);
-      part.B.assign(pairs.cols.size(), S(0));
+      part.B = RowMatrix<S>::Zero(S_count, S_count);
     }
     const int r0 = static_cast<int>(int64_t{R} * c / chunks), r1 = static_cast<int>(int64_t{R} * (c + 1) / chunks);
-    std::vector<uint32_t> at;  // per entry of the pixel, the pair index of (that SuperG, entry k)
     for (int r = r0; r < r1; ++r) {
-      const uint32_t b = w.offsets[r], e = w.offsets[r + 1], n_entries = e - b;
+      const uint32_t b = w.offsets[r], e = w.offsets[r + 1];
       const int m = view.target_of_row[r];
-      at.resize(size_t(n_entries) * n_entries);
       S n2 = 0, d = 0;
       for (uint32_t a = b; a < e; ++a) {
         const S wa = w.weight[a];
         const int ja = w.superg[a];
         d += wa * D(ja, m);
         S row = 0;
-        uint32_t p = PairStart(pairs, ja, w.superg[b]);
-        for (uint32_t k = b; k < e; ++k) {
-          while (pairs.cols[p] < w.superg[k]) ++p;
-          at[size_t(a - b) * n_entries + (k - b)] = p;
-          row += S(w.weight[k]) * G[p];
-        }
+        for (uint32_t k = b; k < e; ++k) row += S(w.weight[k]) * G(ja, w.superg[k]);
         n2 += wa * row;
       }
       const S n = std::sqrt(std::max(n2, S(0)));
@@ -75,8 +61,9 @@ CosineTerms<S> Cosines(const LanguageViewTargets& view, const SuperGPairs& pairs
       const S inv_n = 1 / n, c3 = d * inv_n * inv_n * inv_n;
       for (uint32_t a = b; a < e; ++a) {
         const S wa = w.weight[a];
-        part.A(w.superg[a], m) -= wa * inv_n;
-        for (uint32_t k = b; k < e; ++k) part.B[at[size_t(a - b) * n_entries + (k - b)]] += c3 * wa * S(w.weight[k]);
+        const int ja = w.superg[a];
+        part.A(ja, m) -= wa * inv_n;
+        for (uint32_t k = b; k < e; ++k) part.B(ja, w.superg[k]) += c3 * wa * S(w.weight[k]);
       }
     }
   });
@@ -85,18 +72,18 @@ CosineTerms<S> Cosines(const LanguageViewTargets& view, const SuperGPairs& pairs
     sum.loss += parts[c].loss;
     if (gradient) {
       sum.A += parts[c].A;
-      for (size_t p = 0; p < sum.B.size(); ++p) sum.B[p] += parts[c].B[p];
+      sum.B += parts[c].B;
     }
   }
   return sum;
 }
 
-// G = F Fᵀ on the pairs of `pairs`, one value per pair.
+// G = F Fᵀ on the pairs of `pairs` (zero elsewhere: never read).
 template <typename S>
-std::vector<S> PairGram(const SuperGPairs& pairs, const RowMatrix<S>& F) {
-  std::vector<S> G(pairs.cols.size());
+RowMatrix<S> PairGram(const SuperGPairs& pairs, const RowMatrix<S>& F) {
+  RowMatrix<S> G = RowMatrix<S>::Zero(F.rows(), F.rows());
   tbb::parallel_for(0, static_cast<int>(F.rows()), [&](int j) {
-    for (uint32_t k = pairs.offsets[j]; k < pairs.offsets[j + 1]; ++k) G[k] = F.row(j).dot(F.row(pairs.cols[k]));
+    for (uint32_t k = pairs.offsets[j]; k < pairs.offsets[j + 1]; ++k) G(j, pairs.cols[k]) = F.row(j).dot(F.row(pairs.cols[k]));
   });
   return G;
 }
@@ -118,32 +105,15 @@ void WriteFieldGradients(const RowMatrix<S>& d_latent, const MlpGradients<S>& d_
 }  // namespace
 
 SuperGPairs::SuperGPairs(const SuperGWeights& w) {
-  // Per SuperG j, the SuperGs of every pixel that sees j (the pixels transposed once), gathered
-  // with a marker: work sum_r nnz_r², memory linear in S and the entries.
-  const int S = w.num_superg;
-  std::vector<uint32_t> start(S + 1, 0);
-  for (int32_t j : w.superg) ++start[j + 1];
-  for (int j = 0; j < S; ++j) start[j + 1] += start[j];
-  std::vector<int32_t> pixel_of(w.entries());
-  std::vector<uint32_t> fill(start.begin(), start.end() - 1);
+  const size_t S = static_cast<size_t>(w.num_superg);
+  std::vector<uint8_t> seen(S * S, 0);  // S = 4000: 16 MB, once per view
   for (int r = 0; r < w.rows(); ++r)
-    for (uint32_t a = w.offsets[r]; a < w.offsets[r + 1]; ++a) pixel_of[fill[w.superg[a]]++] = r;
-  std::vector<char> seen(S, 0);
-  std::vector<int32_t> row;
+    for (uint32_t a = w.offsets[r]; a < w.offsets[r + 1]; ++a)
+      for (uint32_t k = w.offsets[r]; k < w.offsets[r + 1]; ++k) seen[w.superg[a] * S + w.superg[k]] = 1;
   offsets.assign(1, 0);
-  for (int j = 0; j < S; ++j) {
-    row.clear();
-    for (uint32_t e = start[j]; e < start[j + 1]; ++e) {
-      const int r = pixel_of[e];
-      for (uint32_t k = w.offsets[r]; k < w.offsets[r + 1]; ++k)
-        if (!seen[w.superg[k]]) {
-          seen[w.superg[k]] = 1;
-          row.push_back(w.superg[k]);
-        }
-    }
-    std::sort(row.begin(), row.end());
-    for (int32_t k : row) seen[k] = 0;
-    cols.insert(cols.end(), row.begin(), row.end());
+  for (size_t j = 0; j < S; ++j) {
+    for (size_t k = 0; k < S; ++k)
+      if (seen[j * S + k]) cols.push_back(static_cast<int32_t>(k));
     offsets.push_back(static_cast<uint32_t>(cols.size()));
   }
 }
@@ -160,10 +130,8 @@ LanguageCosineCost::LanguageCosineCost(const LanguageViewTargets& view, const La
 
 double LanguageCosineCost::Loss(const LanguageViewTargets& view, const RowMatrix<double>& features) {
   const RowMatrix<double> T = view.targets.cast<double>();
-  const SuperGPairs pairs(view.weights);
-  const std::vector<double> G = PairGram(pairs, features);
-  const RowMatrix<double> D = features * T.transpose();
-  return Cosines(view, pairs, G, D, false).loss / std::max(1, view.weights.rows());
+  const RowMatrix<double> G = PairGram(SuperGPairs(view.weights), features), D = features * T.transpose();
+  return Cosines(view, G, D, false).loss / std::max(1, view.weights.rows());
 }
 
 bool LanguageCosineCost::EvaluateObjective(double const* const* parameters, double* objective, double** gradients) const {
@@ -178,10 +146,9 @@ bool LanguageCosineCost::EvaluateAs(double const* const* parameters, double* obj
   DecodeLanguage<S>(shape_, S_count, parameters[0], parameters + 1, position_, &decoding);
   const RowMatrix<S>& F = decoding.features;
   const RowMatrix<S> T = view_.targets.template cast<S>();
-  const std::vector<S> G = PairGram(pairs_, F);
-  const RowMatrix<S> D = F * T.transpose();
+  const RowMatrix<S> G = PairGram(pairs_, F), D = F * T.transpose();
   const bool want = gradients != nullptr;
-  CosineTerms<S> terms = Cosines(view_, pairs_, G, D, want);
+  CosineTerms<S> terms = Cosines(view_, G, D, want);
   const double R = view_.weights.rows();
   *objective = terms.loss / R;
   if (!std::isfinite(*objective)) return false;
@@ -189,7 +156,7 @@ bool LanguageCosineCost::EvaluateAs(double const* const* parameters, double* obj
   RowMatrix<S> dF = terms.A * T;
   tbb::parallel_for(0, S_count, [&](int j) {  // B F on the pairs (B is zero elsewhere)
     for (uint32_t k = pairs_.offsets[j]; k < pairs_.offsets[j + 1]; ++k)
-      dF.row(j) += terms.B[k] * F.row(pairs_.cols[k]);
+      dF.row(j) += terms.B(j, pairs_.cols[k]) * F.row(pairs_.cols[k]);
   });
   dF /= S(R);
   RowMatrix<S> d_latent;

@@ -7,10 +7,9 @@
 //
 // Evaluated without forming L̂: with G = l̂ l̂ᵀ and D = l̂ Tᵀ (S x masks),
 // |L̂_r|² = sum_ab W_ra W_rb G_ab and L̂_r . t_r = sum_a W_ra D_a,m(r). G is computed only on the
-// SuperG pairs that share a pixel of the view (SuperGPairs, found once per view) and stored on
-// them, so a step costs O(512 (pairs + S masks) + sum_r nnz_r²) time instead of O(512 sum_r nnz_r),
-// and memory linear in the pairs; the gradient dL/dl̂ = A T + B l̂ collects per-pixel terms into A
-// (S x masks) and B (on the pairs).
+// SuperG pairs that share a pixel of the view (SuperGPairs, found once per view), so a step costs
+// O(512 (pairs + S masks) + sum_r nnz_r²) instead of O(512 sum_r nnz_r); the gradient
+// dL/dl̂ = A T + B l̂ collects per-pixel terms into A (S x masks) and B (on the pairs).
 #pragma once
 
 #include <vector>
