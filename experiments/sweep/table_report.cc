@@ -161,7 +161,6 @@ TableResults WriteTableResults(const TablePlan& plan) {
     for (const std::string& m : missing) md << " " << m << ";";
     md << "\n";
   }
-  results.missing_runs = static_cast<int>(missing.size());
   if (!results.ordering_notes.empty()) {
     md << "\n";
     for (const std::string& note : results.ordering_notes) md << "- " << note << "\n";

@@ -21,7 +21,6 @@ struct TableResults {
   std::vector<std::vector<MetricSummary>> summary;  // [variant][metric]
   std::vector<std::string> ordering_notes;          // one line per metric whose ordering was compared
   std::string markdown;
-  int missing_runs = 0;  // runs whose evaluation step has not finished
 };
 
 // Reads the runs' metrics and writes table.md, table.csv, runs.csv and the plots into the
