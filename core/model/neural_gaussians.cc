@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <tbb/parallel_for.h>
+
 namespace sg {
 namespace {
 
@@ -28,6 +30,15 @@ template <typename S>
 S LogitOfTanhDerivative(S o) {
   const S t = std::tanh(o);
   return (S(1) - t * t) / t + S(2) * Sigmoid(S(2) * o);
+}
+
+// Per-anchor work, rows in parallel; every row touches only its own anchor's entries, so the
+// results do not depend on the threads.
+template <typename F>
+void ForEachAnchorRow(int rows, F&& f) {
+  tbb::parallel_for(tbb::blocked_range<int>(0, rows, 256), [&](const tbb::blocked_range<int>& range) {
+    for (int r = range.begin(); r < range.end(); ++r) f(r);
+  });
 }
 
 }  // namespace
@@ -88,7 +99,7 @@ void NeuralGaussianDecoder<S>::Decode(const AnchorModelOptions& sizes, int num_a
 
   geometry_input_.resize(n, F + 4);
   if (segmentation) segmentation_input_.resize(n, Fs + 3);
-  for (int r = 0; r < n; ++r) {
+  ForEachAnchorRow(n, [&](int r) {
     const int i = visible_[r];
     const double* x = params[kPositionBlock] + 3 * i;
     S u[3];
@@ -101,40 +112,54 @@ void NeuralGaussianDecoder<S>::Decode(const AnchorModelOptions& sizes, int num_a
       for (int c = 0; c < Fs; ++c) segmentation_input_(r, c) = S(params[kSegmentationBlock][size_t(i) * Fs + c]);
       for (int a = 0; a < 3; ++a) segmentation_input_(r, Fs + a) = S(x[a]);
     }
-  }
+  });
   for (int d = 0; d < decoders; ++d)
     decoders_[d].Forward(d < kInstanceDecoder ? geometry_input_ : segmentation_input_, &output_[d], &hidden_[d]);
 
-  // Gather the Gaussians with positive opacity.
+  // Gather the Gaussians with positive opacity: their indices first (in anchor order, so the
+  // layout does not depend on the threads), then their attributes, anchor rows in parallel.
   const int C = 3 + (segmentation ? Di + Dh : 0);
   *out = NeuralGaussians<S>();
   out->channels = C;
   gaussian_of_.assign(size_t(n) * k, -1);
-  for (int r = 0; r < n; ++r) {
+  for (int r = 0; r < n; ++r)
+    for (int j = 0; j < k; ++j)
+      if (output_[kOpacityDecoder](r, j) > S(0)) gaussian_of_[size_t(r) * k + j] = out->count++;
+  const size_t count = size_t(out->count);
+  out->anchor.resize(count);
+  out->slot.resize(count);
+  out->opacity.resize(count);
+  out->opacity_logits.resize(count);
+  out->means.resize(3 * count);
+  out->log_scales.resize(3 * count);
+  out->rotations.resize(4 * count);
+  out->values.resize(C * count);
+  ForEachAnchorRow(n, [&](int r) {
     const int i = visible_[r];
     const double* x = params[kPositionBlock] + 3 * i;
     const double* s = params[kScalingBlock] + 6 * i;
     const double* offsets = params[kOffsetsBlock] + size_t(i) * 3 * k;
     for (int j = 0; j < k; ++j) {
+      const int q = gaussian_of_[size_t(r) * k + j];
+      if (q < 0) continue;
       const S o = output_[kOpacityDecoder](r, j);
-      if (!(o > S(0))) continue;
-      gaussian_of_[size_t(r) * k + j] = out->count++;
-      out->anchor.push_back(i);
-      out->slot.push_back(j);
-      out->opacity.push_back(std::tanh(o));
-      out->opacity_logits.push_back(LogitOfTanh(o));
-      for (int a = 0; a < 3; ++a) out->means.push_back(S(x[a]) + S(offsets[3 * j + a]) * S(std::exp(s[a])));
+      out->anchor[q] = i;
+      out->slot[q] = j;
+      out->opacity[q] = std::tanh(o);
+      out->opacity_logits[q] = LogitOfTanh(o);
+      for (int a = 0; a < 3; ++a) out->means[3 * size_t(q) + a] = S(x[a]) + S(offsets[3 * j + a]) * S(std::exp(s[a]));
       const S* cov = &output_[kCovDecoder](r, 7 * j);
       // log(exp(s) sigmoid(v)) = s + log sigmoid(v) = s - softplus(-v).
-      for (int a = 0; a < 3; ++a) out->log_scales.push_back(S(s[3 + a]) - Softplus(-cov[a]));
-      for (int a = 0; a < 4; ++a) out->rotations.push_back(cov[3 + a]);
-      for (int c = 0; c < 3; ++c) out->values.push_back(Sigmoid(output_[kColorDecoder](r, 3 * j + c)));
+      for (int a = 0; a < 3; ++a) out->log_scales[3 * size_t(q) + a] = S(s[3 + a]) - Softplus(-cov[a]);
+      for (int a = 0; a < 4; ++a) out->rotations[4 * size_t(q) + a] = cov[3 + a];
+      S* value = &out->values[size_t(q) * C];
+      for (int c = 0; c < 3; ++c) value[c] = Sigmoid(output_[kColorDecoder](r, 3 * j + c));
       if (segmentation) {
-        for (int c = 0; c < Di; ++c) out->values.push_back(output_[kInstanceDecoder](r, j * Di + c));
-        for (int c = 0; c < Dh; ++c) out->values.push_back(output_[kHierarchicalDecoder](r, j * Dh + c));
+        for (int c = 0; c < Di; ++c) value[3 + c] = output_[kInstanceDecoder](r, j * Di + c);
+        for (int c = 0; c < Dh; ++c) value[3 + Di + c] = output_[kHierarchicalDecoder](r, j * Dh + c);
       }
     }
-  }
+  });
 }
 
 template <typename S>
@@ -154,7 +179,7 @@ void NeuralGaussianDecoder<S>::Backward(const NeuralGaussianGradients<S>& g, dou
   const int decoders = segmentation_ ? kNumDecoders : kInstanceDecoder;
   for (int d = 0; d < decoders; ++d) d_out[d] = RowMatrix<S>::Zero(n, output_[d].cols());
   auto at = [](const S* p, size_t i) { return p ? p[i] : S(0); };
-  for (int r = 0; r < n; ++r) {
+  ForEachAnchorRow(n, [&](int r) {  // each row writes only its own anchor's entries
     const int i = visible_[r];
     const double* s = params[kScalingBlock] + 6 * i;
     const double* offsets = params[kOffsetsBlock] + size_t(i) * 3 * k;
@@ -182,7 +207,7 @@ void NeuralGaussianDecoder<S>::Backward(const NeuralGaussianGradients<S>& g, dou
         for (int c = 0; c < Dh; ++c) d_out[kHierarchicalDecoder](r, j * Dh + c) = at(dv, 3 + Di + c);
       }
     }
-  }
+  });
 
   RowMatrix<S> d_geometry = RowMatrix<S>::Zero(n, F + 4), d_segmentation = RowMatrix<S>::Zero(n, Fs + 3);
   for (int d = 0; d < kNumDecoders; ++d) {
@@ -206,13 +231,13 @@ void NeuralGaussianDecoder<S>::Backward(const NeuralGaussianGradients<S>& g, dou
         for (Eigen::Index e = 0; e < counts[t]; ++e) block[t][e] = double(sources[t][e]);
   }
 
-  for (int r = 0; r < n; ++r) {
+  ForEachAnchorRow(n, [&](int r) {
     const int i = visible_[r];
     if (grads[kFeatureBlock])
       for (int c = 0; c < F; ++c) grads[kFeatureBlock][size_t(i) * F + c] += double(d_geometry(r, c));
     if (segmentation_ && grads[kSegmentationBlock])
       for (int c = 0; c < Fs; ++c) grads[kSegmentationBlock][size_t(i) * Fs + c] += double(d_segmentation(r, c));
-    if (!grads[kPositionBlock]) continue;
+    if (!grads[kPositionBlock]) return;
     // dir = u / |u|, dist = |u| with u = x - centre: d dir = (I - dir dirᵀ) du / |u|, d dist = dirᵀ du.
     const S dist = geometry_input_(r, F + 3);
     S dir[3], d_dir[3], dot = 0;
@@ -226,7 +251,7 @@ void NeuralGaussianDecoder<S>::Backward(const NeuralGaussianGradients<S>& g, dou
       if (segmentation_) dx += d_segmentation(r, Fs + a);
       grads[kPositionBlock][3 * i + a] += double(dx);
     }
-  }
+  });
 }
 
 template class NeuralGaussianDecoder<float>;
