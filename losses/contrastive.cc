@@ -40,37 +40,28 @@ double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g
   if (M == 0 || G == 0) return 0.0;
   const size_t plane = static_cast<size_t>(pixels);
 
-  // Normalised features, prototypes and temperatures, in double. Rows are pixels (row-major, so
-  // that each pixel's feature is contiguous); per-pixel work runs in parallel, and sums over
-  // pixels run in pixel order, so results do not depend on the threads.
-  using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  RowMatrixXd hat(M, D), u = RowMatrixXd::Zero(G, D);
+  // Normalised features, prototypes and temperatures, in double.
+  Eigen::MatrixXd hat(M, D), u = Eigen::MatrixXd::Zero(G, D);
   std::vector<double> inv_norm(M);
-  auto for_each_member = [M](auto&& body) {
-    tbb::parallel_for(tbb::blocked_range<int>(0, M, 1024), [&](const tbb::blocked_range<int>& range) {
-      for (int m = range.begin(); m < range.end(); ++m) body(m);
-    });
-  };
-  for_each_member([&](int m) {
+  std::vector<int> count(G, 0);
+  for (int m = 0; m < M; ++m) {
     const int t = members[m];
     double n2 = 0;
     for (int c = 0; c < D; ++c) n2 += double(f[c * plane + t]) * double(f[c * plane + t]);
     inv_norm[m] = 1.0 / std::sqrt(n2 + 1e-12);
     for (int c = 0; c < D; ++c) hat(m, c) = double(f[c * plane + t]) * inv_norm[m];
-  });
-  std::vector<int> count(G, 0);
-  for (int m = 0; m < M; ++m) {
-    const int q = g.group_of_pixel[members[m]];
+    const int q = g.group_of_pixel[t];
     u.row(q) += hat.row(m);
     ++count[q];
   }
   int active = 0;
   for (int q = 0; q < G; ++q)
     if (count[q] > 0) u.row(q) /= count[q], ++active;
-  std::vector<double> distance(M);
-  for_each_member([&](int m) { distance[m] = (hat.row(m) - u.row(g.group_of_pixel[members[m]])).norm(); });
   std::vector<double> inv_tau(G, 0.0), spread(G, 0.0);
-  for (int m = 0; m < M; ++m) spread[g.group_of_pixel[members[m]]] += distance[m];
+  for (int m = 0; m < M; ++m) {
+    const int q = g.group_of_pixel[members[m]];
+    spread[q] += (hat.row(m) - u.row(q)).norm();
+  }
   for (int q = 0; q < G; ++q) {
     if (count[q] == 0) continue;
     const double phi = 10.0 * spread[q] / (count[q] * std::log(count[q] + 10.0));
@@ -80,19 +71,19 @@ double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g
   for (int q = 0; q < G; ++q)
     if (count[q] > 0) live.push_back(q);
   const Eigen::Map<const Eigen::VectorXd> inv_tau_vector(inv_tau.data(), G);
-  const RowMatrixXd u_scaled = inv_tau_vector.asDiagonal() * u;  // row q: u_q / tau_q
+  const Eigen::MatrixXd u_scaled = inv_tau_vector.asDiagonal() * u;  // row q: u_q / tau_q
 
   // Per pixel: l_t and the coefficients it puts on each L^t(r); chunks are reduced in order.
   constexpr int kChunk = 512;
   const int chunks = (M + kChunk - 1) / kChunk;
   std::vector<double> chunk_loss(chunks, 0.0);
-  std::vector<RowMatrixXd> chunk_du(gradient ? chunks : 0);
-  RowMatrixXd d_hat = gradient ? RowMatrixXd::Zero(M, D) : RowMatrixXd();
+  std::vector<Eigen::MatrixXd> chunk_du(gradient ? chunks : 0);
+  Eigen::MatrixXd d_hat = gradient ? Eigen::MatrixXd::Zero(M, D) : Eigen::MatrixXd();
   tbb::parallel_for(0, chunks, [&](int chunk) {
     const int begin = chunk * kChunk, n = std::min(M, begin + kChunk) - begin;
     // Logits of every pixel of the chunk against every prototype, in one product.
-    const RowMatrixXd z = hat.middleRows(begin, n) * u_scaled.transpose();  // n x G
-    RowMatrixXd prob = RowMatrixXd::Zero(n, G);  // becomes d l / d z, weighted
+    const Eigen::MatrixXd z = hat.middleRows(begin, n) * u_scaled.transpose();  // n x G
+    Eigen::MatrixXd prob = Eigen::MatrixXd::Zero(n, G);  // becomes d l / d z, weighted
     Eigen::VectorXd coefficient(G), e(G);
     for (int row = 0; row < n; ++row) {
       const int p = g.group_of_pixel[members[begin + row]];
@@ -140,16 +131,16 @@ double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g
   for (double v : chunk_loss) loss += v;
   if (!gradient) return loss;
 
-  RowMatrixXd du = RowMatrixXd::Zero(G, D);
-  for (const RowMatrixXd& c : chunk_du) du += c;
-  for_each_member([&](int m) {  // each member writes only its own pixel
+  Eigen::MatrixXd du = Eigen::MatrixXd::Zero(G, D);
+  for (const Eigen::MatrixXd& c : chunk_du) du += c;
+  for (int m = 0; m < M; ++m) {
     const int t = members[m], q = g.group_of_pixel[t];
     d_hat.row(m) += du.row(q) / count[q];
     // Through f / sqrt(|f|² + eps): df = s (dh - h (h . dh)), s = 1 / sqrt(|f|² + eps).
     const double dot = hat.row(m).dot(d_hat.row(m));
     for (int c = 0; c < D; ++c)
       gradient[c * plane + t] += static_cast<S>(weight * inv_norm[m] * (d_hat(m, c) - hat(m, c) * dot));
-  });
+  }
   return loss;
 }
 

@@ -4,6 +4,8 @@
 # configs, and the seeds tests/fuzz/make_seeds.cc writes. Findings (crash-*, leak-*, timeout-*)
 # stay in FUZZ_DIR/findings/<target>/; the script fails if any target found something.
 #   tests/fuzz/run_fuzzers.sh [SECONDS]        (FUZZ_DIR default: build-fuzz/run)
+# FUZZ_TARGETS="npy ply" runs only those targets (e.g. two halves in parallel, each with its own
+# FUZZ_DIR).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 seconds=${1:-30}
@@ -40,7 +42,7 @@ mkdir -p "$run/corpus/blender"
 [ -d "$shared" ] || echo "fuzz: $shared absent; seeding from the synthetic scene and generated files only"
 
 status=0
-for target in npy colmap_text colmap_binary blender lerf_label text_features ply config checkpoint; do
+for target in ${FUZZ_TARGETS:-npy colmap_text colmap_binary blender lerf_label text_features ply config checkpoint}; do
   mkdir -p "$run/findings/$target"
   log="$run/findings/$target/log.txt"
   if "$build/tests/fuzz/fuzz_$target" "$run/corpus/$target" -max_total_time="$seconds" -rss_limit_mb=2048 \
