@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <random>
@@ -44,12 +45,18 @@ TEST(KillDuringTraining, LeavesALoadableCheckpointAndResumesToTheSameResult) {
   ASSERT_EQ(testing::RunCli("synth --preset tiny --seed 4 --out " + Q(root / "scene"), root).exit_code, 0);
   const std::string settings = " --set stage1.iterations=150 --set stage1.checkpoint_every=10";
   const std::string fresh = "train --stage 1 --data " + Q(root / "scene") + settings + " --overwrite --out ";
+  const auto started = std::chrono::steady_clock::now();
   const testing::CliResult reference = testing::RunCli(fresh + Q(root / "reference"), root);
   ASSERT_EQ(reference.exit_code, 0) << reference.err;
+  // The kill delays are set for an uninterrupted run of about 2 s; a slower machine or build
+  // (sanitizers, shared cores) stretches them in proportion, so the kills still land mid-run.
+  const double reference_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
+  const double stretch = std::max(1.0, reference_ms / 2000.0);
 
   const fs::path run = root / "killed";
   std::mt19937 rng(11);
-  std::uniform_int_distribution<int> delay_ms(400, 2500);
+  std::uniform_int_distribution<int> delay_ms(static_cast<int>(400 * stretch), static_cast<int>(2500 * stretch));
   int kills = 0, checkpoints_seen = 0;
   for (int attempt = 0; attempt < 6; ++attempt) {
     const bool resume = !LatestStage1Checkpoint(run).empty();
