@@ -109,7 +109,7 @@ TableResults WriteTableResults(const TablePlan& plan) {
     if (ours.size() < 2) continue;
     const std::string a = Ranking(ours, metrics[m].higher_is_better), b = Ranking(paper, metrics[m].higher_is_better);
     results.ordering_notes.push_back(a == b ? metrics[m].label + ": same ordering as the paper's (" + a + ")."
-                                            : metrics[m].label + ": ordering differs from the paper's: ours " + a +
+                                            : metrics[m].label + ": ordering differs from the paper's: here " + a +
                                                   "; paper " + b + ".");
   }
 
