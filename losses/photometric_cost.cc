@@ -92,7 +92,7 @@ bool PhotometricCost::EvaluateAs(double const* const* parameters, double* object
 
   raster::BasicGaussianGradients<S> g;
   rasterizer.Backward(d_image.data(), nullptr, nullptr, &g);
-  std::vector<S> d_sh(sh.size(), S(0));
+  std::vector<S> d_sh(sh.size());
   raster::EvaluateShBackward(sh_in, g.values.data(), d_sh.data(), g.means.data());
   mean2d_gradient_.assign(g.mean2d_norm.begin(), g.mean2d_norm.end());
   visible_ = rasterizer.visible();

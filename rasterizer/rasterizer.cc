@@ -23,7 +23,9 @@ namespace {
 constexpr int kTile = 16;  // BasicRasterizer<S>::kTileSize
 constexpr int kTilePixels = kTile * kTile;
 // Per-Gaussian record of the forward kept for the per-tile passes.
-enum Field { kU, kV, kA, kB, kC, kOpacity, kDepth, kHalfWidth, kHalfHeight, kFields };
+// kOpacity is 0 for Gaussians that are not visible (a visible one's is at least 1/255); kExtent2
+// is the Mahalanobis radius² where alpha can reach 1/255.
+enum Field { kU, kV, kA, kB, kC, kOpacity, kDepth, kHalfWidth, kHalfHeight, kExtent2, kFields };
 
 // The pixels of a tile (local columns and rows, inclusive) that a Gaussian's extent reaches.
 struct SubRect {
@@ -41,6 +43,12 @@ inline SubRect Reach(const S* rec, int tile_x0, int tile_y0) {
   return {lo(rec[kU] - rec[kHalfWidth], tile_x0), hi(rec[kU] + rec[kHalfWidth], tile_x0),
           lo(rec[kV] - rec[kHalfHeight], tile_y0), hi(rec[kV] + rec[kHalfHeight], tile_y0)};
 }
+
+// What a pair blended in the forward, for its backward: bit ly (< 16) when it blended some pixel of
+// tile row ly, bit 16 + lx when some pixel of tile column lx. Exactly these pixels get gradients
+// (they are the ones whose last blend is at or behind the pair, with alpha >= 1/255), so the
+// backward skips the other rows without evaluating them and narrows the box to these columns.
+constexpr uint32_t kAllUsed = 0xffffffffu;
 
 // A tile's pairs visit Gaussians in depth order, i.e. scattered in memory: the pair loops ask
 // for the records of the Gaussian kPrefetch pairs ahead while they work on the current one.
@@ -94,13 +102,34 @@ inline int32_t BlendRow(int x_begin, int x_end, S dy, S u, S A, S B, S C,
 // The float pixel loops run one SIMD lane per column of a tile row (GCC vector extensions: one
 // AVX-512 register, split by GCC on narrower machines; GCC 12 does not vectorise the scalar
 // loops). Per Gaussian-tile pair only ~35 pixels are evaluated, so whole rows with the columns
-// outside the pair's box masked off keep the per-pair bookkeeping small.
+// outside the pair's box masked off keep the per-pair bookkeeping small. In the forward, boxes
+// within one half of the tile (about 40% of the pairs: mostly footprints clipped at a tile's side)
+// use half rows of 8 lanes, which cost half as much where 512-bit operations run as two 256-bit
+// ones; a lane computes the same bits either way. The backward keeps whole rows for every pair:
+// GCC fuses the multiply-adds of an 8-lane instantiation differently, so half rows there would
+// change the gradients' rounding, and with it every trained model (README, Results).
 using vf = float __attribute__((vector_size(4 * kTile)));
 using vi = int32_t __attribute__((vector_size(4 * kTile)));
 using v8f = float __attribute__((vector_size(32)));
+using v8i = int32_t __attribute__((vector_size(32)));
 using v4f = float __attribute__((vector_size(16)));
-constexpr vi kColumns = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
-static_assert(kTile == 16, "kColumns lists one lane per tile column");
+static_assert(kTile == 16, "a row is one 16-lane vector, a half row one 8-lane vector");
+
+// The vector types of rows (16 lanes) and half rows (8 lanes).
+template <int L>
+struct Row;
+template <>
+struct Row<16> {
+  using F = vf;
+  using I = vi;
+  static constexpr I kColumns = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+};
+template <>
+struct Row<8> {
+  using F = v8f;
+  using I = v8i;
+  static constexpr I kColumns = {0, 1, 2, 3, 4, 5, 6, 7};
+};
 
 template <typename V>
 inline V Load(const void* p) {
@@ -120,7 +149,16 @@ inline int Count(vi m) {
   return __builtin_popcount(_mm512_test_epi32_mask(x, x));
 #else
   int n = 0;
-  for (int l = 0; l < kTile; ++l) n += m[l] != 0;
+  for (int l = 0; l < 16; ++l) n += m[l] != 0;
+  return n;
+#endif
+}
+inline int Count(v8i m) {
+#if defined(__AVX2__)
+  return __builtin_popcount(_mm256_movemask_ps(Load<__m256>(&m)));
+#else
+  int n = 0;
+  for (int l = 0; l < 8; ++l) n += m[l] != 0;
   return n;
 #endif
 }
@@ -132,22 +170,59 @@ inline bool Any(vi m) {
   return Count(m) > 0;
 #endif
 }
+inline bool Any(v8i m) {
+#if defined(__AVX2__)
+  return _mm256_movemask_ps(Load<__m256>(&m)) != 0;
+#else
+  return Count(m) > 0;
+#endif
+}
 
-// Lane sum in a fixed order (halves, then quarters, then pairs).
-inline float Sum(vf v) {
+// Lane l of a mask as bit l.
+inline uint32_t Bits(vi m) {
+#if defined(__AVX512F__)
+  const __m512i x = Load<__m512i>(&m);
+  return _mm512_test_epi32_mask(x, x);
+#else
+  uint32_t bits = 0;
+  for (int l = 0; l < 16; ++l) bits |= uint32_t{m[l] != 0} << l;
+  return bits;
+#endif
+}
+inline uint32_t Bits(v8i m) {
+#if defined(__AVX2__)
+  return static_cast<uint32_t>(_mm256_movemask_ps(Load<__m256>(&m)));
+#else
+  uint32_t bits = 0;
+  for (int l = 0; l < 8; ++l) bits |= uint32_t{m[l] != 0} << l;
+  return bits;
+#endif
+}
+
+// Lane sum in a fixed order (halves, then quarters, then pairs). A half row's sum equals the sum
+// of the full row holding it with zeros in the other half.
+inline float Sum(v8f v) {
   const char* bytes = reinterpret_cast<const char*>(&v);
-  const v8f s8 = Load<v8f>(bytes) + Load<v8f>(bytes + sizeof(v8f));
-  const char* half = reinterpret_cast<const char*>(&s8);
-  const v4f s4 = Load<v4f>(half) + Load<v4f>(half + sizeof(v4f));
+  const v4f s4 = Load<v4f>(bytes) + Load<v4f>(bytes + sizeof(v4f));
   return (s4[0] + s4[2]) + (s4[1] + s4[3]);
 }
-
-inline vf FastExpV(vf x) {
-  return FastExpOf(x, [](vf n) { return __builtin_convertvector(n, vi); });
+inline float Sum(vf v) {
+  const char* bytes = reinterpret_cast<const char*>(&v);
+  return Sum(Load<v8f>(bytes) + Load<v8f>(bytes + sizeof(v8f)));
 }
 
-// Pixel centres of the columns of a tile starting at image column x0, minus the mean.
-inline vf ColumnOffsets(int x0, float u) { return (__builtin_convertvector(kColumns + x0, vf) + 0.5f) - u; }
+template <typename F>
+inline F FastExpV(F x) {
+  using I = decltype(x < x);
+  return FastExpOf(x, [](F n) { return __builtin_convertvector(n, I); });
+}
+
+// Pixel centres of L columns starting at image column x0, minus the mean.
+template <int L>
+inline typename Row<L>::F ColumnOffsets(int x0, float u) {
+  using F = typename Row<L>::F;
+  return (__builtin_convertvector(Row<L>::kColumns + x0, F) + 0.5f) - u;
+}
 
 // Per-pixel state of one tile in the forward: transmittance, index past the last Gaussian
 // blended, a stop flag (int, for the SIMD masks), and the blended channels and depth.
@@ -164,7 +239,8 @@ struct ForwardTile {
 // The scalar form, used in double precision.
 template <typename S>
 int BlendBox(const S* rec, const S* values, bool depth, const SubRect& box, int32_t rank,
-             ForwardTile<S>* tile) {
+             ForwardTile<S>* tile, uint32_t* used) {
+  *used = kAllUsed;  // not tracked: the backward takes the whole box
   int32_t stopped = 0;
   const int n = box.x1 - box.x0 + 1;
   for (int ly = box.y0; ly <= box.y1; ++ly) {
@@ -186,40 +262,54 @@ int BlendBox(const S* rec, const S* values, bool depth, const SubRect& box, int3
 }
 
 // The float form: the same operations in the same order as BlendRow and FastExp, so the
-// backward's recomputation of each alpha agrees bit for bit.
-int BlendBox(const float* rec, const float* values, bool depth, const SubRect& box, int32_t rank,
-             ForwardTile<float>* tile) {
-  const vi valid = (kColumns >= box.x0) & (kColumns <= box.x1);
+// backward's recomputation of each alpha agrees bit for bit. L lanes from tile column h.
+template <int L>
+int BlendBoxRows(const float* rec, const float* values, bool depth, const SubRect& box, int32_t rank,
+                 int h, ForwardTile<float>* tile, uint32_t* used) {
+  using F = typename Row<L>::F;
+  using I = typename Row<L>::I;
+  const I columns = Row<L>::kColumns + h;
+  const I valid = (columns >= box.x0) & (columns <= box.x1);
   const float A = rec[kA], B = rec[kB], Cc = rec[kC], opacity = rec[kOpacity];
-  const vf dx = ColumnOffsets(tile->x0, rec[kU]);
-  const vf Adxdx = A * dx * dx, Bdx = B * dx;
+  const F dx = ColumnOffsets<L>(tile->x0 + h, rec[kU]);
+  const F Adxdx = A * dx * dx, Bdx = B * dx;
   int stopped = 0;
+  uint32_t rows_used = 0;
+  I columns_used{};
   for (int ly = box.y0; ly <= box.y1; ++ly) {
-    const int row = ly * kTile;
+    const int row = ly * kTile + h;
     const float dy = (static_cast<float>(tile->y0 + ly) + 0.5f) - rec[kV];
-    const vf power = -0.5f * (Adxdx + Cc * dy * dy) - Bdx * dy;
-    const vf raw = opacity * FastExpV(power);
-    const vf alpha = raw < kMaxAlpha ? raw : vf{} + kMaxAlpha;
-    vf T = Load<vf>(&tile->T[row]);
-    vi done = Load<vi>(&tile->done[row]);
-    const vi live = valid & (done == 0) & (power <= 0) & (alpha >= kMinAlpha);
-    const vf next_T = T * (1 - alpha);
-    const vi stop = live & (next_T < kMinTransmittance);
-    const vi use = live & ~stop;
-    if (Any(stop)) {
-      stopped += Count(stop);
-      Store(&tile->done[row], done | (stop & 1));
-    }
-    if (!Any(use)) continue;
-    const vf w = use ? alpha * T : vf{};
+    const F power = -0.5f * (Adxdx + Cc * dy * dy) - Bdx * dy;
+    const F raw = opacity * FastExpV(power);
+    const F alpha = raw < kMaxAlpha ? raw : F{} + kMaxAlpha;
+    F T = Load<F>(&tile->T[row]);
+    I done = Load<I>(&tile->done[row]);
+    const I live = valid & (done == 0) & (power <= 0) & (alpha >= kMinAlpha);
+    const F next_T = T * (1 - alpha);
+    const I stop = live & (next_T < kMinTransmittance);
+    const I use = live & ~stop;
+    // No data-dependent branches: masked updates cost less than mispredicted skips.
+    stopped += Count(stop);
+    Store(&tile->done[row], done | (stop & 1));
+    rows_used |= uint32_t{Any(use)} << ly;
+    columns_used |= use;
+    const F w = use ? alpha * T : F{};
     Store(&tile->T[row], use ? next_T : T);
-    Store(&tile->last[row], use ? vi{} + rank : Load<vi>(&tile->last[row]));
+    Store(&tile->last[row], use ? I{} + rank : Load<I>(&tile->last[row]));
     // The weights stay in registers: channel accumulation fused into the row pass.
     float* acc = &tile->acc[row];
-    for (int c = 0; c < tile->channels; ++c, acc += kTilePixels) Store(acc, Load<vf>(acc) + values[c] * w);
-    if (depth) Store(&tile->depth[row], Load<vf>(&tile->depth[row]) + rec[kDepth] * w);
+    for (int c = 0; c < tile->channels; ++c, acc += kTilePixels) Store(acc, Load<F>(acc) + values[c] * w);
+    if (depth) Store(&tile->depth[row], Load<F>(&tile->depth[row]) + rec[kDepth] * w);
   }
+  *used = rows_used | Bits(columns_used) << (16 + h);
   return stopped;
+}
+int BlendBox(const float* rec, const float* values, bool depth, const SubRect& box, int32_t rank,
+             ForwardTile<float>* tile, uint32_t* used) {
+  // 8 lanes from tile column 0 or 8 when the box lies within that half, else 16.
+  if (box.x1 < 8) return BlendBoxRows<8>(rec, values, depth, box, rank, 0, tile, used);
+  if (box.x0 >= 8) return BlendBoxRows<8>(rec, values, depth, box, rank, 8, tile, used);
+  return BlendBoxRows<16>(rec, values, depth, box, rank, 0, tile, used);
 }
 
 // Per-pixel state of one tile in the backward, swept back to front: transmittance in front of
@@ -242,16 +332,17 @@ struct BackwardInputs {
   int W, H, channels;
 };
 
-// Gradients of one Gaussian-tile pair, added to `grads`.
+// Gradients of one Gaussian-tile pair, written to its record `grads`.
 enum PairField { kGu, kGv, kGA, kGB, kGC, kGOpacity, kGDepth, kPairFields };
 
 // The scalar form, used in double precision: per pixel of the box that blended the Gaussian, undo
 // its blend (T), then chain the pixel's upstream gradients to alpha and on to the 2D mean, conic
 // and opacity; channel gradients follow the grads' kPairFields entries.
 template <typename S>
-void PairGradients(const S* rec, const S* values, const SubRect& box, int32_t rank,
+void PairGradients(const S* rec, const S* values, const SubRect& box, uint32_t /*used*/, int32_t rank,
                    const BackwardInputs<S>& in, BackwardTile<S>* tile, S* grads) {
   const size_t plane = static_cast<size_t>(in.W) * in.H;
+  std::fill_n(grads, kPairFields + in.channels, S(0));
   for (int ly = box.y0; ly <= box.y1; ++ly)
     for (int lx = box.x0; lx <= box.x1; ++lx) {
       const int k = ly * kTile + lx;
@@ -295,76 +386,106 @@ void PairGradients(const S* rec, const S* values, const SubRect& box, int32_t ra
 }
 
 // Columns [0, n) of an image row; the lanes past the image's right edge read zero.
-inline vf LoadImageRow(const float* p, int n) {
-  if (n == kTile) return Load<vf>(p);
-  vf v{};
-  std::memcpy(&v, p, n * sizeof(float));
+template <typename F>
+inline F LoadImageRow(const float* p, int n) {
+  constexpr int kLanes = sizeof(F) / sizeof(float);
+  if (n >= kLanes) return Load<F>(p);
+  F v{};
+  if (n > 0) std::memcpy(&v, p, n * sizeof(float));
   return v;
 }
 
-// The float form: the scalar form's arithmetic a tile row at a time; lane sums are reduced once
-// per pair, in a fixed order.
-void PairGradients(const float* rec, const float* values, const SubRect& box, int32_t rank,
-                   const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
+// The float form: the scalar form's arithmetic a (half) row at a time, L lanes from tile column
+// h; lane sums are reduced once per pair, in a fixed order. With NC > 0 channels known at compile
+// time (RGB) their per-lane sums stay in registers, else they go through tile->lanes.
+template <int L, int NC>
+void PairGradientRows(const float* rec, const float* values, const SubRect& box, uint32_t rows, int32_t rank,
+                      int h, const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
+  using F = typename Row<L>::F;
+  using I = typename Row<L>::I;
   const size_t plane = static_cast<size_t>(in.W) * in.H;
-  const vi valid = (kColumns >= box.x0) & (kColumns <= box.x1);
+  const I columns = Row<L>::kColumns + h;
+  const I valid = (columns >= box.x0) & (columns <= box.x1);
   const float A = rec[kA], B = rec[kB], Cc = rec[kC], opacity = rec[kOpacity], depth = rec[kDepth];
-  const vf dx = ColumnOffsets(tile->x0, rec[kU]);
-  const vf Adxdx = A * dx * dx, Bdx = B * dx;
-  vf acc_u{}, acc_v{}, acc_A{}, acc_B{}, acc_C{}, acc_o{}, acc_d{};
+  const F dx = ColumnOffsets<L>(tile->x0 + h, rec[kU]);
+  const F Adxdx = A * dx * dx, Bdx = B * dx;
+  F acc_u{}, acc_v{}, acc_A{}, acc_B{}, acc_C{}, acc_o{}, acc_d{};
+  F acc_c[NC > 0 ? NC : 1] = {};
+  const int channels = NC > 0 ? NC : in.channels;
   float* lanes = tile->lanes.data();
-  std::fill(tile->lanes.begin(), tile->lanes.end(), 0.0f);
+  if (NC == 0) std::fill_n(lanes, static_cast<size_t>(channels) * L, 0.0f);
   for (int ly = box.y0; ly <= box.y1; ++ly) {
-    const int row = ly * kTile;
-    const vi live = valid & (rank <= Load<vi>(&tile->last[row]));
+    if (!(rows >> ly & 1)) continue;  // blended nothing in this row
+    const int row = ly * kTile + h;
+    const I live = valid & (rank <= Load<I>(&tile->last[row]));
     if (!Any(live)) continue;
     const float dy = (static_cast<float>(tile->y0 + ly) + 0.5f) - rec[kV];
-    const vf power = -0.5f * (Adxdx + Cc * dy * dy) - Bdx * dy;
-    const vf G = FastExpV(power);
-    const vf raw = opacity * G;
-    const vf alpha = raw < kMaxAlpha ? raw : vf{} + kMaxAlpha;
-    const vi m = live & (power <= 0) & (alpha >= kMinAlpha);
+    const F power = -0.5f * (Adxdx + Cc * dy * dy) - Bdx * dy;
+    const F G = FastExpV(power);
+    const F raw = opacity * G;
+    const F alpha = raw < kMaxAlpha ? raw : F{} + kMaxAlpha;
+    const I m = live & (power <= 0) & (alpha >= kMinAlpha);
     if (!Any(m)) continue;
-    const vf inv = 1 / (1 - alpha);  // one division for the two uses below
-    vf T = Load<vf>(&tile->T[row]);
+    const F inv = 1 / (1 - alpha);  // one division for the two uses below
+    F T = Load<F>(&tile->T[row]);
     T = m ? T * inv : T;
     Store(&tile->T[row], T);
-    const vf w = alpha * T;
-    const float* gp = in.grad_image + static_cast<size_t>(tile->y0 + ly) * in.W + tile->x0;
-    vf vg{};
-    for (int c = 0; c < in.channels; ++c) {
-      const vf g = LoadImageRow(gp + c * plane, tile->width);
-      Store(lanes + c * kTile, Load<vf>(lanes + c * kTile) + (m ? w * g : vf{}));
+    const F w = alpha * T;
+    const float* gp = in.grad_image + static_cast<size_t>(tile->y0 + ly) * in.W + tile->x0 + h;
+    F vg{};
+    for (int c = 0; c < channels; ++c) {
+      const F g = LoadImageRow<F>(gp + c * plane, tile->width - h);
+      if (NC > 0)
+        acc_c[NC > 0 ? c : 0] += m ? w * g : F{};
+      else
+        Store(lanes + c * L, Load<F>(lanes + c * L) + (m ? w * g : F{}));
       vg += values[c] * g;
     }
-    const vf rd = Load<vf>(&tile->rec_dot[row]);
-    vf d_alpha = (vg - rd) * T;
+    const F rd = Load<F>(&tile->rec_dot[row]);
+    F d_alpha = (vg - rd) * T;
     Store(&tile->rec_dot[row], m ? alpha * vg + (1 - alpha) * rd : rd);
-    d_alpha += Load<vf>(&tile->g_final[row]) * inv;
+    d_alpha += Load<F>(&tile->g_final[row]) * inv;
     if (in.depth) {
-      const vf gd = Load<vf>(&tile->g_depth[row]), rdep = Load<vf>(&tile->rec_depth[row]);
+      const F gd = Load<F>(&tile->g_depth[row]), rdep = Load<F>(&tile->rec_depth[row]);
       d_alpha += (depth - rdep) * T * gd;
       Store(&tile->rec_depth[row], m ? alpha * depth + (1 - alpha) * rdep : rdep);
-      acc_d += m ? w * gd : vf{};
+      acc_d += m ? w * gd : F{};
     }
-    const vi mg = m & (raw <= kMaxAlpha);  // clamped alphas do not move
-    const vf dyv = vf{} + dy;
-    const vf d_power = G * (opacity * d_alpha);
-    acc_o += mg ? G * d_alpha : vf{};
-    acc_u += mg ? d_power * (A * dx + B * dyv) : vf{};
-    acc_v += mg ? d_power * (Cc * dyv + Bdx) : vf{};
-    acc_A += mg ? d_power * (-0.5f * dx * dx) : vf{};
-    acc_B += mg ? d_power * (-dx * dyv) : vf{};
-    acc_C += mg ? d_power * (-0.5f * dyv * dyv) : vf{};
+    const I mg = m & (raw <= kMaxAlpha);  // clamped alphas do not move
+    const F dyv = F{} + dy;
+    const F d_power = G * (opacity * d_alpha);
+    acc_o += mg ? G * d_alpha : F{};
+    acc_u += mg ? d_power * (A * dx + B * dyv) : F{};
+    acc_v += mg ? d_power * (Cc * dyv + Bdx) : F{};
+    acc_A += mg ? d_power * (-0.5f * dx * dx) : F{};
+    acc_B += mg ? d_power * (-dx * dyv) : F{};
+    acc_C += mg ? d_power * (-0.5f * dyv * dyv) : F{};
   }
-  grads[kGu] += Sum(acc_u);
-  grads[kGv] += Sum(acc_v);
-  grads[kGA] += Sum(acc_A);
-  grads[kGB] += Sum(acc_B);
-  grads[kGC] += Sum(acc_C);
-  grads[kGOpacity] += Sum(acc_o);
-  grads[kGDepth] += Sum(acc_d);
-  for (int c = 0; c < in.channels; ++c) grads[kPairFields + c] += Sum(Load<vf>(lanes + c * kTile));
+  grads[kGu] = Sum(acc_u);
+  grads[kGv] = Sum(acc_v);
+  grads[kGA] = Sum(acc_A);
+  grads[kGB] = Sum(acc_B);
+  grads[kGC] = Sum(acc_C);
+  grads[kGOpacity] = Sum(acc_o);
+  grads[kGDepth] = Sum(acc_d);
+  for (int c = 0; c < channels; ++c)
+    grads[kPairFields + c] = Sum(NC > 0 ? acc_c[NC > 0 ? c : 0] : Load<F>(lanes + c * L));
+}
+void PairGradients(const float* rec, const float* values, const SubRect& reach, uint32_t used, int32_t rank,
+                   const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
+  const uint32_t rows = used & 0xffffu, columns = used >> 16;
+  if (rows == 0 || reach.empty()) {
+    std::fill_n(grads, kPairFields + in.channels, 0.0f);
+    return;
+  }
+  // The rows and columns the forward blended (within the reach when not tracked).
+  SubRect box = reach;
+  box.y0 = std::max(box.y0, __builtin_ctz(rows));
+  box.y1 = std::min(box.y1, 31 - __builtin_clz(rows));
+  box.x0 = std::max(box.x0, __builtin_ctz(columns));
+  box.x1 = std::min(box.x1, 31 - __builtin_clz(columns));
+  if (in.channels == 3) return PairGradientRows<16, 3>(rec, values, box, rows, rank, 0, in, tile, grads);
+  PairGradientRows<16, 0>(rec, values, box, rows, rank, 0, in, tile, grads);
 }
 
 struct TileGrid {
@@ -376,50 +497,55 @@ struct TileGrid {
 
 // Calls f(tile) for every tile whose pixel centres the Gaussian can reach with alpha >= 1/255.
 template <typename S, typename F>
-void ForEachTile(const Projection<S>& p, const TileGrid& grid, const RasterCamera& cam, F&& f) {
+void ForEachTile(const S* rec, const TileGrid& grid, const RasterCamera& cam, F&& f) {
+  const S u = rec[kU], v = rec[kV], half_width = rec[kHalfWidth], half_height = rec[kHalfHeight];
   // Pixel centres i + 0.5 within the extent's bounding box (clamped before the integer cast, as
   // footprints can be huge).
   auto first = [](S lo, int n) { return static_cast<int>(std::clamp<S>(std::ceil(lo - S(0.5)), S(0), S(n))); };
   auto last = [](S hi, int n) { return static_cast<int>(std::clamp<S>(std::floor(hi - S(0.5)), S(-1), S(n - 1))); };
-  const int x_lo = first(p.u - p.half_width, cam.width), x_hi = last(p.u + p.half_width, cam.width);
-  const int y_lo = first(p.v - p.half_height, cam.height), y_hi = last(p.v + p.half_height, cam.height);
+  const int x_lo = first(u - half_width, cam.width), x_hi = last(u + half_width, cam.width);
+  const int y_lo = first(v - half_height, cam.height), y_hi = last(v + half_height, cam.height);
   if (x_lo > x_hi || y_lo > y_hi) return;
   for (int ty = y_lo / kTile; ty <= y_hi / kTile; ++ty) {
     for (int tx = x_lo / kTile; tx <= x_hi / kTile; ++tx) {
       // Exact ellipse-rectangle test over the tile's pixel centres.
-      const S x0 = std::max(tx * kTile, x_lo) + 0.5f - p.u;
-      const S x1 = std::min(tx * kTile + kTile - 1, x_hi) + 0.5f - p.u;
-      const S y0 = std::max(ty * kTile, y_lo) + 0.5f - p.v;
-      const S y1 = std::min(ty * kTile + kTile - 1, y_hi) + 0.5f - p.v;
-      if (MinQuadratic(p.conic[0], p.conic[1], p.conic[2], x0, x1, y0, y1) <= p.extent2)
+      const S x0 = std::max(tx * kTile, x_lo) + 0.5f - u;
+      const S x1 = std::min(tx * kTile + kTile - 1, x_hi) + 0.5f - u;
+      const S y0 = std::max(ty * kTile, y_lo) + 0.5f - v;
+      const S y1 = std::min(ty * kTile + kTile - 1, y_hi) + 0.5f - v;
+      if (MinQuadratic(rec[kA], rec[kB], rec[kC], x0, x1, y0, y1) <= rec[kExtent2])
         f(ty * grid.cols + tx);
     }
   }
 }
 
-// Orders Gaussian indices by the float value of their depth, stably: an LSD radix sort on the
-// float's bits mapped to unsigned integers of the same order.
+// Orders Gaussian indices by the float value of their depth (field kDepth of their records),
+// stably: an LSD radix sort on the float's bits mapped to unsigned integers of the same order.
+// `keys`, `next` and `next_keys` are scratch.
 template <typename S>
-void SortByDepth(const std::vector<Projection<S>>& projections, std::vector<uint32_t>* order) {
+void SortByDepth(const std::vector<S>& records, std::vector<uint32_t>* order, std::vector<uint32_t>* keys,
+                 std::vector<uint32_t>* next, std::vector<uint32_t>* next_keys) {
   const size_t n = order->size();
-  std::vector<uint32_t> keys(n), next(n), next_keys(n);
+  keys->resize(n);
+  next->resize(n);
+  next_keys->resize(n);
   for (size_t k = 0; k < n; ++k) {
-    const float depth = static_cast<float>(projections[(*order)[k]].depth);
+    const float depth = static_cast<float>(records[static_cast<size_t>((*order)[k]) * kFields + kDepth]);
     uint32_t bits;
     std::memcpy(&bits, &depth, sizeof(bits));
-    keys[k] = bits & 0x80000000u ? ~bits : bits | 0x80000000u;
+    (*keys)[k] = bits & 0x80000000u ? ~bits : bits | 0x80000000u;
   }
   for (int shift = 0; shift < 32; shift += 8) {
     std::array<uint32_t, 257> start{};
-    for (uint32_t key : keys) ++start[((key >> shift) & 0xff) + 1];
+    for (uint32_t key : *keys) ++start[((key >> shift) & 0xff) + 1];
     std::partial_sum(start.begin(), start.end(), start.begin());
     for (size_t k = 0; k < n; ++k) {
-      const uint32_t at = start[(keys[k] >> shift) & 0xff]++;
-      next[at] = (*order)[k];
-      next_keys[at] = keys[k];
+      const uint32_t at = start[((*keys)[k] >> shift) & 0xff]++;
+      (*next)[at] = (*order)[k];
+      (*next_keys)[at] = (*keys)[k];
     }
-    order->swap(next);
-    keys.swap(next_keys);
+    order->swap(*next);
+    keys->swap(*next_keys);
   }
 }
 
@@ -438,12 +564,10 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   const int W = camera.width, H = camera.height;
 
   // 1. Project every Gaussian (independent, parallel).
-  std::vector<Projection<S>> projections(static_cast<size_t>(N));
   projected_.assign(static_cast<size_t>(N) * kFields, 0.0f);
   tbb::parallel_for(tbb::blocked_range<int>(0, N, 1024), [&](const tbb::blocked_range<int>& r) {
     for (int i = r.begin(); i < r.end(); ++i) {
-      Projection<S>& p = projections[i];
-      p = Project(camera, gaussians, i);
+      const Projection<S> p = Project(camera, gaussians, i);
       S* rec = &projected_[static_cast<size_t>(i) * kFields];
       rec[kU] = p.u;
       rec[kV] = p.v;
@@ -454,42 +578,55 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
       rec[kDepth] = p.depth;
       rec[kHalfWidth] = p.half_width;
       rec[kHalfHeight] = p.half_height;
+      rec[kExtent2] = p.extent2;
     }
   });
 
   // 2. Bin into tiles. The visible Gaussians are put in depth order once (a stable radix sort of
   // the float depth: ties keep the index order, as in the reference renderer), then split into
-  // fixed blocks (independent of the thread count) that count their pairs per tile, so that they
-  // can scatter them in parallel, without atomics, each tile's list coming out in depth order.
+  // fixed blocks (independent of the thread count) that list their tiles and count their pairs
+  // per tile, so that they can scatter them in parallel, without atomics, each tile's list coming
+  // out in depth order.
+  Scratch& w = scratch_;
   const int tiles = grid.count();
-  std::vector<uint32_t> order;
+  w.order.clear();
   for (int i = 0; i < N; ++i)
-    if (projections[i].visible) order.push_back(static_cast<uint32_t>(i));
-  SortByDepth(projections, &order);
-  const int sorted = static_cast<int>(order.size());
-  std::vector<Projection<S>> by_depth(order.size());  // so that the passes below stream
-  tbb::parallel_for(0, sorted, [&](int k) { by_depth[k] = projections[order[k]]; });
+    if (projected_[static_cast<size_t>(i) * kFields + kOpacity] > 0) w.order.push_back(static_cast<uint32_t>(i));
+  SortByDepth(projected_, &w.order, &w.keys, &w.next, &w.next_keys);
+  const int sorted = static_cast<int>(w.order.size());
+  w.sorted_records.resize(static_cast<size_t>(sorted) * kFields);  // so that the passes below stream
+  tbb::parallel_for(0, sorted, [&](int k) {
+    std::copy_n(&projected_[static_cast<size_t>(w.order[k]) * kFields], kFields, &w.sorted_records[static_cast<size_t>(k) * kFields]);
+  });
   const int block_size = std::max(1024, (sorted + 63) / 64);
   const int blocks = (sorted + block_size - 1) / block_size;
-  std::vector<uint32_t> block_tile(static_cast<size_t>(blocks) * tiles, 0);  // pairs, then cursors
+  w.sorted = sorted;
+  w.block_size = block_size;
+  w.blocks = blocks;
+  w.block_tile.assign(static_cast<size_t>(blocks) * tiles, 0);  // pairs, then cursors
+  w.tiles_of_block.resize(static_cast<size_t>(blocks));
+  w.pairs_of_block.resize(static_cast<size_t>(blocks));
+  w.tile_count.resize(static_cast<size_t>(sorted));
   visible_.assign(static_cast<size_t>(N), 0);
-  auto for_blocks = [&](auto&& f) {
-    tbb::parallel_for(0, blocks, [&](int b) {
-      for (int k = b * block_size; k < std::min(sorted, (b + 1) * block_size); ++k)
-        f(&block_tile[static_cast<size_t>(b) * tiles], k);
-    });
-  };
-  for_blocks([&](uint32_t* per_tile, int k) {
-    ForEachTile(by_depth[k], grid, camera, [&](int t) {
-      visible_[order[k]] = 1;
-      ++per_tile[t];
-    });
+  tbb::parallel_for(0, blocks, [&](int b) {
+    uint32_t* per_tile = &w.block_tile[static_cast<size_t>(b) * tiles];
+    std::vector<uint32_t>& list = w.tiles_of_block[b];
+    list.clear();
+    for (int k = b * block_size; k < std::min(sorted, (b + 1) * block_size); ++k) {
+      const size_t before = list.size();
+      ForEachTile(&w.sorted_records[static_cast<size_t>(k) * kFields], grid, camera, [&](int t) {
+        ++per_tile[t];
+        list.push_back(static_cast<uint32_t>(t));
+      });
+      w.tile_count[k] = static_cast<uint32_t>(list.size() - before);
+      visible_[w.order[k]] = w.tile_count[k] > 0;
+    }
   });
   tile_ranges_.assign(static_cast<size_t>(tiles) + 1, 0);
   uint32_t num_pairs = 0;
   for (int t = 0; t < tiles; ++t) {
     for (int b = 0; b < blocks; ++b) {
-      uint32_t& slot = block_tile[static_cast<size_t>(b) * tiles + t];
+      uint32_t& slot = w.block_tile[static_cast<size_t>(b) * tiles + t];
       const uint32_t n = slot;
       slot = num_pairs;
       num_pairs += n;
@@ -497,8 +634,18 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
     tile_ranges_[t + 1] = num_pairs;
   }
   pair_gaussian_.resize(num_pairs);
-  for_blocks([&](uint32_t* cursor, int k) {
-    ForEachTile(by_depth[k], grid, camera, [&](int t) { pair_gaussian_[cursor[t]++] = order[k]; });
+  tbb::parallel_for(0, blocks, [&](int b) {
+    uint32_t* cursor = &w.block_tile[static_cast<size_t>(b) * tiles];
+    const std::vector<uint32_t>& tiles_of = w.tiles_of_block[b];
+    std::vector<uint32_t>& pairs_of = w.pairs_of_block[b];
+    pairs_of.resize(tiles_of.size());
+    size_t q = 0;
+    for (int k = b * block_size; k < std::min(sorted, (b + 1) * block_size); ++k)
+      for (uint32_t n = 0; n < w.tile_count[k]; ++n, ++q) {
+        const uint32_t j = cursor[tiles_of[q]]++;
+        pair_gaussian_[j] = w.order[k];
+        pairs_of[q] = j;
+      }
   });
 
   // 3. Blend front to back, tile by tile (each tile writes only its own pixels).
@@ -507,6 +654,7 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   output->depth.assign(options.depth ? static_cast<size_t>(W) * H : 0, 0.0f);
   final_transmittance_.assign(static_cast<size_t>(W) * H, 1.0f);
   last_contributor_.assign(static_cast<size_t>(W) * H, 0);
+  pair_used_.assign(num_pairs, 0);  // pairs behind a tile's last live pixel stay unused
   std::vector<int64_t> tile_evaluations(tiles, 0);
   tbb::parallel_for(0, tiles, [&](int t) {
     ForwardTile<S> tile;
@@ -534,7 +682,7 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
       if (box.empty()) continue;
       evaluations += (box.x1 - box.x0 + 1) * (box.y1 - box.y0 + 1);
       active -= BlendBox(rec, gaussians.values + static_cast<size_t>(g) * C, options.depth, box,
-                         static_cast<int32_t>(j - tile_ranges_[t] + 1), &tile);
+                         static_cast<int32_t>(j - tile_ranges_[t] + 1), &tile, &pair_used_[j]);
     }
     tile_evaluations[t] = evaluations;
     for (int k = 0; k < kTilePixels; ++k) {
@@ -573,7 +721,8 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
 
   // Fills the records of tile t's pairs up to the last one some pixel blended (their count goes
   // to blended[t]; the pairs behind get no gradient).
-  std::vector<uint32_t> blended(tiles, 0);
+  std::vector<uint32_t>& blended = scratch_.blended;
+  blended.assign(static_cast<size_t>(tiles), 0);
   auto backward_tile = [&](int t, S* records) {
     const uint32_t begin = tile_ranges_[t], end = tile_ranges_[t + 1];
     if (begin == end) return;
@@ -598,7 +747,6 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
       tile.g_final[k] = (-bg_dot + (inside && grad_alpha ? grad_alpha[pixel] : S(0))) * tile.T[k];
     }
     blended[t] = static_cast<uint32_t>(max_last);
-    std::fill(records, records + static_cast<size_t>(max_last) * fields, S(0));
     // Back to front over the pairs that some pixel of the tile blended.
     for (uint32_t j = begin + max_last; j-- > begin;) {
       if (j >= begin + kPrefetch) {
@@ -607,7 +755,7 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
       }
       const uint32_t g = pair_gaussian_[j];
       const S* rec = &projected_[static_cast<size_t>(g) * kFields];
-      PairGradients(rec, gaussians.values + static_cast<size_t>(g) * C, Reach(rec, tile.x0, tile.y0),
+      PairGradients(rec, gaussians.values + static_cast<size_t>(g) * C, Reach(rec, tile.x0, tile.y0), pair_used_[j],
                     static_cast<int32_t>(j - begin + 1), inputs, &tile,
                     records + static_cast<size_t>(j - begin) * fields);
     }
@@ -619,7 +767,11 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
   constexpr size_t kWindowBytesPerPair = 40;
   const size_t window_pairs =
       std::max<size_t>(1, kWindowBytesPerPair * num_pairs / (static_cast<size_t>(fields) * sizeof(S)));
-  std::vector<S> geometry(static_cast<size_t>(N) * kPairFields, 0.0f), records;
+  std::vector<S>& geometry = scratch_.geometry;
+  std::vector<S>& records = scratch_.pair_records;
+  geometry.assign(static_cast<size_t>(N) * kPairFields, 0.0f);
+  Scratch& w = scratch_;
+  w.consumed.assign(static_cast<size_t>(w.sorted), 0);  // per sorted Gaussian: its pairs summed
   out->values.assign(static_cast<size_t>(N) * C, 0.0f);
   for (int t0 = 0; t0 < tiles;) {
     int t1 = t0 + 1;
@@ -629,22 +781,27 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
     tbb::parallel_for(t0, t1, [&](int t) {
       backward_tile(t, records.data() + static_cast<size_t>(tile_ranges_[t] - p0) * fields);
     });
-    // Streaming through the records in pair order; parts own index ranges of Gaussians, so any
-    // number of parts gives the same sums.
-    const int parts = std::max(1, tbb::this_task_arena::max_concurrency());
-    tbb::parallel_for(0, parts, [&](int part) {
-      const uint32_t g0 = static_cast<uint32_t>(int64_t{N} * part / parts);
-      const uint32_t g1 = static_cast<uint32_t>(int64_t{N} * (part + 1) / parts);
-      for (int t = t0; t < t1; ++t)
-        for (uint32_t j = tile_ranges_[t]; j < tile_ranges_[t] + blended[t]; ++j) {
-          const uint32_t g = pair_gaussian_[j];
-          if (g < g0 || g >= g1) continue;
+    // Each Gaussian adds the records of its pairs in this window, in the order of its tile list
+    // (= pair order), walked per binning block: the sums do not depend on the threads.
+    tbb::parallel_for(0, w.blocks, [&](int b) {
+      const uint32_t* tile_of = w.tiles_of_block[b].data();
+      const uint32_t* pair_of = w.pairs_of_block[b].data();
+      uint32_t at = 0;  // the block's list position of Gaussian k's first pair
+      for (int k = b * w.block_size; k < std::min(w.sorted, (b + 1) * w.block_size); ++k) {
+        const uint32_t end = at + w.tile_count[k];
+        S* sums = &geometry[static_cast<size_t>(w.order[k]) * kPairFields];
+        S* values = &out->values[static_cast<size_t>(w.order[k]) * C];
+        uint32_t q = at + w.consumed[k];
+        for (; q < end && pair_of[q] < p1; ++q) {
+          const uint32_t t = tile_of[q], j = pair_of[q];
+          if (j >= tile_ranges_[t] + blended[t]) continue;  // behind the tile's last blend
           const S* rec = &records[static_cast<size_t>(j - p0) * fields];
-          S* sums = &geometry[static_cast<size_t>(g) * kPairFields];
           for (int f = 0; f < kPairFields; ++f) sums[f] += rec[f];
-          S* values = &out->values[static_cast<size_t>(g) * C];
           for (int c = 0; c < C; ++c) values[c] += rec[kPairFields + c];
         }
+        w.consumed[k] = q - at;
+        at = end;
+      }
     });
     t0 = t1;
   }

@@ -2,6 +2,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace sg::raster {
@@ -53,28 +54,14 @@ void EvaluateShBackward(const BasicShInputs<S>& in, const S* d_colors, S* d_coef
         S sum = 0.5f;
         for (int k = 0; k < active; ++k) sum += b[k] * sh[3 * k + c];
         g[c] = sum > 0 ? d_colors[3 * i + c] : S(0);
-        for (int k = 0; k < active; ++k) dsh[3 * k + c] += b[k] * g[c];
+        for (int k = 0; k < active; ++k) dsh[3 * k + c] = b[k] * g[c];
       }
+      std::fill(dsh + 3 * active, dsh + 3 * K, S(0));
       if (in.degree == 0 || length == 0) continue;
-      // d colour / d direction through each basis function: the basis is a polynomial, so its
-      // derivative is taken by differentiating along each axis with dual numbers (value, slope).
-      S d_dir[3] = {0, 0, 0};
-      for (int axis = 0; axis < 3; ++axis) {
-        struct Dual {
-          S v, s;
-          Dual operator*(const Dual& o) const { return {v * o.v, v * o.s + s * o.v}; }
-          Dual operator+(const Dual& o) const { return {v + o.v, s + o.s}; }
-          Dual operator-(const Dual& o) const { return {v - o.v, s - o.s}; }
-          explicit Dual(double x = 0) : v(static_cast<S>(x)), s(0) {}
-          Dual(S value, S slope) : v(value), s(slope) {}
-        };
-        const Dual x(d[0], axis == 0 ? S(1) : S(0)), y(d[1], axis == 1 ? S(1) : S(0)),
-            z(d[2], axis == 2 ? S(1) : S(0));
-        Dual db[16];
-        ShBasis(in.degree, x, y, z, db);
-        for (int k = 1; k < active; ++k)
-          for (int c = 0; c < 3; ++c) d_dir[axis] += db[k].s * sh[3 * k + c] * g[c];
-      }
+      // d colour / d direction: the basis gradient weighted by <coefficients, colour gradient>.
+      S w[16], d_dir[3];
+      for (int k = 1; k < active; ++k) w[k] = sh[3 * k] * g[0] + sh[3 * k + 1] * g[1] + sh[3 * k + 2] * g[2];
+      ShBasisGradient(in.degree, d[0], d[1], d[2], w, d_dir);
       // Through the normalisation of the direction.
       const S dot = d_dir[0] * d[0] + d_dir[1] * d[1] + d_dir[2] * d[2];
       for (int k = 0; k < 3; ++k) d_means[3 * i + k] += (d_dir[k] - d[k] * dot) / length;

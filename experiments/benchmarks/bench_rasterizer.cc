@@ -76,7 +76,6 @@ void Run(benchmark::State& state, bool backward) {
       grad_image[k] = out.image[k] > scene.target[k] ? inv : -inv;
     rasterizer.Backward(grad_image.data(), nullptr, nullptr, &grads);
     if (channels == 3) {
-      std::fill(d_sh.begin(), d_sh.end(), 0.0f);
       EvaluateShBackward(scene.Sh(), grads.values.data(), d_sh.data(), grads.means.data());
     }
     benchmark::DoNotOptimize(grads.means.data());

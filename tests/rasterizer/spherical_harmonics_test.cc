@@ -45,7 +45,8 @@ TEST(SphericalHarmonics, ForwardAndBackwardMatchJetDerivatives) {
   for (float& v : up) v = n(rng);
   for (int degree = 0; degree <= 3; ++degree) {
     ShInputs in{N, degree, max_degree, sh.data(), means.data(), {0.3f, -0.2f, 0.1f}};
-    std::vector<float> rgb(N * 3), d_sh(N * K * 3, 0), d_means(N * 3, 0);
+    // d_sh starts as garbage: the backward writes it; d_means starts at 0 as it is added to.
+    std::vector<float> rgb(N * 3), d_sh(N * K * 3, 7.0f), d_means(N * 3, 0);
     EvaluateSh(in, rgb.data());
     EvaluateShBackward(in, up.data(), d_sh.data(), d_means.data());
     using Jet = ceres::Jet<double, 3 + 48>;
