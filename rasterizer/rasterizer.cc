@@ -142,42 +142,6 @@ inline void Store(void* p, const V& v) {
   std::memcpy(p, &v, sizeof(v));
 }
 
-// Lanes set in a mask.
-inline int Count(vi m) {
-#if defined(__AVX512F__)
-  const __m512i x = Load<__m512i>(&m);
-  return __builtin_popcount(_mm512_test_epi32_mask(x, x));
-#else
-  int n = 0;
-  for (int l = 0; l < 16; ++l) n += m[l] != 0;
-  return n;
-#endif
-}
-inline int Count(v8i m) {
-#if defined(__AVX2__)
-  return __builtin_popcount(_mm256_movemask_ps(Load<__m256>(&m)));
-#else
-  int n = 0;
-  for (int l = 0; l < 8; ++l) n += m[l] != 0;
-  return n;
-#endif
-}
-inline bool Any(vi m) {
-#if defined(__AVX512F__)
-  const __m512i x = Load<__m512i>(&m);
-  return _mm512_test_epi32_mask(x, x) != 0;
-#else
-  return Count(m) > 0;
-#endif
-}
-inline bool Any(v8i m) {
-#if defined(__AVX2__)
-  return _mm256_movemask_ps(Load<__m256>(&m)) != 0;
-#else
-  return Count(m) > 0;
-#endif
-}
-
 // Lane l of a mask as bit l.
 inline uint32_t Bits(vi m) {
 #if defined(__AVX512F__)
@@ -198,6 +162,11 @@ inline uint32_t Bits(v8i m) {
   return bits;
 #endif
 }
+// Lanes set in a mask, and whether any is.
+template <typename I>
+inline int Count(I m) { return __builtin_popcount(Bits(m)); }
+template <typename I>
+inline bool Any(I m) { return Bits(m) != 0; }
 
 // Lane sum in a fixed order (halves, then quarters, then pairs). A half row's sum equals the sum
 // of the full row holding it with zeros in the other half.
