@@ -2,7 +2,7 @@
 
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
-#if defined(__AVX512F__)
+#if defined(__AVX2__)
 #include <immintrin.h>
 #endif
 
@@ -355,28 +355,26 @@ void PairGradients(const S* rec, const S* values, const SubRect& box, uint32_t /
 }
 
 // Columns [0, n) of an image row; the lanes past the image's right edge read zero.
-template <typename F>
-inline F LoadImageRow(const float* p, int n) {
-  constexpr int kLanes = sizeof(F) / sizeof(float);
-  if (n >= kLanes) return Load<F>(p);
-  F v{};
-  if (n > 0) std::memcpy(&v, p, n * sizeof(float));
+inline vf LoadImageRow(const float* p, int n) {
+  if (n == kTile) return Load<vf>(p);
+  vf v{};
+  std::memcpy(&v, p, n * sizeof(float));
   return v;
 }
 
-// The float form: the scalar form's arithmetic a (half) row at a time, L lanes from tile column
-// h; lane sums are reduced once per pair, in a fixed order. With NC > 0 channels known at compile
-// time (RGB) their per-lane sums stay in registers, else they go through tile->lanes.
-template <int L, int NC>
+// The float form: the scalar form's arithmetic a tile row at a time (whole rows: see the vector
+// types above); lane sums are reduced once per pair, in a fixed order. With NC > 0 channels known
+// at compile time (RGB) their per-lane sums stay in registers, else they go through tile->lanes.
+template <int NC>
 void PairGradientRows(const float* rec, const float* values, const SubRect& box, uint32_t rows, int32_t rank,
-                      int h, const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
-  using F = typename Row<L>::F;
-  using I = typename Row<L>::I;
+                      const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
+  using F = vf;
+  using I = vi;
+  constexpr int L = kTile;
   const size_t plane = static_cast<size_t>(in.W) * in.H;
-  const I columns = Row<L>::kColumns + h;
-  const I valid = (columns >= box.x0) & (columns <= box.x1);
+  const I valid = (Row<L>::kColumns >= box.x0) & (Row<L>::kColumns <= box.x1);
   const float A = rec[kA], B = rec[kB], Cc = rec[kC], opacity = rec[kOpacity], depth = rec[kDepth];
-  const F dx = ColumnOffsets<L>(tile->x0 + h, rec[kU]);
+  const F dx = ColumnOffsets<L>(tile->x0, rec[kU]);
   const F Adxdx = A * dx * dx, Bdx = B * dx;
   F acc_u{}, acc_v{}, acc_A{}, acc_B{}, acc_C{}, acc_o{}, acc_d{};
   F acc_c[NC > 0 ? NC : 1] = {};
@@ -385,7 +383,7 @@ void PairGradientRows(const float* rec, const float* values, const SubRect& box,
   if (NC == 0) std::fill_n(lanes, static_cast<size_t>(channels) * L, 0.0f);
   for (int ly = box.y0; ly <= box.y1; ++ly) {
     if (!(rows >> ly & 1)) continue;  // blended nothing in this row
-    const int row = ly * kTile + h;
+    const int row = ly * kTile;
     const I live = valid & (rank <= Load<I>(&tile->last[row]));
     if (!Any(live)) continue;
     const float dy = (static_cast<float>(tile->y0 + ly) + 0.5f) - rec[kV];
@@ -400,10 +398,10 @@ void PairGradientRows(const float* rec, const float* values, const SubRect& box,
     T = m ? T * inv : T;
     Store(&tile->T[row], T);
     const F w = alpha * T;
-    const float* gp = in.grad_image + static_cast<size_t>(tile->y0 + ly) * in.W + tile->x0 + h;
+    const float* gp = in.grad_image + static_cast<size_t>(tile->y0 + ly) * in.W + tile->x0;
     F vg{};
     for (int c = 0; c < channels; ++c) {
-      const F g = LoadImageRow<F>(gp + c * plane, tile->width - h);
+      const F g = LoadImageRow(gp + c * plane, tile->width);
       if (NC > 0)
         acc_c[NC > 0 ? c : 0] += m ? w * g : F{};
       else
@@ -453,8 +451,8 @@ void PairGradients(const float* rec, const float* values, const SubRect& reach, 
   box.y1 = std::min(box.y1, 31 - __builtin_clz(rows));
   box.x0 = std::max(box.x0, __builtin_ctz(columns));
   box.x1 = std::min(box.x1, 31 - __builtin_clz(columns));
-  if (in.channels == 3) return PairGradientRows<16, 3>(rec, values, box, rows, rank, 0, in, tile, grads);
-  PairGradientRows<16, 0>(rec, values, box, rows, rank, 0, in, tile, grads);
+  if (in.channels == 3) return PairGradientRows<3>(rec, values, box, rows, rank, in, tile, grads);
+  PairGradientRows<0>(rec, values, box, rows, rank, in, tile, grads);
 }
 
 struct TileGrid {
