@@ -222,9 +222,9 @@ void AddStage2(SchemaBuilder& b) {
       "use the segmentation-feature-difference MLP F_varphi (paper appendix, components ablation)");
   b.Bool("stage2.use_f_psi", true,
          "use the geometry-feature-difference MLP F_psi (paper appendix, components ablation)");
-  b.Choice("stage2.features", "all", {"xyz_geometry", "plus_instance", "plus_hierarchical", "all"},
+  b.Choice("stage2.features", "all", {"xyz_geometry", "plus_instance", "plus_hierarchical", "instance_hierarchical", "all"},
            "anchor attributes used for clustering, paper Table 4: b {x, f^g}, c + instance, "
-           "d + hierarchical, f all");
+           "d + hierarchical, f all (f^s, paper section 3.3) or instance_hierarchical (both decoded features)");
   b.Double("stage2.lambda_compact", "1.0", 0.0, 1e6,
            "weight of L_compact (paper eq. 6; no value given, 1)");
   b.Double("stage2.lambda_recon_x", "1.0", 0.0, 1e6,
@@ -279,6 +279,12 @@ void AddQuery(SchemaBuilder& b) {
                "canonical negative phrases of the relevance score (LERF, LangSplat)");
   b.Double("query.relevance_temperature", "10", 0.0, 1000.0,
            "scale of the cosines in the relevance softmax (LangSplat: 10)");
+  b.Choice("query.selection", "superg", {"superg", "instance"},
+           "text selection: superg = the most relevant SuperG and its instance group (OpenGaussian protocol, "
+           "paper); instance = the group of highest support-weighted mean relevance, shrunk towards 0.5 by "
+           "query.selection_prior_support (project option)");
+  b.Double("query.selection_prior_support", "1.0", 1e-6, 1e6,
+           "query.selection instance: the prior's weight, in median SuperG stage-3 supports");
 }
 
 void AddEval(SchemaBuilder& b) {

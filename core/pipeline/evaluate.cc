@@ -74,6 +74,7 @@ void EvaluateLerfOvs(const Dataset& d, const LanguageScene& scene, const Config&
   const double threshold = config.GetDouble("query.alpha_threshold"), acc = config.GetDouble("eval.acc_iou_threshold");
   const RowMatrix<float> negatives = RelevanceNegatives(texts, config);
   const float temperature = static_cast<float>(config.GetDouble("query.relevance_temperature"));
+  const SelectionOptions selection_options = SelectionOptionsFrom(config);
   // The partly hidden object, when the scene describes one with amodal ground truth.
   std::string hidden_category;
   int hidden_object = -1;
@@ -102,7 +103,7 @@ void EvaluateLerfOvs(const Dataset& d, const LanguageScene& scene, const Config&
       const auto start = Clock::now();
       const int row = texts.Require(category, "LERF label of " + view.name);
       const Eigen::VectorXf query = texts.embeddings.row(row).transpose().cast<float>();
-      const TextSelection selection = SelectByRelevance(scene, Relevance(scene.language, query, negatives, temperature));
+      const TextSelection selection = SelectByRelevance(scene, Relevance(scene.language, query, negatives, temperature), selection_options);
       const bool hidden = category == hidden_category;
       const cv::Mat mask = SelectionMask(scene, selection.keep_anchor, camera, threshold);
       query_seconds += Since(start);

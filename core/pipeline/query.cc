@@ -80,14 +80,56 @@ RowMatrix<float> RelevanceNegatives(const TextFeatures& texts, const Config& con
   return n;
 }
 
-TextSelection SelectByRelevance(const LanguageScene& scene, const std::vector<float>& relevance) {
+SelectionOptions SelectionOptionsFrom(const Config& config) {
+  SelectionOptions o;
+  o.mode = config.GetString("query.selection");
+  o.prior_support = config.GetDouble("query.selection_prior_support");
+  return o;
+}
+
+namespace {
+
+// The instance group of highest shrunk mean relevance (SelectionOptions::mode "instance").
+int MostRelevantInstance(const LanguageScene& scene, const std::vector<float>& relevance, double prior_support) {
+  const SuperGaussians& g = scene.run.superg;
+  std::vector<float> weight = scene.support;
+  if (weight.size() != relevance.size()) weight.assign(relevance.size(), 0.0f);
+  std::vector<float> sorted = weight;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  double median = sorted[sorted.size() / 2];
+  if (!(median > 0)) std::fill(weight.begin(), weight.end(), 1.0f), median = 1;  // no support recorded: plain means
+  const double prior = prior_support * median;
+  std::vector<double> sum(g.num_instances, 0.5 * prior), total(g.num_instances, prior);
+  for (int j = 0; j < g.num_superg; ++j) {
+    sum[g.instance_of_superg[j]] += double(weight[j]) * relevance[j];
+    total[g.instance_of_superg[j]] += weight[j];
+  }
+  int best = 0;
+  for (int i = 1; i < g.num_instances; ++i)
+    if (sum[i] * total[best] > sum[best] * total[i]) best = i;
+  return best;
+}
+
+}  // namespace
+
+TextSelection SelectByRelevance(const LanguageScene& scene, const std::vector<float>& relevance,
+                                const SelectionOptions& options) {
   const SuperGaussians& g = scene.run.superg;
   if (static_cast<int>(relevance.size()) != g.num_superg || relevance.empty())
     throw Error("query", "one relevance per SuperG expected");
+  if (options.mode != "superg" && options.mode != "instance")
+    throw Error("query.selection", "must be superg or instance, got '" + options.mode + "'");
+  if (!(options.prior_support > 0)) throw Error("query.selection_prior_support", "must be > 0");
   TextSelection s;
-  s.superg = static_cast<int>(std::max_element(relevance.begin(), relevance.end()) - relevance.begin());
+  if (options.mode == "superg") {
+    s.superg = static_cast<int>(std::max_element(relevance.begin(), relevance.end()) - relevance.begin());
+    s.instance = g.instance_of_superg[s.superg];
+  } else {
+    s.instance = MostRelevantInstance(scene, relevance, options.prior_support);
+    for (int j = 0; j < g.num_superg; ++j)
+      if (g.instance_of_superg[j] == s.instance && (s.superg < 0 || relevance[j] > relevance[s.superg])) s.superg = j;
+  }
   s.relevance = relevance[s.superg];
-  s.instance = g.instance_of_superg[s.superg];
   std::vector<uint8_t> chosen(g.num_superg, 0);
   for (int j = 0; j < g.num_superg; ++j)
     if (g.instance_of_superg[j] == s.instance) chosen[j] = 1, ++s.superg_count;

@@ -46,8 +46,21 @@ struct TextSelection {
   int superg_count = 0;              // SuperGs selected (the instance group)
   std::vector<uint8_t> keep_anchor;  // per anchor
 };
-// The most relevant SuperG and its instance group.
-TextSelection SelectByRelevance(const LanguageScene& scene, const std::vector<float>& relevance);
+// How a text query picks its instance group (query.selection).
+struct SelectionOptions {
+  // "superg": the most relevant SuperG and its instance group (OpenGaussian's protocol, the paper).
+  // "instance": the instance group of highest support-weighted mean relevance, each group's mean
+  // taken with a prior of `prior_support` median-support SuperGs at relevance 0.5 (a feature no
+  // closer to the query than to the negatives). A barely supervised SuperG, whose feature is the
+  // decoder's guess, then cannot carry a query alone, while a small object seen in many pixels can.
+  std::string mode = "superg";
+  double prior_support = 1.0;
+};
+SelectionOptions SelectionOptionsFrom(const Config& config);
+
+// The chosen instance group; `superg` is its most relevant SuperG.
+TextSelection SelectByRelevance(const LanguageScene& scene, const std::vector<float>& relevance,
+                                const SelectionOptions& options = {});
 
 // CV_8U 0/1 masks: the selection rendered alone (the protocol's mask, amodal), and its visible
 // pixels in the whole scene.

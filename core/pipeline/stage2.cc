@@ -48,6 +48,10 @@ AnchorFeatures ClusteringInputs(const ParameterStore& stage1, const std::string&
   } else {
     if (features == "plus_instance") a.segmentation = segmentation.instance;
     else if (features == "plus_hierarchical") a.segmentation = segmentation.hierarchical;
+    else if (features == "instance_hierarchical") {
+      a.segmentation.resize(a.positions.rows(), segmentation.instance.cols() + segmentation.hierarchical.cols());
+      a.segmentation << segmentation.instance, segmentation.hierarchical;
+    }
     else throw Error("stage2.features", "unknown choice '" + features + "'");
   }
   return a;

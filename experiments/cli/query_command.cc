@@ -48,7 +48,7 @@ int RunQuery(const Invocation& invocation) {
   const auto start = std::chrono::steady_clock::now();
   const std::vector<float> relevance = Relevance(scene.language, query, negatives,
                                                  static_cast<float>(rs.config.GetDouble("query.relevance_temperature")));
-  const TextSelection s = SelectByRelevance(scene, relevance);
+  const TextSelection s = SelectByRelevance(scene, relevance, SelectionOptionsFrom(rs.config));
   const double select_ms = 1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   // --size WxH renders the masks at another resolution (the intrinsics scaled with it).

@@ -27,8 +27,14 @@ stage1:
 stage2:
   clustering: learned
   num_superg: 1000      # paper: 1000
-  iterations: 500       # paper: 30000
-  anchor_batch: 2048    # anchors per Adam step (the paper trains on all of them)
+  iterations: 200       # paper: 30000
+  # Every step sees all anchors, as in the paper. With batches, each centre refinement (eq. 4)
+  # averages only the batch's share of its anchors, unlike the final assignment, which sees all:
+  # purity 0.950 with batches of 2048 against 0.961 with all anchors (README, stage 2).
+  anchor_batch: 0
+  # The clustering reads the decoded instance and hierarchical features (paper Table 4 f: "w/ ins,
+  # w/ hier") rather than f^s, from which both are decoded: purity 0.977 against 0.961.
+  features: instance_hierarchical
 
 stage3:
   method: learned
@@ -37,10 +43,19 @@ stage3:
   # (stage3.method: average) and then training with the loss gets there in far fewer.
   init: average         # paper: random
   init_iterations: 300
-  iterations: 1000      # paper: 10000
+  # paper: 10000. At 1000 the field still blurs near-identical targets (the red and the green apple
+  # get one feature); 2000 separates them.
+  iterations: 2000
   lr_final_factor: 0.1  # paper: 0.001 over 10000; a shorter run anneals less
 
 query:
   # Average linkage on the SuperG graph instead of the paper's connected components: a SuperG that
   # straddles two objects no longer merges them (README, stage 2).
   grouping_linkage: mean
+  # Graph edges to the 4 nearest SuperG centres (paper: 3). With 3 the graph falls apart on large
+  # surfaces: pieces of the table whose mean features have cosine 0.97-0.99 share no edge, and the
+  # instance ARI drops from 0.92 to 0.83.
+  graph_k: 4
+  # Text selection by the instance group's support-weighted mean relevance, not by its single
+  # best SuperG (paper): a SuperG seen in a few pixels otherwise carries a query alone.
+  selection: instance

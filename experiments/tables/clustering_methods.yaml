@@ -1,11 +1,11 @@
 title: SuperG clustering approaches (paper appendix)
 description: >
-  The clustering plugin of stage 2, everything else at the demo config: K-means on the
-  normalised {x, f^g, f^s} with k = S, PCL's VCCS supervoxels (seed resolution searched towards S),
-  and the learned clustering network.
+  The clustering plugin of stage 2, everything else at the demo config (so every method sees the
+  same anchor features, stage2.features): K-means on the block-normalised features with k = S,
+  PCL's VCCS supervoxels (seed resolution searched towards S), and the learned clustering network.
 paper_source: paper appendix table "SuperG clustering approaches", teatime scene of LERF-OVS
 base: default
-metrics: [selection_miou, selection_macc, semantic_miou, semantic_macc, superg, superg_purity, stage2_seconds]
+metrics: [selection_miou, selection_macc, semantic_miou, semantic_macc, superg, superg_purity, superg_ari, stage2_seconds]
 variants:
   - name: K-means
     set: {stage2.clustering: kmeans}

@@ -2,7 +2,9 @@ title: SuperG ablation (paper Table 4)
 description: >
   What the SuperGs need: a) no SuperGs (every anchor its own), b) learned SuperGs on coordinates
   and geometry only, c) plus instance features, d) plus hierarchical features instead, e) K-means
-  on coordinates, geometry and both segmentation features, f) the full learned clustering.
+  on coordinates, geometry and both segmentation features, f) the full learned clustering on the
+  decoded instance and hierarchical features (the demo config's choice), and f') the same on f^s,
+  from which both are decoded.
 paper_source: paper Table 4, teatime scene of LERF-OVS (GPU, real data)
 base: default
 metrics: [selection_miou, selection_macc, semantic_miou, semantic_macc, superg, superg_purity]
@@ -24,3 +26,5 @@ variants:
     paper: {selection_miou: 53.77, selection_macc: 67.80}
   - name: f) learned, all (full)
     paper: {selection_miou: 55.31, selection_macc: 77.97}
+  - name: f') learned, f^s
+    set: {stage2.features: all}

@@ -6,6 +6,7 @@
 
 #include "core/io/file.h"
 #include "core/io/ply.h"
+#include "core/model/anchor_model.h"
 #include "core/pipeline/click.h"
 #include "core/pipeline/stage1.h"
 #include "core/synthetic/scene_writer.h"
@@ -16,6 +17,30 @@ namespace fs = std::filesystem;
 
 namespace sg {
 namespace {
+
+// What each stage2.features choice hands the clustering: positions and f^g always, then nothing,
+// the lifted instance features, the hierarchical ones, both side by side, or f^s.
+TEST(ClusteringInputs, FollowTheFeaturesChoice) {
+  ParameterStore stage1;
+  stage1.Add(AnchorModel::kPosition, 2, 3, {0, 1, 2, 3, 4, 5});
+  stage1.Add(AnchorModel::kFeature, 2, 1, {7, 8});
+  stage1.Add(AnchorModel::kSegmentation, 2, 4, {1, 2, 3, 4, 5, 6, 7, 8});
+  AnchorSegmentation lifted;
+  lifted.instance = RowMatrix<float>::Constant(2, 2, 0.5f);
+  lifted.hierarchical = RowMatrix<float>::Constant(2, 3, -1.0f);
+  EXPECT_EQ(ClusteringInputs(stage1, "xyz_geometry", lifted).segmentation.cols(), 0);
+  EXPECT_EQ(ClusteringInputs(stage1, "plus_instance", lifted).segmentation, lifted.instance);
+  EXPECT_EQ(ClusteringInputs(stage1, "plus_hierarchical", lifted).segmentation, lifted.hierarchical);
+  const AnchorFeatures both = ClusteringInputs(stage1, "instance_hierarchical", lifted);
+  ASSERT_EQ(both.segmentation.cols(), 5);
+  EXPECT_EQ(both.segmentation.leftCols(2), lifted.instance);
+  EXPECT_EQ(both.segmentation.rightCols(3), lifted.hierarchical);
+  const AnchorFeatures all = ClusteringInputs(stage1, "all", lifted);
+  EXPECT_EQ(all.segmentation(1, 3), 8.0f);
+  EXPECT_EQ(all.positions(1, 2), 5.0f);
+  EXPECT_EQ(all.geometry(1, 0), 8.0f);
+  testing::ExpectError([&] { ClusteringInputs(stage1, "both", lifted); }, "stage2.features", "'both'");
+}
 
 TEST(SuperGaussianGrouping, InstancesAreFeatureComponentsAndPartsStayInside) {
   // Six SuperGs on a line: 0-2 one object (parts {0, 1} and {2}), 3-5 another (one part).
