@@ -21,10 +21,10 @@ variants:
   - name: d) learned, + hierarchical
     set: {stage2.features: plus_hierarchical}
     paper: {selection_miou: 49.04, selection_macc: 66.10}
-  - name: e) K-means, all
+  - name: e) K-means, instance + hierarchical
     set: {stage2.clustering: kmeans}
     paper: {selection_miou: 53.77, selection_macc: 67.80}
-  - name: f) learned, all (full)
+  - name: f) learned, instance + hierarchical (full)
     paper: {selection_miou: 55.31, selection_macc: 77.97}
   - name: f') learned, f^s
     set: {stage2.features: all}
