@@ -222,9 +222,11 @@ void AddStage2(SchemaBuilder& b) {
       "use the segmentation-feature-difference MLP F_varphi (paper appendix, components ablation)");
   b.Bool("stage2.use_f_psi", true,
          "use the geometry-feature-difference MLP F_psi (paper appendix, components ablation)");
-  b.Choice("stage2.features", "all", {"xyz_geometry", "plus_instance", "plus_hierarchical", "instance_hierarchical", "all"},
+  b.Choice("stage2.features", "all",
+           {"xyz_geometry", "plus_instance", "plus_hierarchical", "instance_hierarchical", "all"},
            "anchor attributes used for clustering, paper Table 4: b {x, f^g}, c + instance, "
-           "d + hierarchical, f all (f^s, paper section 3.3) or instance_hierarchical (both decoded features)");
+           "d + hierarchical, f all (f^s, paper section 3.3) or instance_hierarchical (both decoded "
+           "features side by side)");
   b.Double("stage2.lambda_compact", "1.0", 0.0, 1e6,
            "weight of L_compact (paper eq. 6; no value given, 1)");
   b.Double("stage2.lambda_recon_x", "1.0", 0.0, 1e6,
