@@ -172,12 +172,16 @@ void AddStage1(SchemaBuilder& b) {
         "anchors are only pruned once seen this often (Scaffold-GS 0.8 x update_interval)");
 
   // Contrastive losses (OmniSeg3D).
+  // OmniSeg3D clips its hierarchical (patch) loss's temperatures to [0.1, 1] and the single-level
+  // mask loss of its Gaussian ports to [0.5, 1]. At 0.5 the patch logits span only [-2, 2], too
+  // little to pull sibling parts apart: part ARI 0.531 against 0.776 at 0.1 (README, stage 1).
   b.Double("stage1.ins_temperature_min", "0.5", 1e-6, 100.0,
-           "lower clip of the per-mask temperature tau_p of L_Ins (paper eq. 1, OmniSeg3D phi)");
+           "lower clip of the per-mask temperature tau_p of L_Ins (paper eq. 1; OmniSeg3D's "
+           "single-level loss, 0.5)");
   b.Double("stage1.ins_temperature_max", "1.0", 1e-6, 100.0,
            "upper clip of the per-mask temperature tau_p of L_Ins (OmniSeg3D)");
-  b.Double("stage1.hier_temperature_min", "0.5", 1e-6, 100.0,
-           "lower clip of the per-patch temperature of L_Hier (OmniSeg3D)");
+  b.Double("stage1.hier_temperature_min", "0.1", 1e-6, 100.0,
+           "lower clip of the per-patch temperature of L_Hier (OmniSeg3D's hierarchical loss, 0.1)");
   b.Double("stage1.hier_temperature_max", "1.0", 1e-6, 100.0,
            "upper clip of the per-patch temperature of L_Hier (OmniSeg3D)");
   b.Double("stage1.hier_level_weight_base", "5.0", 1.0, 1e6,

@@ -52,10 +52,11 @@ query:
   # Average linkage on the SuperG graph instead of the paper's connected components: a SuperG that
   # straddles two objects no longer merges them (README, stage 2).
   grouping_linkage: mean
-  # Graph edges to the 4 nearest SuperG centres (paper: 3). With 3 the graph falls apart on large
-  # surfaces: pieces of the table whose mean features have cosine 0.97-0.99 share no edge, and the
-  # instance ARI drops from 0.92 to 0.83.
-  graph_k: 4
+  # Graph edges to the 5 nearest SuperG centres (paper: 3). With fewer the graph falls apart on
+  # large surfaces: pieces of the table whose mean instance features have cosine 0.97-0.99 share no
+  # edge, as their nearest centres lie on the objects standing on it. Instance ARI 0.866 at k = 4
+  # (the table query then fails), 0.918 at k = 5 (README, stage 2).
+  graph_k: 5
   # Text selection by the instance group's support-weighted mean relevance, not by its single
   # best SuperG (paper): a SuperG seen in a few pixels otherwise carries a query alone.
   selection: instance
