@@ -17,6 +17,7 @@
 #include "core/io/checkpoint.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
+#include "core/io/json_file.h"
 #include "core/mask_hierarchy.h"
 #include "core/model/anchor_growing.h"
 #include "core/model/anchor_model.h"
@@ -114,6 +115,27 @@ cv::Mat ReadIds(const fs::path& file, int width, int height) {
   cv::Mat ids = ReadLabelImage(file) - 1;
   if (ids.cols != width || ids.rows != height) cv::resize(ids, ids, cv::Size(width, height), 0, 0, cv::INTER_NEAREST);
   return ids;
+}
+
+// Per object, the mean of its per-view part ARIs, with its category when the scene names it.
+std::vector<Stage1ObjectMetrics> PartAriByObject(const Dataset& d, const std::vector<Stage1ViewMetrics>& views) {
+  std::map<int, Stage1ObjectMetrics> by_object;
+  for (const Stage1ViewMetrics& v : views)
+    for (const auto& [object, ari] : v.part_ari_of_object) {
+      Stage1ObjectMetrics& o = by_object[object];
+      o.object = object;
+      o.part_ari += ari;
+      ++o.views;
+    }
+  nlohmann::json objects;
+  if (!by_object.empty() && fs::exists(d.root / "scene.json")) objects = ReadJsonFile(d.root / "scene.json").value("objects", nlohmann::json());
+  std::vector<Stage1ObjectMetrics> out;
+  for (auto& [id, o] : by_object) {
+    o.part_ari /= o.views;
+    if (objects.is_array() && id < static_cast<int>(objects.size()) && objects[id].is_object()) o.category = objects[id].value("category", "");
+    out.push_back(o);
+  }
+  return out;
 }
 
 }  // namespace
@@ -299,6 +321,7 @@ Stage1Result TrainStage1(const Dataset& d, const Config& config, const fs::path&
   result.mean_psnr = mean(&Stage1ViewMetrics::psnr);
   result.mean_instance_ari = mean(&Stage1ViewMetrics::instance_ari);
   result.mean_part_ari = mean(&Stage1ViewMetrics::part_ari);
+  result.objects = PartAriByObject(d, result.views);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   nlohmann::json per_view = nlohmann::json::array();
@@ -324,11 +347,19 @@ Stage1Result TrainStage1(const Dataset& d, const Config& config, const fs::path&
      << "against the ground-truth objects. Part ARI: within each object with parts, pixels grouped by "
      << "hierarchical-feature cosine > 0.9 against its parts. Previews in previews/: render, image, "
      << "instance and hierarchical features (PCA colours).\n";
+  nlohmann::json per_object = nlohmann::json::array();
+  if (!result.objects.empty()) md << "\n| object | test views | part ARI |\n|---|---|---|\n";
+  for (const Stage1ObjectMetrics& o : result.objects) {
+    per_object.push_back({{"object", o.object}, {"category", o.category}, {"views", o.views}, {"part_ari", o.part_ari}});
+    md << "| " << o.object << (o.category.empty() ? "" : " " + o.category) << " | " << o.views << " | "
+       << cell(o.part_ari) << " |\n";
+  }
   const nlohmann::json metrics{{"iterations", iterations},        {"anchors", result.anchors},
                                {"voxel_size", voxel},             {"train_seconds", train_seconds},
                                {"losses", result.losses},         {"mean_psnr", result.mean_psnr},
                                {"mean_instance_ari", result.mean_instance_ari},
-                               {"mean_part_ari", result.mean_part_ari}, {"views", per_view}};
+                               {"mean_part_ari", result.mean_part_ari}, {"views", per_view},
+                               {"objects", per_object}};
   WriteFileAtomic(out.path() / "metrics.json", metrics.dump(2) + "\n");
   WriteFileAtomic(out.path() / "summary.md", md.str());
   out.Commit();
@@ -373,7 +404,10 @@ std::vector<Stage1ViewMetrics> EvaluateStage1(const Dataset& d, const ParameterS
           distinct.insert(labels.back());
         }
         if (distinct.size() < 2 || members.size() < 20) continue;
-        sum += AdjustedRandIndex(labels, GroupByCosine(image.hierarchical.data(), image.hierarchical_dim, plane, members, kTauHier));
+        const double ari =
+            AdjustedRandIndex(labels, GroupByCosine(image.hierarchical.data(), image.hierarchical_dim, plane, members, kTauHier));
+        m.part_ari_of_object[o] = ari;
+        sum += ari;
         ++counted;
       }
       if (counted) m.part_ari = sum / counted;

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,15 @@ struct Stage1ViewMetrics {
   double psnr = 0;
   double instance_ari = -1;  // -1 when the scene has no ground truth ids
   double part_ari = -1;      // mean over the view's objects with parts; -1 when none
+  std::map<int, double> part_ari_of_object;  // ground-truth object id -> its part ARI in the view
+};
+
+// One object's part ARI over the test views that show it with two or more parts.
+struct Stage1ObjectMetrics {
+  int object = -1;
+  std::string category;  // from the scene's scene.json, when it has one
+  int views = 0;
+  double part_ari = 0;
 };
 
 struct Stage1Result {
@@ -39,6 +49,7 @@ struct Stage1Result {
   std::vector<std::string> losses;  // the terms trained
   std::vector<Stage1ViewMetrics> views;
   double mean_psnr = 0, mean_instance_ari = -1, mean_part_ari = -1;
+  std::vector<Stage1ObjectMetrics> objects;  // by object id; empty without ground-truth parts
   bool stopped_early = false;
 };
 

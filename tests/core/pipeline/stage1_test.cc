@@ -70,6 +70,18 @@ TEST_F(Stage1Test, TrainsWritesOutputsAndGrowsAnchors) {
   for (const auto& v : r.views) EXPECT_TRUE(fs::exists(run / "stage1" / "previews" / (v.view + ".png"))) << v.view;
   const nlohmann::json metrics = nlohmann::json::parse(ReadFileBytes(run / "stage1" / "metrics.json"));
   EXPECT_NEAR(metrics["mean_psnr"].get<double>(), r.mean_psnr, 1e-9);
+  // Per object, the part ARI is the mean over the views that score it, named from scene.json.
+  ASSERT_FALSE(r.objects.empty());
+  ASSERT_EQ(metrics["objects"].size(), r.objects.size());
+  for (const Stage1ObjectMetrics& o : r.objects) {
+    double sum = 0;
+    int views = 0;
+    for (const auto& v : r.views)
+      if (const auto it = v.part_ari_of_object.find(o.object); it != v.part_ari_of_object.end()) sum += it->second, ++views;
+    EXPECT_EQ(o.views, views) << o.object;
+    EXPECT_NEAR(o.part_ari, sum / views, 1e-12) << o.object;
+    EXPECT_FALSE(o.category.empty()) << o.object;
+  }
 
   // Growing ran: the final model has anchors the voxelised seed points did not.
   ParameterStore initial, final_store;
