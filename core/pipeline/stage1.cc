@@ -127,12 +127,18 @@ std::vector<Stage1ObjectMetrics> PartAriByObject(const Dataset& d, const std::ve
       o.part_ari += ari;
       ++o.views;
     }
+  // The names are a courtesy: a scene.json without them (or of another shape) leaves them empty.
   nlohmann::json objects;
-  if (!by_object.empty() && fs::exists(d.root / "scene.json")) objects = ReadJsonFile(d.root / "scene.json").value("objects", nlohmann::json());
+  if (!by_object.empty() && fs::exists(d.root / "scene.json")) {
+    const nlohmann::json scene = ReadJsonFile(d.root / "scene.json");
+    if (scene.is_object() && scene.contains("objects")) objects = scene["objects"];
+  }
   std::vector<Stage1ObjectMetrics> out;
   for (auto& [id, o] : by_object) {
     o.part_ari /= o.views;
-    if (objects.is_array() && id < static_cast<int>(objects.size()) && objects[id].is_object()) o.category = objects[id].value("category", "");
+    if (objects.is_array() && id < static_cast<int>(objects.size()) && objects[id].is_object() &&
+        objects[id].contains("category") && objects[id]["category"].is_string())
+      o.category = objects[id]["category"].get<std::string>();
     out.push_back(o);
   }
   return out;
