@@ -30,10 +30,11 @@ inline S MinOf(S a, S b) { return a < b ? a : b; }
 template <typename S>
 inline S MaxOf(S a, S b) { return a > b ? a : b; }
 
-// One definition for a float and for SIMD lanes (`to_int` truncates to the matching integer
-// type), so the SIMD loops and the scalar ones compute the same bits.
-template <typename F, typename ToInt>
-inline F FastExpOf(F x, ToInt to_int) {
+// One definition for a float and for SIMD lanes (`times_pow2(e, n)` returns e 2^n for an integral
+// float n in [-126, 0]: exact, so every implementation gives the same bits), so the SIMD loops and
+// the scalar ones compute the same bits.
+template <typename F, typename TimesPow2>
+inline F FastExpOf(F x, TimesPow2 times_pow2) {
   const F lo = F{} - 87.0f, zero = F{};
   x = x > lo ? x : lo;
   x = x < zero ? x : zero;  // callers only need x <= 0; larger values are rejected before use
@@ -48,13 +49,20 @@ inline F FastExpOf(F x, ToInt to_int) {
   p = p * r + 1.6666665459e-1f;
   p = p * r + 5.0000001201e-1f;
   const F e = p * r * r + r + 1.0f;
+  return times_pow2(e, n);
+}
+// e 2^n through the exponent bits; `to_int` truncates to the matching integer type.
+template <typename F, typename ToInt>
+inline F TimesPow2ByBits(F e, F n, ToInt to_int) {
   const auto bits = (to_int(n) + 127) << 23;
   F scale;
   std::memcpy(&scale, &bits, sizeof(scale));
   return e * scale;
 }
 inline float FastExp(float x) {
-  return FastExpOf(x, [](float n) { return static_cast<int32_t>(n); });
+  return FastExpOf(x, [](float e, float n) {
+    return TimesPow2ByBits(e, n, [](float v) { return static_cast<int32_t>(v); });
+  });
 }
 
 // The exponential of the blend: the polynomial in float, the library's in double (the gradient

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -19,6 +20,14 @@
 
 namespace sg::raster {
 namespace {
+
+// Milliseconds since `since`, which moves to now: consecutive calls time consecutive phases.
+double Lap(std::chrono::steady_clock::time_point* since) {
+  const auto now = std::chrono::steady_clock::now();
+  const double ms = std::chrono::duration<double, std::milli>(now - *since).count();
+  *since = now;
+  return ms;
+}
 
 constexpr int kTile = 16;  // BasicRasterizer<S>::kTileSize
 constexpr int kTilePixels = kTile * kTile;
@@ -180,10 +189,27 @@ inline float Sum(vf v) {
   return Sum(Load<v8f>(bytes) + Load<v8f>(bytes + sizeof(v8f)));
 }
 
+// e 2^n for SIMD lanes; with AVX-512 one vscalefps instead of four instructions.
+template <typename F>
+inline F TimesPow2V(F e, F n) {
+  using I = decltype(e < e);
+  return TimesPow2ByBits(e, n, [](F v) { return __builtin_convertvector(v, I); });
+}
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+template <>
+inline vf TimesPow2V(vf e, vf n) {
+  const __m512 r = _mm512_maskz_scalef_ps(0xffff, Load<__m512>(&e), Load<__m512>(&n));
+  return Load<vf>(&r);
+}
+template <>
+inline v8f TimesPow2V(v8f e, v8f n) {
+  const __m256 r = _mm256_maskz_scalef_ps(0xff, Load<__m256>(&e), Load<__m256>(&n));
+  return Load<v8f>(&r);
+}
+#endif
 template <typename F>
 inline F FastExpV(F x) {
-  using I = decltype(x < x);
-  return FastExpOf(x, [](F n) { return __builtin_convertvector(n, I); });
+  return FastExpOf(x, [](F e, F n) { return TimesPow2V(e, n); });
 }
 
 // Pixel centres of L columns starting at image column x0, minus the mean.
@@ -276,8 +302,7 @@ int BlendBoxRows(const float* rec, const float* values, bool depth, const SubRec
 int BlendBox(const float* rec, const float* values, bool depth, const SubRect& box, int32_t rank,
              ForwardTile<float>* tile, uint32_t* used) {
   // 8 lanes from tile column 0 or 8 when the box lies within that half, else 16.
-  if (box.x1 < 8) return BlendBoxRows<8>(rec, values, depth, box, rank, 0, tile, used);
-  if (box.x0 >= 8) return BlendBoxRows<8>(rec, values, depth, box, rank, 8, tile, used);
+  if (box.x1 - box.x0 < 8) return BlendBoxRows<8>(rec, values, depth, box, rank, std::min(box.x0, 8), tile, used);
   return BlendBoxRows<16>(rec, values, depth, box, rank, 0, tile, used);
 }
 
@@ -354,36 +379,44 @@ void PairGradients(const S* rec, const S* values, const SubRect& box, uint32_t /
     }
 }
 
-// Columns [0, n) of an image row; the lanes past the image's right edge read zero.
-inline vf LoadImageRow(const float* p, int n) {
-  if (n == kTile) return Load<vf>(p);
-  vf v{};
-  std::memcpy(&v, p, n * sizeof(float));
+// Columns [0, n) of an image row starting at tile column h; the lanes past the image's right edge
+// read zero.
+template <typename F>
+inline F LoadImageRow(const float* p, int n) {
+  constexpr int L = sizeof(F) / sizeof(float);
+  if (n >= L) return Load<F>(p);
+  F v{};
+  if (n > 0) std::memcpy(&v, p, n * sizeof(float));
   return v;
 }
 
-// The float form: the scalar form's arithmetic a tile row at a time (whole rows: see the vector
-// types above); lane sums are reduced once per pair, in a fixed order. With NC > 0 channels known
-// at compile time (RGB) their per-lane sums stay in registers, else they go through tile->lanes.
-template <int NC>
+// The float form: the scalar form's arithmetic L lanes of a tile row at a time, from tile column
+// h (8 lanes when the box lies within one half of the tile, as in the forward). The geometry
+// gradients are gathered as moments of d power over the pixel offsets (sum dp, dp dx, dp dy,
+// dp dx², dp dx dy, dp dy²), from which the mean's and the conic's gradients follow once per
+// pair: six multiply-adds per row instead of five masked products. Lane sums are reduced once
+// per pair, in a fixed order. With NC > 0 channels known at compile time (RGB) their per-lane sums
+// stay in registers, else they go through tile->lanes.
+template <int L, int NC>
 void PairGradientRows(const float* rec, const float* values, const SubRect& box, uint32_t rows, int32_t rank,
-                      const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
-  using F = vf;
-  using I = vi;
-  constexpr int L = kTile;
+                      int h, const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
+  using F = typename Row<L>::F;
+  using I = typename Row<L>::I;
   const size_t plane = static_cast<size_t>(in.W) * in.H;
-  const I valid = (Row<L>::kColumns >= box.x0) & (Row<L>::kColumns <= box.x1);
+  const I columns = Row<L>::kColumns + h;
+  const I valid = (columns >= box.x0) & (columns <= box.x1);
   const float A = rec[kA], B = rec[kB], Cc = rec[kC], opacity = rec[kOpacity], depth = rec[kDepth];
-  const F dx = ColumnOffsets<L>(tile->x0, rec[kU]);
-  const F Adxdx = A * dx * dx, Bdx = B * dx;
-  F acc_u{}, acc_v{}, acc_A{}, acc_B{}, acc_C{}, acc_o{}, acc_d{};
+  const F dx = ColumnOffsets<L>(tile->x0 + h, rec[kU]);
+  const F Adxdx = A * dx * dx, Bdx = B * dx, dxdx = dx * dx;
+  F s0{}, sx{}, sy{}, sxx{}, sxy{}, syy{}, acc_d{};
   F acc_c[NC > 0 ? NC : 1] = {};
   const int channels = NC > 0 ? NC : in.channels;
+  const int width = tile->width - h;
   float* lanes = tile->lanes.data();
   if (NC == 0) std::fill_n(lanes, static_cast<size_t>(channels) * L, 0.0f);
   for (int ly = box.y0; ly <= box.y1; ++ly) {
     if (!(rows >> ly & 1)) continue;  // blended nothing in this row
-    const int row = ly * kTile;
+    const int row = ly * kTile + h;
     const I live = valid & (rank <= Load<I>(&tile->last[row]));
     if (!Any(live)) continue;
     const float dy = (static_cast<float>(tile->y0 + ly) + 0.5f) - rec[kV];
@@ -397,46 +430,54 @@ void PairGradientRows(const float* rec, const float* values, const SubRect& box,
     F T = Load<F>(&tile->T[row]);
     T = m ? T * inv : T;
     Store(&tile->T[row], T);
-    const F w = alpha * T;
-    const float* gp = in.grad_image + static_cast<size_t>(tile->y0 + ly) * in.W + tile->x0;
+    const F w = m ? alpha * T : F{};
+    const float* gp = in.grad_image + static_cast<size_t>(tile->y0 + ly) * in.W + tile->x0 + h;
     F vg{};
     for (int c = 0; c < channels; ++c) {
-      const F g = LoadImageRow(gp + c * plane, tile->width);
+      const F g = LoadImageRow<F>(gp + c * plane, width);
       if (NC > 0)
-        acc_c[NC > 0 ? c : 0] += m ? w * g : F{};
+        acc_c[NC > 0 ? c : 0] += w * g;
       else
-        Store(lanes + c * L, Load<F>(lanes + c * L) + (m ? w * g : F{}));
+        Store(lanes + c * L, Load<F>(lanes + c * L) + w * g);
       vg += values[c] * g;
     }
     const F rd = Load<F>(&tile->rec_dot[row]);
+    const F am = m ? alpha : F{};
     F d_alpha = (vg - rd) * T;
-    Store(&tile->rec_dot[row], m ? alpha * vg + (1 - alpha) * rd : rd);
+    Store(&tile->rec_dot[row], rd + am * (vg - rd));
     d_alpha += Load<F>(&tile->g_final[row]) * inv;
     if (in.depth) {
       const F gd = Load<F>(&tile->g_depth[row]), rdep = Load<F>(&tile->rec_depth[row]);
       d_alpha += (depth - rdep) * T * gd;
-      Store(&tile->rec_depth[row], m ? alpha * depth + (1 - alpha) * rdep : rdep);
-      acc_d += m ? w * gd : F{};
+      Store(&tile->rec_depth[row], rdep + am * (depth - rdep));
+      acc_d += w * gd;
     }
     const I mg = m & (raw <= kMaxAlpha);  // clamped alphas do not move
-    const F dyv = F{} + dy;
-    const F d_power = G * (opacity * d_alpha);
-    acc_o += mg ? G * d_alpha : F{};
-    acc_u += mg ? d_power * (A * dx + B * dyv) : F{};
-    acc_v += mg ? d_power * (Cc * dyv + Bdx) : F{};
-    acc_A += mg ? d_power * (-0.5f * dx * dx) : F{};
-    acc_B += mg ? d_power * (-dx * dyv) : F{};
-    acc_C += mg ? d_power * (-0.5f * dyv * dyv) : F{};
+    const F dp = mg ? G * (opacity * d_alpha) : F{};
+    s0 += dp;
+    sx += dp * dx;
+    sxx += dp * dxdx;
+    const F dpy = dp * dy;
+    sy += dpy;
+    sxy += dpy * dx;
+    syy += dpy * dy;
   }
-  grads[kGu] = Sum(acc_u);
-  grads[kGv] = Sum(acc_v);
-  grads[kGA] = Sum(acc_A);
-  grads[kGB] = Sum(acc_B);
-  grads[kGC] = Sum(acc_C);
-  grads[kGOpacity] = Sum(acc_o);
+  const float S0 = Sum(s0), Sx = Sum(sx), Sy = Sum(sy);
+  grads[kGu] = A * Sx + B * Sy;
+  grads[kGv] = Cc * Sy + B * Sx;
+  grads[kGA] = -0.5f * Sum(sxx);
+  grads[kGB] = -Sum(sxy);
+  grads[kGC] = -0.5f * Sum(syy);
+  grads[kGOpacity] = S0 / opacity;  // sum of G d_alpha; a visible Gaussian's opacity is >= 1/255
   grads[kGDepth] = Sum(acc_d);
   for (int c = 0; c < channels; ++c)
     grads[kPairFields + c] = Sum(NC > 0 ? acc_c[NC > 0 ? c : 0] : Load<F>(lanes + c * L));
+}
+template <int L>
+void PairGradientRowsOf(const float* rec, const float* values, const SubRect& box, uint32_t rows, int32_t rank,
+                        int h, const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
+  if (in.channels == 3) return PairGradientRows<L, 3>(rec, values, box, rows, rank, h, in, tile, grads);
+  PairGradientRows<L, 0>(rec, values, box, rows, rank, h, in, tile, grads);
 }
 void PairGradients(const float* rec, const float* values, const SubRect& reach, uint32_t used, int32_t rank,
                    const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
@@ -451,8 +492,8 @@ void PairGradients(const float* rec, const float* values, const SubRect& reach, 
   box.y1 = std::min(box.y1, 31 - __builtin_clz(rows));
   box.x0 = std::max(box.x0, __builtin_ctz(columns));
   box.x1 = std::min(box.x1, 31 - __builtin_clz(columns));
-  if (in.channels == 3) return PairGradientRows<3>(rec, values, box, rows, rank, in, tile, grads);
-  PairGradientRows<0>(rec, values, box, rows, rank, in, tile, grads);
+  if (box.x1 - box.x0 < 8) return PairGradientRowsOf<8>(rec, values, box, rows, rank, std::min(box.x0, 8), in, tile, grads);
+  PairGradientRowsOf<16>(rec, values, box, rows, rank, 0, in, tile, grads);
 }
 
 struct TileGrid {
@@ -529,7 +570,8 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   const int N = gaussians.count, C = gaussians.channels;
   const TileGrid grid(camera);
   const int W = camera.width, H = camera.height;
-
+  auto clock = std::chrono::steady_clock::now();
+  PhaseTimes times;
   // 1. Project every Gaussian (independent, parallel).
   projected_.assign(static_cast<size_t>(N) * kFields, 0.0f);
   tbb::parallel_for(tbb::blocked_range<int>(0, N, 1024), [&](const tbb::blocked_range<int>& r) {
@@ -549,6 +591,7 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
     }
   });
 
+  times.project = Lap(&clock);
   // 2. Bin into tiles. The visible Gaussians are put in depth order once (a stable radix sort of
   // the float depth: ties keep the index order, as in the reference renderer), then split into
   // fixed blocks (independent of the thread count) that list their tiles and count their pairs
@@ -560,6 +603,7 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   for (int i = 0; i < N; ++i)
     if (projected_[static_cast<size_t>(i) * kFields + kOpacity] > 0) w.order.push_back(static_cast<uint32_t>(i));
   SortByDepth(projected_, &w.order, &w.keys, &w.next, &w.next_keys);
+  times.sort = Lap(&clock);
   const int sorted = static_cast<int>(w.order.size());
   w.sorted_records.resize(static_cast<size_t>(sorted) * kFields);  // so that the passes below stream
   tbb::parallel_for(0, sorted, [&](int k) {
@@ -615,6 +659,7 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
       }
   });
 
+  times.bin = Lap(&clock);
   // 3. Blend front to back, tile by tile (each tile writes only its own pixels).
   output->image.assign(static_cast<size_t>(C) * W * H, 0.0f);
   output->alpha.assign(static_cast<size_t>(W) * H, 0.0f);
@@ -671,6 +716,8 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   stats_.visible_gaussians = std::count(visible_.begin(), visible_.end(), uint8_t{1});
   stats_.tile_pairs = num_pairs;
   stats_.evaluations = std::accumulate(tile_evaluations.begin(), tile_evaluations.end(), int64_t{0});
+  times.blend = Lap(&clock);
+  stats_.forward = times;
 }
 
 template <typename S>
@@ -683,6 +730,9 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
   const int tiles = grid.count();
   const uint32_t num_pairs = static_cast<uint32_t>(pair_gaussian_.size());
   const S* background = options_.background;
+  auto clock = std::chrono::steady_clock::now();
+  PhaseTimes& times = stats_.backward;
+  times = PhaseTimes{};
   const BackwardInputs<S> inputs{grad_image, grad_depth != nullptr, W, H, C};
   const int fields = kPairFields + C;  // per pair: its gradients, then its channel gradients
 
@@ -748,6 +798,7 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
     tbb::parallel_for(t0, t1, [&](int t) {
       backward_tile(t, records.data() + static_cast<size_t>(tile_ranges_[t] - p0) * fields);
     });
+    times.blend += Lap(&clock);
     // Each Gaussian adds the records of its pairs in this window, in the order of its tile list
     // (= pair order), walked per binning block: the sums do not depend on the threads.
     tbb::parallel_for(0, w.blocks, [&](int b) {
@@ -771,6 +822,7 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
       }
     });
     t0 = t1;
+    times.sum += Lap(&clock);
   }
 
   out->means.assign(static_cast<size_t>(N) * 3, 0.0f);
@@ -796,6 +848,7 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
                       &out->rotations[4 * i], &out->opacity_logits[i]);
     }
   });
+  times.project = Lap(&clock);
 }
 
 template <typename S>

@@ -54,11 +54,22 @@ struct BasicGaussianGradients {
   std::vector<S> mean2d_norm;
 };
 
-// Counts of the last forward, for benchmarks and tests.
+// Wall-clock milliseconds of the phases of one Forward or Backward, for benchmarks.
+struct PhaseTimes {
+  double project = 0;  // forward: projection; backward: chaining to the 3D parameters
+  double sort = 0;     // forward: depth sort of the visible Gaussians
+  double bin = 0;      // forward: Gaussian-tile pairs
+  double blend = 0;    // forward: blending; backward: the per-pair pixel sweeps
+  double sum = 0;      // backward: per-Gaussian sums of the pairs' gradients
+};
+
+// Counts of the last forward and the phase times of the last forward and backward, for
+// benchmarks and tests.
 struct RenderStats {
   int64_t visible_gaussians = 0;  // reaching at least one tile
   int64_t tile_pairs = 0;         // Gaussian-tile pairs after binning
   int64_t evaluations = 0;        // pixel-Gaussian evaluations of the forward
+  PhaseTimes forward, backward;
 };
 
 // Per pixel of a forward, the Gaussians it blended front to back and their blend weights

@@ -58,7 +58,7 @@ struct ComparisonScene {
   ShInputs Sh() const { return {static_cast<int>(logits.size()), 3, 3, sh.data(), means.data(), {0, 0, 0}}; }
 };
 
-void Run(benchmark::State& state, bool backward) {
+void Run(benchmark::State& state, bool backward_pass) {
   const int n = static_cast<int>(state.range(0)), side = static_cast<int>(state.range(1));
   const int channels = static_cast<int>(state.range(2)), threads = static_cast<int>(state.range(3));
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
@@ -67,14 +67,24 @@ void Run(benchmark::State& state, bool backward) {
   RenderOutput out;
   GaussianGradients grads;
   std::vector<float> grad_image(scene.target.size()), d_sh(scene.sh.size()), d_means(scene.means.size());
+  PhaseTimes forward, backward;  // summed over the iterations
+  auto add = [](const PhaseTimes& t, PhaseTimes* sum) {
+    sum->project += t.project;
+    sum->sort += t.sort;
+    sum->bin += t.bin;
+    sum->blend += t.blend;
+    sum->sum += t.sum;
+  };
   for (auto _ : state) {
     if (channels == 3) EvaluateSh(scene.Sh(), scene.values.data());
     rasterizer.Forward(scene.camera, scene.Inputs(), {}, &out);
-    if (!backward) continue;
+    add(rasterizer.stats().forward, &forward);
+    if (!backward_pass) continue;
     const float inv = 1.0f / static_cast<float>(out.image.size());
     for (size_t k = 0; k < out.image.size(); ++k)
       grad_image[k] = out.image[k] > scene.target[k] ? inv : -inv;
     rasterizer.Backward(grad_image.data(), nullptr, nullptr, &grads);
+    add(rasterizer.stats().backward, &backward);
     if (channels == 3) {
       EvaluateShBackward(scene.Sh(), grads.values.data(), d_sh.data(), grads.means.data());
     }
@@ -85,6 +95,19 @@ void Run(benchmark::State& state, bool backward) {
   state.counters["evals"] = static_cast<double>(s.evaluations);
   state.counters["evals/s"] = benchmark::Counter(static_cast<double>(s.evaluations),
                                                  benchmark::Counter::kIsIterationInvariantRate);
+  // Milliseconds per iteration in each phase (f: forward, b: backward).
+  auto phase = [&](const char* name, double total_ms) {
+    state.counters[name] = benchmark::Counter(total_ms, benchmark::Counter::kAvgIterations);
+  };
+  phase("f_project", forward.project);
+  phase("f_sort", forward.sort);
+  phase("f_bin", forward.bin);
+  phase("f_blend", forward.blend);
+  if (backward_pass) {
+    phase("b_blend", backward.blend);
+    phase("b_sum", backward.sum);
+    phase("b_project", backward.project);
+  }
 }
 
 void BM_Forward(benchmark::State& state) { Run(state, false); }
