@@ -259,7 +259,7 @@ int BlendBox(const S* rec, const S* values, bool depth, const SubRect& box, int3
 // The float form: the same operations in the same order as BlendRow and FastExp, so the
 // backward's recomputation of each alpha agrees bit for bit. L lanes from tile column h.
 template <int L>
-int BlendBoxRows(const float* rec, const float* values, bool depth, const SubRect& box, int32_t rank,
+__attribute__((always_inline)) inline int BlendBoxRows(const float* rec, const float* values, bool depth, const SubRect& box, int32_t rank,
                  int h, ForwardTile<float>* tile, uint32_t* used) {
   using F = typename Row<L>::F;
   using I = typename Row<L>::I;
@@ -398,7 +398,7 @@ inline F LoadImageRow(const float* p, int n) {
 // per pair, in a fixed order. With NC > 0 channels known at compile time (RGB) their per-lane sums
 // stay in registers, else they go through tile->lanes.
 template <int L, int NC>
-void PairGradientRows(const float* rec, const float* values, const SubRect& box, uint32_t rows, int32_t rank,
+__attribute__((always_inline)) inline void PairGradientRows(const float* rec, const float* values, const SubRect& box, uint32_t rows, int32_t rank,
                       int h, const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
   using F = typename Row<L>::F;
   using I = typename Row<L>::I;
