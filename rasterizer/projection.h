@@ -2,6 +2,8 @@
 // 0.3 px low-pass), and its exact backward.
 #pragma once
 
+#include <cstdint>
+
 #include "rasterizer/rasterizer.h"
 
 namespace sg::raster {
@@ -26,13 +28,17 @@ struct ProjectionGradient {
   S depth = 0;    // with respect to camera z as rendered in the depth map
 };
 
+// Projects Gaussians [begin, begin + count) into out[0, count).
 template <typename S>
-Projection<S> Project(const RasterCamera& camera, const BasicGaussianInputs<S>& gaussians, int index);
+void ProjectBatch(const RasterCamera& camera, const BasicGaussianInputs<S>& gaussians, int begin, int count,
+                  Projection<S>* out);
 
-// Chains `g` back to the Gaussian's parameters; adds nothing where it was not visible.
+// Chains gradients[k] of Gaussian begin + k (k < count) back to its parameters, adding to the
+// full N-row arrays d_means (N x 3), ...; adds nothing where active[k] is 0 or the Gaussian was
+// not visible.
 template <typename S>
-void ProjectBackward(const RasterCamera& camera, const BasicGaussianInputs<S>& gaussians, int index,
-                     const ProjectionGradient<S>& g, S* d_mean, S* d_log_scale, S* d_rotation,
-                     S* d_opacity_logit);
+void ProjectBackwardBatch(const RasterCamera& camera, const BasicGaussianInputs<S>& gaussians, int begin,
+                          int count, const ProjectionGradient<S>* gradients, const uint8_t* active, S* d_means,
+                          S* d_log_scales, S* d_rotations, S* d_opacity_logits);
 
 }  // namespace sg::raster

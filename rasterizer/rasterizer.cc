@@ -575,21 +575,28 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   // 1. Project every Gaussian (independent, parallel).
   projected_.assign(static_cast<size_t>(N) * kFields, 0.0f);
   tbb::parallel_for(tbb::blocked_range<int>(0, N, 1024), [&](const tbb::blocked_range<int>& r) {
-    for (int i = r.begin(); i < r.end(); ++i) {
-      const Projection<S> p = Project(camera, gaussians, i);
-      S* rec = &projected_[static_cast<size_t>(i) * kFields];
-      rec[kU] = p.u;
-      rec[kV] = p.v;
-      rec[kA] = p.conic[0];
-      rec[kB] = p.conic[1];
-      rec[kC] = p.conic[2];
-      rec[kOpacity] = p.visible ? p.opacity : 0.0f;
-      rec[kDepth] = p.depth;
-      rec[kHalfWidth] = p.half_width;
-      rec[kHalfHeight] = p.half_height;
-      rec[kExtent2] = p.extent2;
+    constexpr int kBatch = 64;
+    std::array<Projection<S>, kBatch> batch;
+    for (int i0 = r.begin(); i0 < r.end(); i0 += kBatch) {
+      const int count = std::min(kBatch, r.end() - i0);
+      ProjectBatch(camera, gaussians, i0, count, batch.data());
+      for (int k = 0; k < count; ++k) {
+        const Projection<S>& p = batch[k];
+        S* rec = &projected_[static_cast<size_t>(i0 + k) * kFields];
+        rec[kU] = p.u;
+        rec[kV] = p.v;
+        rec[kA] = p.conic[0];
+        rec[kB] = p.conic[1];
+        rec[kC] = p.conic[2];
+        rec[kOpacity] = p.visible ? p.opacity : 0.0f;
+        rec[kDepth] = p.depth;
+        rec[kHalfWidth] = p.half_width;
+        rec[kHalfHeight] = p.half_height;
+        rec[kExtent2] = p.extent2;
+      }
     }
   });
+
 
   times.project = Lap(&clock);
   // 2. Bin into tiles. The visible Gaussians are put in depth order once (a stable radix sort of
@@ -831,23 +838,29 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
   out->opacity_logits.assign(static_cast<size_t>(N), 0.0f);
   out->mean2d_norm.assign(static_cast<size_t>(N), 0.0f);
   tbb::parallel_for(tbb::blocked_range<int>(0, N, 256), [&](const tbb::blocked_range<int>& r) {
-    for (int i = r.begin(); i < r.end(); ++i) {
-      if (!visible_[i]) continue;
-      const S* p = &geometry[static_cast<size_t>(i) * kPairFields];
-      ProjectionGradient<S> pg;
-      pg.u = p[kGu];
-      pg.v = p[kGv];
-      pg.conic[0] = p[kGA];
-      pg.conic[1] = p[kGB];
-      pg.conic[2] = p[kGC];
-      pg.opacity = p[kGOpacity];
-      pg.depth = p[kGDepth];
-      const S gx = pg.u * S(0.5 * W), gy = pg.v * S(0.5 * H);  // d pixel / d ndc = size / 2
-      out->mean2d_norm[i] = std::sqrt(gx * gx + gy * gy);
-      ProjectBackward(camera, gaussians, i, pg, &out->means[3 * i], &out->log_scales[3 * i],
-                      &out->rotations[4 * i], &out->opacity_logits[i]);
+    constexpr int kBatch = 64;
+    std::array<ProjectionGradient<S>, kBatch> batch;
+    for (int i0 = r.begin(); i0 < r.end(); i0 += kBatch) {
+      const int count = std::min(kBatch, r.end() - i0);
+      for (int k = 0; k < count; ++k) {
+        const int i = i0 + k;
+        const S* p = &geometry[static_cast<size_t>(i) * kPairFields];
+        ProjectionGradient<S>& pg = batch[k];
+        pg.u = p[kGu];
+        pg.v = p[kGv];
+        pg.conic[0] = p[kGA];
+        pg.conic[1] = p[kGB];
+        pg.conic[2] = p[kGC];
+        pg.opacity = p[kGOpacity];
+        pg.depth = p[kGDepth];
+        const S gx = pg.u * S(0.5 * W), gy = pg.v * S(0.5 * H);  // d pixel / d ndc = size / 2
+        out->mean2d_norm[i] = visible_[i] ? std::sqrt(gx * gx + gy * gy) : S(0);
+      }
+      ProjectBackwardBatch(camera, gaussians, i0, count, batch.data(), &visible_[i0], out->means.data(),
+                           out->log_scales.data(), out->rotations.data(), out->opacity_logits.data());
     }
   });
+
   times.project = Lap(&clock);
 }
 
