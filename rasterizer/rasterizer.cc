@@ -219,6 +219,22 @@ inline typename Row<L>::F ColumnOffsets(int x0, float u) {
   return (__builtin_convertvector(Row<L>::kColumns + x0, F) + 0.5f) - u;
 }
 
+// A Gaussian's alpha at the pixels of a row (power, its exp G, and alpha before and after the
+// clamp): one definition for the forward and the backward, so that both make the same decisions.
+template <typename F>
+struct RowAlpha {
+  F power, G, raw, alpha;
+};
+template <typename F>
+inline RowAlpha<F> AlphaAt(const F& Adxdx, const F& Bdx, float C, float opacity, float dy) {
+  RowAlpha<F> a;
+  a.power = -0.5f * (Adxdx + C * dy * dy) - Bdx * dy;
+  a.G = FastExpV(a.power);
+  a.raw = opacity * a.G;
+  a.alpha = a.raw < kMaxAlpha ? a.raw : F{} + kMaxAlpha;
+  return a;
+}
+
 // Per-pixel state of one tile in the forward: transmittance, index past the last Gaussian
 // blended, a stop flag (int, for the SIMD masks), and the blended channels and depth.
 template <typename S>
@@ -271,16 +287,12 @@ __attribute__((always_inline)) inline int BlendBoxRows(const float* rec, const f
   int stopped = 0;
   uint32_t rows_used = 0;
   I columns_used{};
-  for (int ly = box.y0; ly <= box.y1; ++ly) {
+  auto blend_row = [&](int ly, const RowAlpha<F>& a) {
     const int row = ly * kTile + h;
-    const float dy = (static_cast<float>(tile->y0 + ly) + 0.5f) - rec[kV];
-    const F power = -0.5f * (Adxdx + Cc * dy * dy) - Bdx * dy;
-    const F raw = opacity * FastExpV(power);
-    const F alpha = raw < kMaxAlpha ? raw : F{} + kMaxAlpha;
     F T = Load<F>(&tile->T[row]);
     I done = Load<I>(&tile->done[row]);
-    const I live = valid & (done == 0) & (power <= 0) & (alpha >= kMinAlpha);
-    const F next_T = T * (1 - alpha);
+    const I live = valid & (done == 0) & (a.power <= 0) & (a.alpha >= kMinAlpha);
+    const F next_T = T * (1 - a.alpha);
     const I stop = live & (next_T < kMinTransmittance);
     const I use = live & ~stop;
     // No data-dependent branches: masked updates cost less than mispredicted skips.
@@ -288,13 +300,21 @@ __attribute__((always_inline)) inline int BlendBoxRows(const float* rec, const f
     Store(&tile->done[row], done | (stop & 1));
     rows_used |= uint32_t{Any(use)} << ly;
     columns_used |= use;
-    const F w = use ? alpha * T : F{};
+    const F w = use ? a.alpha * T : F{};
     Store(&tile->T[row], use ? next_T : T);
     Store(&tile->last[row], use ? I{} + rank : Load<I>(&tile->last[row]));
     // The weights stay in registers: channel accumulation fused into the row pass.
     float* acc = &tile->acc[row];
     for (int c = 0; c < tile->channels; ++c, acc += kTilePixels) Store(acc, Load<F>(acc) + values[c] * w);
     if (depth) Store(&tile->depth[row], Load<F>(&tile->depth[row]) + rec[kDepth] * w);
+  };
+  // Rows in twos: the two alphas' exp chains are independent, so the core overlaps them.
+  for (int ly = box.y0; ly <= box.y1; ly += 2) {
+    const float dy = (static_cast<float>(tile->y0 + ly) + 0.5f) - rec[kV];
+    const float dy1 = (static_cast<float>(tile->y0 + ly + 1) + 0.5f) - rec[kV];
+    const RowAlpha<F> a0 = AlphaAt(Adxdx, Bdx, Cc, opacity, dy), a1 = AlphaAt(Adxdx, Bdx, Cc, opacity, dy1);
+    blend_row(ly, a0);
+    if (ly + 1 <= box.y1) blend_row(ly + 1, a1);
   }
   *used = rows_used | Bits(columns_used) << (16 + h);
   return stopped;
@@ -414,23 +434,15 @@ __attribute__((always_inline)) inline void PairGradientRows(const float* rec, co
   const int width = tile->width - h;
   float* lanes = tile->lanes.data();
   if (NC == 0) std::fill_n(lanes, static_cast<size_t>(channels) * L, 0.0f);
-  for (int ly = box.y0; ly <= box.y1; ++ly) {
-    if (!(rows >> ly & 1)) continue;  // blended nothing in this row
+  auto row_gradients = [&](int ly, float dy, const I& live, const RowAlpha<F>& a) {
     const int row = ly * kTile + h;
-    const I live = valid & (rank <= Load<I>(&tile->last[row]));
-    if (!Any(live)) continue;
-    const float dy = (static_cast<float>(tile->y0 + ly) + 0.5f) - rec[kV];
-    const F power = -0.5f * (Adxdx + Cc * dy * dy) - Bdx * dy;
-    const F G = FastExpV(power);
-    const F raw = opacity * G;
-    const F alpha = raw < kMaxAlpha ? raw : F{} + kMaxAlpha;
-    const I m = live & (power <= 0) & (alpha >= kMinAlpha);
-    if (!Any(m)) continue;
-    const F inv = 1 / (1 - alpha);  // one division for the two uses below
+    const I m = live & (a.power <= 0) & (a.alpha >= kMinAlpha);
+    if (!Any(m)) return;
+    const F inv = 1 / (1 - a.alpha);  // one division for the two uses below
     F T = Load<F>(&tile->T[row]);
     T = m ? T * inv : T;
     Store(&tile->T[row], T);
-    const F w = m ? alpha * T : F{};
+    const F w = m ? a.alpha * T : F{};
     const float* gp = in.grad_image + static_cast<size_t>(tile->y0 + ly) * in.W + tile->x0 + h;
     F vg{};
     for (int c = 0; c < channels; ++c) {
@@ -442,7 +454,7 @@ __attribute__((always_inline)) inline void PairGradientRows(const float* rec, co
       vg += values[c] * g;
     }
     const F rd = Load<F>(&tile->rec_dot[row]);
-    const F am = m ? alpha : F{};
+    const F am = m ? a.alpha : F{};
     F d_alpha = (vg - rd) * T;
     Store(&tile->rec_dot[row], rd + am * (vg - rd));
     d_alpha += Load<F>(&tile->g_final[row]) * inv;
@@ -452,8 +464,8 @@ __attribute__((always_inline)) inline void PairGradientRows(const float* rec, co
       Store(&tile->rec_depth[row], rdep + am * (depth - rdep));
       acc_d += w * gd;
     }
-    const I mg = m & (raw <= kMaxAlpha);  // clamped alphas do not move
-    const F dp = mg ? G * (opacity * d_alpha) : F{};
+    const I mg = m & (a.raw <= kMaxAlpha);  // clamped alphas do not move
+    const F dp = mg ? a.G * (opacity * d_alpha) : F{};
     s0 += dp;
     sx += dp * dx;
     sxx += dp * dxdx;
@@ -461,6 +473,22 @@ __attribute__((always_inline)) inline void PairGradientRows(const float* rec, co
     sy += dpy;
     sxy += dpy * dx;
     syy += dpy * dy;
+  };
+  // The lanes of row ly that blended this pair (the row blended it at all, the pixel's last blend
+  // is not in front of it).
+  auto live_in = [&](int ly) {
+    return ly <= box.y1 && (rows >> ly & 1) ? valid & (rank <= Load<I>(&tile->last[ly * kTile + h])) : I{};
+  };
+  // Rows in twos, as in the forward; rows where no pixel is live are skipped.
+  for (int ly = box.y0; ly <= box.y1; ly += 2) {
+    const I live0 = live_in(ly), live1 = live_in(ly + 1);
+    const bool first = Any(live0), second = Any(live1);
+    if (!first && !second) continue;
+    const float dy = (static_cast<float>(tile->y0 + ly) + 0.5f) - rec[kV];
+    const float dy1 = (static_cast<float>(tile->y0 + ly + 1) + 0.5f) - rec[kV];
+    const RowAlpha<F> a0 = AlphaAt(Adxdx, Bdx, Cc, opacity, dy), a1 = AlphaAt(Adxdx, Bdx, Cc, opacity, dy1);
+    if (first) row_gradients(ly, dy, live0, a0);
+    if (second) row_gradients(ly + 1, dy1, live1, a1);
   }
   const float S0 = Sum(s0), Sx = Sum(sx), Sy = Sum(sy);
   grads[kGu] = A * Sx + B * Sy;
