@@ -70,14 +70,15 @@ inline void Prefetch(const S* rec, const S* values) {
 }
 
 // Minimum over the rectangle [x0, x1] x [y0, y1] (offsets from the mean) of the quadratic form
-// A x² + 2 B x y + C y² of a positive definite conic.
+// A x² + 2 B x y + C y² of a positive definite conic; b_a = B / A and b_c = B / C give the
+// minimising y on a vertical side (-b_c x) and x on a horizontal one (-b_a y).
 template <typename S>
-S MinQuadratic(S A, S B, S C, S x0, S x1, S y0, S y1) {
+S MinQuadratic(S A, S B, S C, S b_a, S b_c, S x0, S x1, S y0, S y1) {
   if (x0 <= 0 && 0 <= x1 && y0 <= 0 && 0 <= y1) return 0;
   auto q = [&](S x, S y) { return A * x * x + 2 * B * x * y + C * y * y; };
   S best = std::numeric_limits<S>::infinity();
-  for (S x : {x0, x1}) best = std::min(best, q(x, std::clamp(-B * x / C, y0, y1)));
-  for (S y : {y0, y1}) best = std::min(best, q(std::clamp(-B * y / A, x0, x1), y));
+  for (S x : {x0, x1}) best = std::min(best, q(x, std::clamp(-b_c * x, y0, y1)));
+  for (S y : {y0, y1}) best = std::min(best, q(std::clamp(-b_a * y, x0, x1), y));
   return best;
 }
 
@@ -542,6 +543,7 @@ void ForEachTile(const S* rec, const TileGrid& grid, const RasterCamera& cam, F&
   const int x_lo = first(u - half_width, cam.width), x_hi = last(u + half_width, cam.width);
   const int y_lo = first(v - half_height, cam.height), y_hi = last(v + half_height, cam.height);
   if (x_lo > x_hi || y_lo > y_hi) return;
+  const S b_a = rec[kB] / rec[kA], b_c = rec[kB] / rec[kC];
   for (int ty = y_lo / kTile; ty <= y_hi / kTile; ++ty) {
     for (int tx = x_lo / kTile; tx <= x_hi / kTile; ++tx) {
       // Exact ellipse-rectangle test over the tile's pixel centres.
@@ -549,7 +551,7 @@ void ForEachTile(const S* rec, const TileGrid& grid, const RasterCamera& cam, F&
       const S x1 = std::min(tx * kTile + kTile - 1, x_hi) + 0.5f - u;
       const S y0 = std::max(ty * kTile, y_lo) + 0.5f - v;
       const S y1 = std::min(ty * kTile + kTile - 1, y_hi) + 0.5f - v;
-      if (MinQuadratic(rec[kA], rec[kB], rec[kC], x0, x1, y0, y1) <= rec[kExtent2])
+      if (MinQuadratic(rec[kA], rec[kB], rec[kC], b_a, b_c, x0, x1, y0, y1) <= rec[kExtent2])
         f(ty * grid.cols + tx);
     }
   }
@@ -571,12 +573,14 @@ void SortByDepth(const std::vector<S>& records, std::vector<uint32_t>* order, st
     std::memcpy(&bits, &depth, sizeof(bits));
     (*keys)[k] = bits & 0x80000000u ? ~bits : bits | 0x80000000u;
   }
-  for (int shift = 0; shift < 32; shift += 8) {
-    std::array<uint32_t, 257> start{};
-    for (uint32_t key : *keys) ++start[((key >> shift) & 0xff) + 1];
+  // Three passes of 11, 11 and 10 bits.
+  constexpr int kDigitBits = 11, kDigits = 1 << kDigitBits;
+  for (int shift = 0; shift < 32; shift += kDigitBits) {
+    std::array<uint32_t, kDigits + 1> start{};
+    for (uint32_t key : *keys) ++start[((key >> shift) & (kDigits - 1)) + 1];
     std::partial_sum(start.begin(), start.end(), start.begin());
     for (size_t k = 0; k < n; ++k) {
-      const uint32_t at = start[((*keys)[k] >> shift) & 0xff]++;
+      const uint32_t at = start[((*keys)[k] >> shift) & (kDigits - 1)]++;
       (*next)[at] = (*order)[k];
       (*next_keys)[at] = (*keys)[k];
     }
@@ -641,8 +645,12 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   times.sort = Lap(&clock);
   const int sorted = static_cast<int>(w.order.size());
   w.sorted_records.resize(static_cast<size_t>(sorted) * kFields);  // so that the passes below stream
-  tbb::parallel_for(0, sorted, [&](int k) {
-    std::copy_n(&projected_[static_cast<size_t>(w.order[k]) * kFields], kFields, &w.sorted_records[static_cast<size_t>(k) * kFields]);
+  tbb::parallel_for(tbb::blocked_range<int>(0, sorted, 4096), [&](const tbb::blocked_range<int>& r) {
+    for (int k = r.begin(); k < r.end(); ++k) {
+      if (k + kPrefetch < r.end()) __builtin_prefetch(&projected_[static_cast<size_t>(w.order[k + kPrefetch]) * kFields]);
+      std::copy_n(&projected_[static_cast<size_t>(w.order[k]) * kFields], kFields,
+                  &w.sorted_records[static_cast<size_t>(k) * kFields]);
+    }
   });
   const int block_size = std::max(1024, (sorted + 63) / 64);
   const int blocks = (sorted + block_size - 1) / block_size;
@@ -839,13 +847,24 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
     tbb::parallel_for(0, w.blocks, [&](int b) {
       const uint32_t* tile_of = w.tiles_of_block[b].data();
       const uint32_t* pair_of = w.pairs_of_block[b].data();
+      const uint32_t listed = static_cast<uint32_t>(w.tiles_of_block[b].size());
       uint32_t at = 0;  // the block's list position of Gaussian k's first pair
-      for (int k = b * w.block_size; k < std::min(w.sorted, (b + 1) * w.block_size); ++k) {
+      const int k_end = std::min(w.sorted, (b + 1) * w.block_size);
+      for (int k = b * w.block_size; k < k_end; ++k) {
+        // The sums and records are scattered in memory: ask for those a few steps ahead.
+        if (k + kPrefetch < k_end) {
+          __builtin_prefetch(&geometry[static_cast<size_t>(w.order[k + kPrefetch]) * kPairFields]);
+          __builtin_prefetch(&out->values[static_cast<size_t>(w.order[k + kPrefetch]) * C]);
+        }
         const uint32_t end = at + w.tile_count[k];
         S* sums = &geometry[static_cast<size_t>(w.order[k]) * kPairFields];
         S* values = &out->values[static_cast<size_t>(w.order[k]) * C];
         uint32_t q = at + w.consumed[k];
         for (; q < end && pair_of[q] < p1; ++q) {
+          if (q + 2 * kPrefetch < listed) {
+            const uint32_t ahead = pair_of[q + 2 * kPrefetch];
+            if (ahead >= p0 && ahead < p1) __builtin_prefetch(&records[static_cast<size_t>(ahead - p0) * fields]);
+          }
           const uint32_t t = tile_of[q], j = pair_of[q];
           if (j >= tile_ranges_[t] + blended[t]) continue;  // behind the tile's last blend
           const S* rec = &records[static_cast<size_t>(j - p0) * fields];
