@@ -381,11 +381,11 @@ void ProjectBackwardBatch(const RasterCamera& cam, const BasicGaussianInputs<S>&
     ParameterGradients<T> d = BackwardLanes(cam, g, gp);
     for (int l = 0; l < L && b + l < count; ++l) {
       const size_t i = static_cast<size_t>(begin + b + l);
-      if (!active[b + l] || !MaskLane(g.valid, l)) continue;  // adds nothing where not visible
-      for (int k = 0; k < 3; ++k) d_means[3 * i + k] += static_cast<S>(LaneOf(d.mean[k], l));
-      for (int k = 0; k < 3; ++k) d_log_scales[3 * i + k] += static_cast<S>(LaneOf(d.log_scale[k], l));
-      for (int k = 0; k < 4; ++k) d_rotations[4 * i + k] += static_cast<S>(LaneOf(d.rotation[k], l));
-      d_opacity_logits[i] += static_cast<S>(LaneOf(d.opacity_logit, l));
+      const bool on = active[b + l] && MaskLane(g.valid, l);  // zero where not visible
+      for (int k = 0; k < 3; ++k) d_means[3 * i + k] = on ? static_cast<S>(LaneOf(d.mean[k], l)) : S(0);
+      for (int k = 0; k < 3; ++k) d_log_scales[3 * i + k] = on ? static_cast<S>(LaneOf(d.log_scale[k], l)) : S(0);
+      for (int k = 0; k < 4; ++k) d_rotations[4 * i + k] = on ? static_cast<S>(LaneOf(d.rotation[k], l)) : S(0);
+      d_opacity_logits[i] = on ? static_cast<S>(LaneOf(d.opacity_logit, l)) : S(0);
     }
   }
 }

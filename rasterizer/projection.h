@@ -33,9 +33,9 @@ template <typename S>
 void ProjectBatch(const RasterCamera& camera, const BasicGaussianInputs<S>& gaussians, int begin, int count,
                   Projection<S>* out);
 
-// Chains gradients[k] of Gaussian begin + k (k < count) back to its parameters, adding to the
-// full N-row arrays d_means (N x 3), ...; adds nothing where active[k] is 0 or the Gaussian was
-// not visible.
+// Chains gradients[k] of Gaussian begin + k (k < count) back to its parameters, writing rows
+// begin + k of the full N-row arrays d_means (N x 3), ...; zero where active[k] is 0 or the
+// Gaussian was not visible.
 template <typename S>
 void ProjectBackwardBatch(const RasterCamera& camera, const BasicGaussianInputs<S>& gaussians, int begin,
                           int count, const ProjectionGradient<S>* gradients, const uint8_t* active, S* d_means,

@@ -605,7 +605,7 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   auto clock = std::chrono::steady_clock::now();
   PhaseTimes times;
   // 1. Project every Gaussian (independent, parallel).
-  projected_.assign(static_cast<size_t>(N) * kFields, 0.0f);
+  projected_.resize(static_cast<size_t>(N) * kFields);  // every record is written below
   tbb::parallel_for(tbb::blocked_range<int>(0, N, 1024), [&](const tbb::blocked_range<int>& r) {
     constexpr int kBatch = 64;
     std::array<Projection<S>, kBatch> batch;
@@ -704,12 +704,13 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
 
   times.bin = Lap(&clock);
   // 3. Blend front to back, tile by tile (each tile writes only its own pixels).
-  output->image.assign(static_cast<size_t>(C) * W * H, 0.0f);
-  output->alpha.assign(static_cast<size_t>(W) * H, 0.0f);
-  output->depth.assign(options.depth ? static_cast<size_t>(W) * H : 0, 0.0f);
-  final_transmittance_.assign(static_cast<size_t>(W) * H, 1.0f);
-  last_contributor_.assign(static_cast<size_t>(W) * H, 0);
-  pair_used_.assign(num_pairs, 0);  // pairs behind a tile's last live pixel stay unused
+  // Every pixel and pair is written by its tile (no serial clearing).
+  output->image.resize(static_cast<size_t>(C) * W * H);
+  output->alpha.resize(static_cast<size_t>(W) * H);
+  output->depth.resize(options.depth ? static_cast<size_t>(W) * H : 0);
+  final_transmittance_.resize(static_cast<size_t>(W) * H);
+  last_contributor_.resize(static_cast<size_t>(W) * H);
+  pair_used_.resize(num_pairs);
   std::vector<int64_t> tile_evaluations(tiles, 0);
   tbb::parallel_for(0, tiles, [&](int t) {
     ForwardTile<S> tile;
@@ -726,7 +727,8 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
       active += !tile.done[k];
     }
     int64_t evaluations = 0;
-    for (uint32_t j = tile_ranges_[t]; j < tile_ranges_[t + 1] && active > 0; ++j) {
+    uint32_t j = tile_ranges_[t];
+    for (; j < tile_ranges_[t + 1] && active > 0; ++j) {
       if (j + kPrefetch < tile_ranges_[t + 1]) {
         const uint32_t ahead = pair_gaussian_[j + kPrefetch];
         Prefetch(&projected_[static_cast<size_t>(ahead) * kFields], gaussians.values + static_cast<size_t>(ahead) * C);
@@ -734,11 +736,15 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
       const uint32_t g = pair_gaussian_[j];
       const S* rec = &projected_[static_cast<size_t>(g) * kFields];
       const SubRect box = Reach(rec, tile.x0, tile.y0);
-      if (box.empty()) continue;
+      if (box.empty()) {
+        pair_used_[j] = 0;
+        continue;
+      }
       evaluations += (box.x1 - box.x0 + 1) * (box.y1 - box.y0 + 1);
       active -= BlendBox(rec, gaussians.values + static_cast<size_t>(g) * C, options.depth, box,
                          static_cast<int32_t>(j - tile_ranges_[t] + 1), &tile, &pair_used_[j]);
     }
+    std::fill(pair_used_.begin() + j, pair_used_.begin() + tile_ranges_[t + 1], 0u);  // behind the last live pixel
     tile_evaluations[t] = evaluations;
     for (int k = 0; k < kTilePixels; ++k) {
       const int x = tile.x0 + k % kTile, y = tile.y0 + k / kTile;
@@ -829,10 +835,12 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
       std::max<size_t>(1, kWindowBytesPerPair * num_pairs / (static_cast<size_t>(fields) * sizeof(S)));
   std::vector<S>& geometry = scratch_.geometry;
   std::vector<S>& records = scratch_.pair_records;
-  geometry.assign(static_cast<size_t>(N) * kPairFields, 0.0f);
+  // The sums of the Gaussians in depth order are cleared by their first window, the others' are
+  // neither read nor cleared (their value gradients are zeroed at the end).
+  geometry.resize(static_cast<size_t>(N) * kPairFields);
   Scratch& w = scratch_;
   w.consumed.assign(static_cast<size_t>(w.sorted), 0);  // per sorted Gaussian: its pairs summed
-  out->values.assign(static_cast<size_t>(N) * C, 0.0f);
+  out->values.resize(static_cast<size_t>(N) * C);
   for (int t0 = 0; t0 < tiles;) {
     int t1 = t0 + 1;
     while (t1 < tiles && tile_ranges_[t1 + 1] - tile_ranges_[t0] <= window_pairs) ++t1;
@@ -859,6 +867,10 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
         const uint32_t end = at + w.tile_count[k];
         S* sums = &geometry[static_cast<size_t>(w.order[k]) * kPairFields];
         S* values = &out->values[static_cast<size_t>(w.order[k]) * C];
+        if (t0 == 0) {
+          std::fill_n(sums, kPairFields, S(0));
+          std::fill_n(values, C, S(0));
+        }
         uint32_t q = at + w.consumed[k];
         for (; q < end && pair_of[q] < p1; ++q) {
           if (q + 2 * kPrefetch < listed) {
@@ -879,11 +891,12 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
     times.sum += Lap(&clock);
   }
 
-  out->means.assign(static_cast<size_t>(N) * 3, 0.0f);
-  out->log_scales.assign(static_cast<size_t>(N) * 3, 0.0f);
-  out->rotations.assign(static_cast<size_t>(N) * 4, 0.0f);
-  out->opacity_logits.assign(static_cast<size_t>(N), 0.0f);
-  out->mean2d_norm.assign(static_cast<size_t>(N), 0.0f);
+  // Every row is written below.
+  out->means.resize(static_cast<size_t>(N) * 3);
+  out->log_scales.resize(static_cast<size_t>(N) * 3);
+  out->rotations.resize(static_cast<size_t>(N) * 4);
+  out->opacity_logits.resize(static_cast<size_t>(N));
+  out->mean2d_norm.resize(static_cast<size_t>(N));
   tbb::parallel_for(tbb::blocked_range<int>(0, N, 256), [&](const tbb::blocked_range<int>& r) {
     constexpr int kBatch = 64;
     std::array<ProjectionGradient<S>, kBatch> batch;
@@ -902,6 +915,7 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
         pg.depth = p[kGDepth];
         const S gx = pg.u * S(0.5 * W), gy = pg.v * S(0.5 * H);  // d pixel / d ndc = size / 2
         out->mean2d_norm[i] = visible_[i] ? std::sqrt(gx * gx + gy * gy) : S(0);
+        if (!visible_[i]) std::fill_n(&out->values[static_cast<size_t>(i) * C], C, S(0));
       }
       ProjectBackwardBatch(camera, gaussians, i0, count, batch.data(), &visible_[i0], out->means.data(),
                            out->log_scales.data(), out->rotations.data(), out->opacity_logits.data());
