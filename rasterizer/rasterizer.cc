@@ -819,6 +819,7 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
         const uint32_t ahead = pair_gaussian_[j - kPrefetch];
         Prefetch(&projected_[static_cast<size_t>(ahead) * kFields], gaussians.values + static_cast<size_t>(ahead) * C);
       }
+      if ((pair_used_[j] & 0xffffu) == 0) continue;  // blended nothing: no record (the sums skip it)
       const uint32_t g = pair_gaussian_[j];
       const S* rec = &projected_[static_cast<size_t>(g) * kFields];
       PairGradients(rec, gaussians.values + static_cast<size_t>(g) * C, Reach(rec, tile.x0, tile.y0), pair_used_[j],
@@ -878,7 +879,8 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
             if (ahead >= p0 && ahead < p1) __builtin_prefetch(&records[static_cast<size_t>(ahead - p0) * fields]);
           }
           const uint32_t t = tile_of[q], j = pair_of[q];
-          if (j >= tile_ranges_[t] + blended[t]) continue;  // behind the tile's last blend
+          // Behind the tile's last blend, or blending no pixel: no record.
+          if (j >= tile_ranges_[t] + blended[t] || (pair_used_[j] & 0xffffu) == 0) continue;
           const S* rec = &records[static_cast<size_t>(j - p0) * fields];
           for (int f = 0; f < kPairFields; ++f) sums[f] += rec[f];
           for (int c = 0; c < C; ++c) values[c] += rec[kPairFields + c];
