@@ -112,12 +112,10 @@ inline int32_t BlendRow(int x_begin, int x_end, S dy, S u, S A, S B, S C,
 // The float pixel loops run one SIMD lane per column of a tile row (GCC vector extensions: one
 // AVX-512 register, split by GCC on narrower machines; GCC 12 does not vectorise the scalar
 // loops). Per Gaussian-tile pair only ~35 pixels are evaluated, so whole rows with the columns
-// outside the pair's box masked off keep the per-pair bookkeeping small. In the forward, boxes
-// within one half of the tile (about 40% of the pairs: mostly footprints clipped at a tile's side)
-// use half rows of 8 lanes, which cost half as much where 512-bit operations run as two 256-bit
-// ones; a lane computes the same bits either way. The backward keeps whole rows for every pair:
-// GCC fuses the multiply-adds of an 8-lane instantiation differently, so half rows there would
-// change the gradients' rounding, and with it every trained model (README, Results).
+// outside the pair's box masked off keep the per-pair bookkeeping small. Boxes within 8 columns
+// (mostly footprints clipped at a tile's side) use rows of 8 lanes from the box's first column (at
+// most 8), which cost half as much where 512-bit operations run as two 256-bit ones; a lane
+// computes the same bits either way, so the forward and the backward may choose differently.
 using vf = float __attribute__((vector_size(4 * kTile)));
 using vi = int32_t __attribute__((vector_size(4 * kTile)));
 using v8f = float __attribute__((vector_size(32)));
@@ -322,7 +320,7 @@ __attribute__((always_inline)) inline int BlendBoxRows(const float* rec, const f
 }
 int BlendBox(const float* rec, const float* values, bool depth, const SubRect& box, int32_t rank,
              ForwardTile<float>* tile, uint32_t* used) {
-  // 8 lanes from tile column 0 or 8 when the box lies within that half, else 16.
+  // 8 lanes when the box spans at most 8 columns, else 16.
   if (box.x1 - box.x0 < 8) return BlendBoxRows<8>(rec, values, depth, box, rank, std::min(box.x0, 8), tile, used);
   return BlendBoxRows<16>(rec, values, depth, box, rank, 0, tile, used);
 }
