@@ -26,9 +26,13 @@ inline T Power(T A, T B, T C, T dx, T dy) {
 // range reduction to |r| <= ln2 / 2, the Cephes expf polynomial, and the exponent set by bits.
 // Value selects (not std::min/max, which return references): these become SIMD min/max.
 template <typename S>
-inline S MinOf(S a, S b) { return a < b ? a : b; }
+inline S MinOf(S a, S b) {
+  return a < b ? a : b;
+}
 template <typename S>
-inline S MaxOf(S a, S b) { return a > b ? a : b; }
+inline S MaxOf(S a, S b) {
+  return a > b ? a : b;
+}
 
 // One definition for a float and for SIMD lanes (`times_pow2(e, n)` returns e 2^n for an integral
 // float n in [-126, 0]: exact, so every implementation gives the same bits), so the SIMD loops and

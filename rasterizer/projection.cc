@@ -35,9 +35,13 @@ inline bool And(bool a, bool b) { return a && b; }
 inline v8l And(v8l a, v8l b) { return a & b; }
 // Finite lanes: x - x is 0 exactly when x is neither infinite nor NaN.
 template <typename T>
-inline auto Finite(T x) { return x - x == 0; }
+inline auto Finite(T x) {
+  return x - x == 0;
+}
 template <typename T>
-inline T Clamp(T x, double lo, double hi) { return Select(x < lo, T{} + lo, Select(x > hi, T{} + hi, x)); }
+inline T Clamp(T x, double lo, double hi) {
+  return Select(x < lo, T{} + lo, Select(x > hi, T{} + hi, x));
+}
 
 inline double Sqrt(double x) { return std::sqrt(x); }
 inline double Exp(double x) { return std::exp(x); }
@@ -54,7 +58,8 @@ inline v8d Load8(const void* p) {
 }
 inline v8d Sqrt(v8d x) {
 #if defined(__AVX512F__)
-  const __m512d r = _mm512_maskz_sqrt_pd(0xff, Load8(&x));  // (maskz: GCC 12 warns on the unmasked form)
+  const __m512d r =
+      _mm512_maskz_sqrt_pd(0xff, Load8(&x));  // (maskz: GCC 12 warns on the unmasked form)
   return Load8(&r);
 #else
   return PerLane(x, [](double v) { return std::sqrt(v); });
@@ -97,19 +102,19 @@ struct GaussianLanes {
 template <typename T>
 struct Geometry {
   using M = typename Mask<T>::type;
-  M valid;            // in front of the near plane with finite inputs and a positive determinant
-  T pc[3];            // camera-space mean
-  T qn[4];            // normalised quaternion (w, x, y, z)
-  T q_norm;           // |raw quaternion|
-  T Rq[3][3];         // rotation of the Gaussian
-  T s[3];             // scales
-  T M3[3][3];         // Rq diag(s)
+  M valid;     // in front of the near plane with finite inputs and a positive determinant
+  T pc[3];     // camera-space mean
+  T qn[4];     // normalised quaternion (w, x, y, z)
+  T q_norm;    // |raw quaternion|
+  T Rq[3][3];  // rotation of the Gaussian
+  T s[3];      // scales
+  T M3[3][3];  // Rq diag(s)
   T Sigma[3][3];
-  T tx, ty;           // clamped x, y used in the Jacobian (3DGS)
+  T tx, ty;  // clamped x, y used in the Jacobian (3DGS)
   M clamped_x, clamped_y;
   T J[2][3];
-  T Tm[2][3];         // J Rc
-  T a, b, c;          // 2D covariance with the low-pass
+  T Tm[2][3];  // J Rc
+  T a, b, c;   // 2D covariance with the low-pass
   T det;
   T opacity;
 };
@@ -132,7 +137,8 @@ template <typename T>
 Geometry<T> ComputeGeometry(const RasterCamera& cam, const GaussianLanes<T>& in) {
   Geometry<T> g;
   for (int r = 0; r < 3; ++r)
-    g.pc[r] = cam.R[3 * r] * in.mean[0] + cam.R[3 * r + 1] * in.mean[1] + cam.R[3 * r + 2] * in.mean[2] + cam.t[r];
+    g.pc[r] = cam.R[3 * r] * in.mean[0] + cam.R[3 * r + 1] * in.mean[1] +
+              cam.R[3 * r + 2] * in.mean[2] + cam.t[r];
   const T z = g.pc[2];
   g.q_norm = Sqrt(in.q[0] * in.q[0] + in.q[1] * in.q[1] + in.q[2] * in.q[2] + in.q[3] * in.q[3]);
   g.valid = And(And(z > double(cam.near_plane), And(Finite(g.pc[0]), Finite(g.pc[1]))),
@@ -216,7 +222,8 @@ struct ParameterGradients {
   T mean[3], log_scale[3], rotation[4], opacity_logit;
 };
 template <typename T>
-ParameterGradients<T> BackwardLanes(const RasterCamera& cam, const Geometry<T>& g, const GradientLanes<T>& gp) {
+ParameterGradients<T> BackwardLanes(const RasterCamera& cam, const Geometry<T>& g,
+                                    const GradientLanes<T>& gp) {
   ParameterGradients<T> out;
   const T z = g.pc[2];
   out.opacity_logit = gp.opacity * g.opacity * (1 - g.opacity);
@@ -241,14 +248,17 @@ ParameterGradients<T> BackwardLanes(const RasterCamera& cam, const Geometry<T>& 
     }
   for (int r = 0; r < 2; ++r)
     for (int n = 0; n < 3; ++n)
-      TmSigma[r][n] = g.Tm[r][0] * g.Sigma[0][n] + g.Tm[r][1] * g.Sigma[1][n] + g.Tm[r][2] * g.Sigma[2][n];
+      TmSigma[r][n] =
+          g.Tm[r][0] * g.Sigma[0][n] + g.Tm[r][1] * g.Sigma[1][n] + g.Tm[r][2] * g.Sigma[2][n];
   for (int r = 0; r < 2; ++r)
-    for (int n = 0; n < 3; ++n) dTm[r][n] = 2 * (Gc[r][0] * TmSigma[0][n] + Gc[r][1] * TmSigma[1][n]);
+    for (int n = 0; n < 3; ++n)
+      dTm[r][n] = 2 * (Gc[r][0] * TmSigma[0][n] + Gc[r][1] * TmSigma[1][n]);
   // Tm = J Rc: dL/dJ = dL/dTm Rcᵀ.
   T dJ[2][3];
   for (int r = 0; r < 2; ++r)
     for (int p = 0; p < 3; ++p)
-      dJ[r][p] = dTm[r][0] * cam.R[3 * p] + dTm[r][1] * cam.R[3 * p + 1] + dTm[r][2] * cam.R[3 * p + 2];
+      dJ[r][p] =
+          dTm[r][0] * cam.R[3 * p] + dTm[r][1] * cam.R[3 * p + 1] + dTm[r][2] * cam.R[3 * p + 2];
 
   // Camera-space mean: through the projected position, the depth, and the Jacobian entries.
   const double fx = cam.fx, fy = cam.fy;
@@ -264,13 +274,15 @@ ParameterGradients<T> BackwardLanes(const RasterCamera& cam, const Geometry<T>& 
   d_pc[2] += dJ[0][2] * Select(g.clamped_x, T{} + 1.0, T{} + 2.0) * fx * g.tx / z3;
   d_pc[1] += Select(g.clamped_y, T{}, dJ[1][2] * (-fy / z2));
   d_pc[2] += dJ[1][2] * Select(g.clamped_y, T{} + 1.0, T{} + 2.0) * fy * g.ty / z3;
-  for (int k = 0; k < 3; ++k) out.mean[k] = cam.R[k] * d_pc[0] + cam.R[3 + k] * d_pc[1] + cam.R[6 + k] * d_pc[2];
+  for (int k = 0; k < 3; ++k)
+    out.mean[k] = cam.R[k] * d_pc[0] + cam.R[3 + k] * d_pc[1] + cam.R[6 + k] * d_pc[2];
 
   // Sigma = M Mᵀ with M = Rq diag(s): dL/dM = 2 dL/dSigma M.
   T dM[3][3];
   for (int r = 0; r < 3; ++r)
     for (int k = 0; k < 3; ++k)
-      dM[r][k] = 2 * (dSigma[r][0] * g.M3[0][k] + dSigma[r][1] * g.M3[1][k] + dSigma[r][2] * g.M3[2][k]);
+      dM[r][k] =
+          2 * (dSigma[r][0] * g.M3[0][k] + dSigma[r][1] * g.M3[1][k] + dSigma[r][2] * g.M3[2][k]);
   T dR[3][3];
   for (int k = 0; k < 3; ++k) {
     T ds{};
@@ -283,7 +295,8 @@ ParameterGradients<T> BackwardLanes(const RasterCamera& cam, const Geometry<T>& 
   // Rotation matrix -> normalised quaternion -> raw quaternion.
   const T r = g.qn[0], x = g.qn[1], y = g.qn[2], w = g.qn[3];
   T dq[4];
-  dq[0] = 2 * (-w * dR[0][1] + y * dR[0][2] + w * dR[1][0] - x * dR[1][2] - y * dR[2][0] + x * dR[2][1]);
+  dq[0] = 2 * (-w * dR[0][1] + y * dR[0][2] + w * dR[1][0] - x * dR[1][2] - y * dR[2][0] +
+               x * dR[2][1]);
   dq[1] = 2 * (y * dR[0][1] + w * dR[0][2] + y * dR[1][0] - 2 * x * dR[1][1] - r * dR[1][2] +
                w * dR[2][0] + r * dR[2][1] - 2 * x * dR[2][2]);
   dq[2] = 2 * (-2 * y * dR[0][0] + x * dR[0][1] + r * dR[0][2] + x * dR[1][0] + w * dR[1][2] -
@@ -309,7 +322,8 @@ template <typename T, typename S>
 void LoadLane(const BasicGaussianInputs<S>& gs, int i, int l, GaussianLanes<T>* in) {
   for (int k = 0; k < 3; ++k) LaneOf(in->mean[k], l) = gs.means[3 * static_cast<size_t>(i) + k];
   for (int k = 0; k < 4; ++k) LaneOf(in->q[k], l) = gs.rotations[4 * static_cast<size_t>(i) + k];
-  for (int k = 0; k < 3; ++k) LaneOf(in->log_scale[k], l) = gs.log_scales[3 * static_cast<size_t>(i) + k];
+  for (int k = 0; k < 3; ++k)
+    LaneOf(in->log_scale[k], l) = gs.log_scales[3 * static_cast<size_t>(i) + k];
   LaneOf(in->opacity_logit, l) = gs.opacity_logits[i];
 }
 inline bool MaskLane(bool m, int) { return m; }
@@ -328,7 +342,8 @@ Projection<S> StoreProjection(const Geometry<T>& g, const ProjectedLanes<T>& p, 
   if (!MaskLane(g.valid, l)) return out;
   T opacity = g.opacity;
   out.opacity = static_cast<S>(LaneOf(opacity, l));
-  if (!(out.opacity >= kMinAlpha)) return out;  // alpha = opacity * G <= opacity never reaches 1/255
+  if (!(out.opacity >= kMinAlpha))
+    return out;  // alpha = opacity * G <= opacity never reaches 1/255
   ProjectedLanes<T> q = p;
   out.u = static_cast<S>(LaneOf(q.u, l));
   out.v = static_cast<S>(LaneOf(q.v, l));
@@ -338,15 +353,16 @@ Projection<S> StoreProjection(const Geometry<T>& g, const ProjectedLanes<T>& p, 
   out.half_width = static_cast<S>(LaneOf(q.half_width, l));
   out.half_height = static_cast<S>(LaneOf(q.half_height, l));
   out.visible = std::isfinite(out.u) && std::isfinite(out.v) && std::isfinite(out.half_width) &&
-                std::isfinite(out.half_height) && std::isfinite(out.conic[0]) && std::isfinite(out.conic[1]) &&
-                std::isfinite(out.conic[2]);
+                std::isfinite(out.half_height) && std::isfinite(out.conic[0]) &&
+                std::isfinite(out.conic[1]) && std::isfinite(out.conic[2]);
   return out;
 }
 
 }  // namespace
 
 template <typename S>
-void ProjectBatch(const RasterCamera& cam, const BasicGaussianInputs<S>& gs, int begin, int count, Projection<S>* out) {
+void ProjectBatch(const RasterCamera& cam, const BasicGaussianInputs<S>& gs, int begin, int count,
+                  Projection<S>* out) {
   using T = LanesFor<S>;
   constexpr int L = kLanes<S>;
   for (int b = 0; b < count; b += L) {
@@ -359,9 +375,9 @@ void ProjectBatch(const RasterCamera& cam, const BasicGaussianInputs<S>& gs, int
 }
 
 template <typename S>
-void ProjectBackwardBatch(const RasterCamera& cam, const BasicGaussianInputs<S>& gs, int begin, int count,
-                          const ProjectionGradient<S>* gradients, const uint8_t* active, S* d_means,
-                          S* d_log_scales, S* d_rotations, S* d_opacity_logits) {
+void ProjectBackwardBatch(const RasterCamera& cam, const BasicGaussianInputs<S>& gs, int begin,
+                          int count, const ProjectionGradient<S>* gradients, const uint8_t* active,
+                          S* d_means, S* d_log_scales, S* d_rotations, S* d_opacity_logits) {
   using T = LanesFor<S>;
   constexpr int L = kLanes<S>;
   for (int b = 0; b < count; b += L) {
@@ -382,20 +398,26 @@ void ProjectBackwardBatch(const RasterCamera& cam, const BasicGaussianInputs<S>&
     for (int l = 0; l < L && b + l < count; ++l) {
       const size_t i = static_cast<size_t>(begin + b + l);
       const bool on = active[b + l] && MaskLane(g.valid, l);  // zero where not visible
-      for (int k = 0; k < 3; ++k) d_means[3 * i + k] = on ? static_cast<S>(LaneOf(d.mean[k], l)) : S(0);
-      for (int k = 0; k < 3; ++k) d_log_scales[3 * i + k] = on ? static_cast<S>(LaneOf(d.log_scale[k], l)) : S(0);
-      for (int k = 0; k < 4; ++k) d_rotations[4 * i + k] = on ? static_cast<S>(LaneOf(d.rotation[k], l)) : S(0);
+      for (int k = 0; k < 3; ++k)
+        d_means[3 * i + k] = on ? static_cast<S>(LaneOf(d.mean[k], l)) : S(0);
+      for (int k = 0; k < 3; ++k)
+        d_log_scales[3 * i + k] = on ? static_cast<S>(LaneOf(d.log_scale[k], l)) : S(0);
+      for (int k = 0; k < 4; ++k)
+        d_rotations[4 * i + k] = on ? static_cast<S>(LaneOf(d.rotation[k], l)) : S(0);
       d_opacity_logits[i] = on ? static_cast<S>(LaneOf(d.opacity_logit, l)) : S(0);
     }
   }
 }
 
-template void ProjectBatch(const RasterCamera&, const BasicGaussianInputs<float>&, int, int, Projection<float>*);
-template void ProjectBatch(const RasterCamera&, const BasicGaussianInputs<double>&, int, int, Projection<double>*);
+template void ProjectBatch(const RasterCamera&, const BasicGaussianInputs<float>&, int, int,
+                           Projection<float>*);
+template void ProjectBatch(const RasterCamera&, const BasicGaussianInputs<double>&, int, int,
+                           Projection<double>*);
 template void ProjectBackwardBatch(const RasterCamera&, const BasicGaussianInputs<float>&, int, int,
-                                   const ProjectionGradient<float>*, const uint8_t*, float*, float*, float*, float*);
-template void ProjectBackwardBatch(const RasterCamera&, const BasicGaussianInputs<double>&, int, int,
-                                   const ProjectionGradient<double>*, const uint8_t*, double*, double*, double*,
-                                   double*);
+                                   const ProjectionGradient<float>*, const uint8_t*, float*, float*,
+                                   float*, float*);
+template void ProjectBackwardBatch(const RasterCamera&, const BasicGaussianInputs<double>&, int,
+                                   int, const ProjectionGradient<double>*, const uint8_t*, double*,
+                                   double*, double*, double*);
 
 }  // namespace sg::raster

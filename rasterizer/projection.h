@@ -11,7 +11,7 @@ namespace sg::raster {
 template <typename S>
 struct Projection {
   bool visible = false;  // in front of the near plane, valid footprint, opacity able to reach 1/255
-  S u = 0, v = 0;    // projected mean in pixels (pixel centres at +0.5)
+  S u = 0, v = 0;        // projected mean in pixels (pixel centres at +0.5)
   S conic[3] = {0, 0, 0};  // inverse 2D covariance [A B; B C] as (A, B, C)
   S opacity = 0;
   S depth = 0;  // camera z
@@ -30,15 +30,16 @@ struct ProjectionGradient {
 
 // Projects Gaussians [begin, begin + count) into out[0, count).
 template <typename S>
-void ProjectBatch(const RasterCamera& camera, const BasicGaussianInputs<S>& gaussians, int begin, int count,
-                  Projection<S>* out);
+void ProjectBatch(const RasterCamera& camera, const BasicGaussianInputs<S>& gaussians, int begin,
+                  int count, Projection<S>* out);
 
 // Chains gradients[k] of Gaussian begin + k (k < count) back to its parameters, writing rows
 // begin + k of the full N-row arrays d_means (N x 3), ...; zero where active[k] is 0 or the
 // Gaussian was not visible.
 template <typename S>
-void ProjectBackwardBatch(const RasterCamera& camera, const BasicGaussianInputs<S>& gaussians, int begin,
-                          int count, const ProjectionGradient<S>* gradients, const uint8_t* active, S* d_means,
-                          S* d_log_scales, S* d_rotations, S* d_opacity_logits);
+void ProjectBackwardBatch(const RasterCamera& camera, const BasicGaussianInputs<S>& gaussians,
+                          int begin, int count, const ProjectionGradient<S>* gradients,
+                          const uint8_t* active, S* d_means, S* d_log_scales, S* d_rotations,
+                          S* d_opacity_logits);
 
 }  // namespace sg::raster

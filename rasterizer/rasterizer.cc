@@ -10,9 +10,9 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
-#include <cstring>
 #include <stdexcept>
 
 #include "rasterizer/blend_math.h"
@@ -86,9 +86,9 @@ S MinQuadratic(S A, S B, S C, S b_a, S b_c, S x0, S x1, S y0, S y1) {
 // T[x - x_begin] ...): the scalar form, used in double precision.
 // Returns the number of pixels blended; adds the pixels that stopped to *stopped.
 template <typename S>
-inline int32_t BlendRow(int x_begin, int x_end, S dy, S u, S A, S B, S C,
-                        S opacity, int32_t rank, S* __restrict T, S* __restrict w,
-                        int32_t* __restrict last, int32_t* __restrict done, int32_t* stopped) {
+inline int32_t BlendRow(int x_begin, int x_end, S dy, S u, S A, S B, S C, S opacity, int32_t rank,
+                        S* __restrict T, S* __restrict w, int32_t* __restrict last,
+                        int32_t* __restrict done, int32_t* stopped) {
   int32_t blended = 0, stops = 0;
   for (int i = 0; i < x_end - x_begin; ++i) {
     const S dx = (static_cast<S>(x_begin + i) + 0.5f) - u;
@@ -172,9 +172,13 @@ inline uint32_t Bits(v8i m) {
 }
 // Lanes set in a mask, and whether any is.
 template <typename I>
-inline int Count(I m) { return __builtin_popcount(Bits(m)); }
+inline int Count(I m) {
+  return __builtin_popcount(Bits(m));
+}
 template <typename I>
-inline bool Any(I m) { return Bits(m) != 0; }
+inline bool Any(I m) {
+  return Bits(m) != 0;
+}
 
 // Lane sum in a fixed order (halves, then quarters, then pairs). A half row's sum equals the sum
 // of the full row holding it with zeros in the other half.
@@ -257,9 +261,9 @@ int BlendBox(const S* rec, const S* values, bool depth, const SubRect& box, int3
     const S dy = (static_cast<S>(tile->y0 + ly) + 0.5f) - rec[kV];
     const int at = ly * kTile + box.x0;
     S w[kTile];
-    const int blended = BlendRow(tile->x0 + box.x0, tile->x0 + box.x1 + 1, dy, rec[kU], rec[kA], rec[kB],
-                                 rec[kC], rec[kOpacity], rank, &tile->T[at], w, &tile->last[at],
-                                 &tile->done[at], &stopped);
+    const int blended =
+        BlendRow(tile->x0 + box.x0, tile->x0 + box.x1 + 1, dy, rec[kU], rec[kA], rec[kB], rec[kC],
+                 rec[kOpacity], rank, &tile->T[at], w, &tile->last[at], &tile->done[at], &stopped);
     if (blended == 0) continue;
     for (int c = 0; c < tile->channels; ++c) {
       S* a = &tile->acc[static_cast<size_t>(c) * kTilePixels + at];
@@ -274,8 +278,10 @@ int BlendBox(const S* rec, const S* values, bool depth, const SubRect& box, int3
 // The float form: the same operations in the same order as BlendRow and FastExp, so the
 // backward's recomputation of each alpha agrees bit for bit. L lanes from tile column h.
 template <int L>
-__attribute__((always_inline)) inline int BlendBoxRows(const float* rec, const float* values, bool depth, const SubRect& box, int32_t rank,
-                 int h, ForwardTile<float>* tile, uint32_t* used) {
+__attribute__((always_inline)) inline int BlendBoxRows(const float* rec, const float* values,
+                                                       bool depth, const SubRect& box, int32_t rank,
+                                                       int h, ForwardTile<float>* tile,
+                                                       uint32_t* used) {
   using F = typename Row<L>::F;
   using I = typename Row<L>::I;
   const I columns = Row<L>::kColumns + h;
@@ -304,14 +310,16 @@ __attribute__((always_inline)) inline int BlendBoxRows(const float* rec, const f
     Store(&tile->last[row], use ? I{} + rank : Load<I>(&tile->last[row]));
     // The weights stay in registers: channel accumulation fused into the row pass.
     float* acc = &tile->acc[row];
-    for (int c = 0; c < tile->channels; ++c, acc += kTilePixels) Store(acc, Load<F>(acc) + values[c] * w);
+    for (int c = 0; c < tile->channels; ++c, acc += kTilePixels)
+      Store(acc, Load<F>(acc) + values[c] * w);
     if (depth) Store(&tile->depth[row], Load<F>(&tile->depth[row]) + rec[kDepth] * w);
   };
   // Rows in twos: the two alphas' exp chains are independent, so the core overlaps them.
   for (int ly = box.y0; ly <= box.y1; ly += 2) {
     const float dy = (static_cast<float>(tile->y0 + ly) + 0.5f) - rec[kV];
     const float dy1 = (static_cast<float>(tile->y0 + ly + 1) + 0.5f) - rec[kV];
-    const RowAlpha<F> a0 = AlphaAt(Adxdx, Bdx, Cc, opacity, dy), a1 = AlphaAt(Adxdx, Bdx, Cc, opacity, dy1);
+    const RowAlpha<F> a0 = AlphaAt(Adxdx, Bdx, Cc, opacity, dy),
+                      a1 = AlphaAt(Adxdx, Bdx, Cc, opacity, dy1);
     blend_row(ly, a0);
     if (ly + 1 <= box.y1) blend_row(ly + 1, a1);
   }
@@ -321,7 +329,8 @@ __attribute__((always_inline)) inline int BlendBoxRows(const float* rec, const f
 int BlendBox(const float* rec, const float* values, bool depth, const SubRect& box, int32_t rank,
              ForwardTile<float>* tile, uint32_t* used) {
   // 8 lanes when the box spans at most 8 columns, else 16.
-  if (box.x1 - box.x0 < 8) return BlendBoxRows<8>(rec, values, depth, box, rank, std::min(box.x0, 8), tile, used);
+  if (box.x1 - box.x0 < 8)
+    return BlendBoxRows<8>(rec, values, depth, box, rank, std::min(box.x0, 8), tile, used);
   return BlendBoxRows<16>(rec, values, depth, box, rank, 0, tile, used);
 }
 
@@ -352,8 +361,8 @@ enum PairField { kGu, kGv, kGA, kGB, kGC, kGOpacity, kGDepth, kPairFields };
 // its blend (T), then chain the pixel's upstream gradients to alpha and on to the 2D mean, conic
 // and opacity; channel gradients follow the grads' kPairFields entries.
 template <typename S>
-void PairGradients(const S* rec, const S* values, const SubRect& box, uint32_t /*used*/, int32_t rank,
-                   const BackwardInputs<S>& in, BackwardTile<S>* tile, S* grads) {
+void PairGradients(const S* rec, const S* values, const SubRect& box, uint32_t /*used*/,
+                   int32_t rank, const BackwardInputs<S>& in, BackwardTile<S>* tile, S* grads) {
   const size_t plane = static_cast<size_t>(in.W) * in.H;
   std::fill_n(grads, kPairFields + in.channels, S(0));
   for (int ly = box.y0; ly <= box.y1; ++ly)
@@ -410,15 +419,16 @@ inline F LoadImageRow(const float* p, int n) {
 }
 
 // The float form: the scalar form's arithmetic L lanes of a tile row at a time, from tile column
-// h (8 lanes when the box lies within one half of the tile, as in the forward). The geometry
+// h (8 lanes when the box spans at most 8 columns, as in the forward). The geometry
 // gradients are gathered as moments of d power over the pixel offsets (sum dp, dp dx, dp dy,
 // dp dx², dp dx dy, dp dy²), from which the mean's and the conic's gradients follow once per
 // pair: six multiply-adds per row instead of five masked products. Lane sums are reduced once
 // per pair, in a fixed order. With NC > 0 channels known at compile time (RGB) their per-lane sums
 // stay in registers, else they go through tile->lanes.
 template <int L, int NC>
-__attribute__((always_inline)) inline void PairGradientRows(const float* rec, const float* values, const SubRect& box, uint32_t rows, int32_t rank,
-                      int h, const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
+__attribute__((always_inline)) inline void PairGradientRows(
+    const float* rec, const float* values, const SubRect& box, uint32_t rows, int32_t rank, int h,
+    const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
   using F = typename Row<L>::F;
   using I = typename Row<L>::I;
   const size_t plane = static_cast<size_t>(in.W) * in.H;
@@ -476,7 +486,8 @@ __attribute__((always_inline)) inline void PairGradientRows(const float* rec, co
   // The lanes of row ly that blended this pair (the row blended it at all, the pixel's last blend
   // is not in front of it).
   auto live_in = [&](int ly) {
-    return ly <= box.y1 && (rows >> ly & 1) ? valid & (rank <= Load<I>(&tile->last[ly * kTile + h])) : I{};
+    return ly <= box.y1 && (rows >> ly & 1) ? valid & (rank <= Load<I>(&tile->last[ly * kTile + h]))
+                                            : I{};
   };
   // Rows in twos, as in the forward; rows where no pixel is live are skipped.
   for (int ly = box.y0; ly <= box.y1; ly += 2) {
@@ -485,7 +496,8 @@ __attribute__((always_inline)) inline void PairGradientRows(const float* rec, co
     if (!first && !second) continue;
     const float dy = (static_cast<float>(tile->y0 + ly) + 0.5f) - rec[kV];
     const float dy1 = (static_cast<float>(tile->y0 + ly + 1) + 0.5f) - rec[kV];
-    const RowAlpha<F> a0 = AlphaAt(Adxdx, Bdx, Cc, opacity, dy), a1 = AlphaAt(Adxdx, Bdx, Cc, opacity, dy1);
+    const RowAlpha<F> a0 = AlphaAt(Adxdx, Bdx, Cc, opacity, dy),
+                      a1 = AlphaAt(Adxdx, Bdx, Cc, opacity, dy1);
     if (first) row_gradients(ly, dy, live0, a0);
     if (second) row_gradients(ly + 1, dy1, live1, a1);
   }
@@ -501,13 +513,16 @@ __attribute__((always_inline)) inline void PairGradientRows(const float* rec, co
     grads[kPairFields + c] = Sum(NC > 0 ? acc_c[NC > 0 ? c : 0] : Load<F>(lanes + c * L));
 }
 template <int L>
-void PairGradientRowsOf(const float* rec, const float* values, const SubRect& box, uint32_t rows, int32_t rank,
-                        int h, const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
-  if (in.channels == 3) return PairGradientRows<L, 3>(rec, values, box, rows, rank, h, in, tile, grads);
+void PairGradientRowsOf(const float* rec, const float* values, const SubRect& box, uint32_t rows,
+                        int32_t rank, int h, const BackwardInputs<float>& in,
+                        BackwardTile<float>* tile, float* grads) {
+  if (in.channels == 3)
+    return PairGradientRows<L, 3>(rec, values, box, rows, rank, h, in, tile, grads);
   PairGradientRows<L, 0>(rec, values, box, rows, rank, h, in, tile, grads);
 }
-void PairGradients(const float* rec, const float* values, const SubRect& reach, uint32_t used, int32_t rank,
-                   const BackwardInputs<float>& in, BackwardTile<float>* tile, float* grads) {
+void PairGradients(const float* rec, const float* values, const SubRect& reach, uint32_t used,
+                   int32_t rank, const BackwardInputs<float>& in, BackwardTile<float>* tile,
+                   float* grads) {
   const uint32_t rows = used & 0xffffu, columns = used >> 16;
   if (rows == 0 || reach.empty()) {
     std::fill_n(grads, kPairFields + in.channels, 0.0f);
@@ -519,7 +534,9 @@ void PairGradients(const float* rec, const float* values, const SubRect& reach, 
   box.y1 = std::min(box.y1, 31 - __builtin_clz(rows));
   box.x0 = std::max(box.x0, __builtin_ctz(columns));
   box.x1 = std::min(box.x1, 31 - __builtin_clz(columns));
-  if (box.x1 - box.x0 < 8) return PairGradientRowsOf<8>(rec, values, box, rows, rank, std::min(box.x0, 8), in, tile, grads);
+  if (box.x1 - box.x0 < 8)
+    return PairGradientRowsOf<8>(rec, values, box, rows, rank, std::min(box.x0, 8), in, tile,
+                                 grads);
   PairGradientRowsOf<16>(rec, values, box, rows, rank, 0, in, tile, grads);
 }
 
@@ -536,8 +553,12 @@ void ForEachTile(const S* rec, const TileGrid& grid, const RasterCamera& cam, F&
   const S u = rec[kU], v = rec[kV], half_width = rec[kHalfWidth], half_height = rec[kHalfHeight];
   // Pixel centres i + 0.5 within the extent's bounding box (clamped before the integer cast, as
   // footprints can be huge).
-  auto first = [](S lo, int n) { return static_cast<int>(std::clamp<S>(std::ceil(lo - S(0.5)), S(0), S(n))); };
-  auto last = [](S hi, int n) { return static_cast<int>(std::clamp<S>(std::floor(hi - S(0.5)), S(-1), S(n - 1))); };
+  auto first = [](S lo, int n) {
+    return static_cast<int>(std::clamp<S>(std::ceil(lo - S(0.5)), S(0), S(n)));
+  };
+  auto last = [](S hi, int n) {
+    return static_cast<int>(std::clamp<S>(std::floor(hi - S(0.5)), S(-1), S(n - 1)));
+  };
   const int x_lo = first(u - half_width, cam.width), x_hi = last(u + half_width, cam.width);
   const int y_lo = first(v - half_height, cam.height), y_hi = last(v + half_height, cam.height);
   if (x_lo > x_hi || y_lo > y_hi) return;
@@ -559,14 +580,16 @@ void ForEachTile(const S* rec, const TileGrid& grid, const RasterCamera& cam, F&
 // stably: an LSD radix sort on the float's bits mapped to unsigned integers of the same order.
 // `keys`, `next` and `next_keys` are scratch.
 template <typename S>
-void SortByDepth(const std::vector<S>& records, std::vector<uint32_t>* order, std::vector<uint32_t>* keys,
-                 std::vector<uint32_t>* next, std::vector<uint32_t>* next_keys) {
+void SortByDepth(const std::vector<S>& records, std::vector<uint32_t>* order,
+                 std::vector<uint32_t>* keys, std::vector<uint32_t>* next,
+                 std::vector<uint32_t>* next_keys) {
   const size_t n = order->size();
   keys->resize(n);
   next->resize(n);
   next_keys->resize(n);
   for (size_t k = 0; k < n; ++k) {
-    const float depth = static_cast<float>(records[static_cast<size_t>((*order)[k]) * kFields + kDepth]);
+    const float depth =
+        static_cast<float>(records[static_cast<size_t>((*order)[k]) * kFields + kDepth]);
     uint32_t bits;
     std::memcpy(&bits, &depth, sizeof(bits));
     (*keys)[k] = bits & 0x80000000u ? ~bits : bits | 0x80000000u;
@@ -591,7 +614,7 @@ void SortByDepth(const std::vector<S>& records, std::vector<uint32_t>* order, st
 
 template <typename S>
 void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInputs& gaussians,
-                         const RenderOptions& options, RenderOutput* output) {
+                                 const RenderOptions& options, RenderOutput* output) {
   if (camera.width <= 0 || camera.height <= 0) throw std::invalid_argument("empty image");
   if (gaussians.channels <= 0) throw std::invalid_argument("no channels");
   camera_ = camera;
@@ -627,7 +650,6 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
     }
   });
 
-
   times.project = Lap(&clock);
   // 2. Bin into tiles. The visible Gaussians are put in depth order once (a stable radix sort of
   // the float depth: ties keep the index order, as in the reference renderer), then split into
@@ -638,18 +660,22 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   const int tiles = grid.count();
   w.order.clear();
   for (int i = 0; i < N; ++i)
-    if (projected_[static_cast<size_t>(i) * kFields + kOpacity] > 0) w.order.push_back(static_cast<uint32_t>(i));
+    if (projected_[static_cast<size_t>(i) * kFields + kOpacity] > 0)
+      w.order.push_back(static_cast<uint32_t>(i));
   SortByDepth(projected_, &w.order, &w.keys, &w.next, &w.next_keys);
   times.sort = Lap(&clock);
   const int sorted = static_cast<int>(w.order.size());
-  w.sorted_records.resize(static_cast<size_t>(sorted) * kFields);  // so that the passes below stream
-  tbb::parallel_for(tbb::blocked_range<int>(0, sorted, 4096), [&](const tbb::blocked_range<int>& r) {
-    for (int k = r.begin(); k < r.end(); ++k) {
-      if (k + kPrefetch < r.end()) __builtin_prefetch(&projected_[static_cast<size_t>(w.order[k + kPrefetch]) * kFields]);
-      std::copy_n(&projected_[static_cast<size_t>(w.order[k]) * kFields], kFields,
-                  &w.sorted_records[static_cast<size_t>(k) * kFields]);
-    }
-  });
+  w.sorted_records.resize(static_cast<size_t>(sorted) *
+                          kFields);  // so that the passes below stream
+  tbb::parallel_for(
+      tbb::blocked_range<int>(0, sorted, 4096), [&](const tbb::blocked_range<int>& r) {
+        for (int k = r.begin(); k < r.end(); ++k) {
+          if (k + kPrefetch < r.end())
+            __builtin_prefetch(&projected_[static_cast<size_t>(w.order[k + kPrefetch]) * kFields]);
+          std::copy_n(&projected_[static_cast<size_t>(w.order[k]) * kFields], kFields,
+                      &w.sorted_records[static_cast<size_t>(k) * kFields]);
+        }
+      });
   const int block_size = std::max(1024, (sorted + 63) / 64);
   const int blocks = (sorted + block_size - 1) / block_size;
   w.sorted = sorted;
@@ -729,7 +755,8 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
     for (; j < tile_ranges_[t + 1] && active > 0; ++j) {
       if (j + kPrefetch < tile_ranges_[t + 1]) {
         const uint32_t ahead = pair_gaussian_[j + kPrefetch];
-        Prefetch(&projected_[static_cast<size_t>(ahead) * kFields], gaussians.values + static_cast<size_t>(ahead) * C);
+        Prefetch(&projected_[static_cast<size_t>(ahead) * kFields],
+                 gaussians.values + static_cast<size_t>(ahead) * C);
       }
       const uint32_t g = pair_gaussian_[j];
       const S* rec = &projected_[static_cast<size_t>(g) * kFields];
@@ -742,7 +769,8 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
       active -= BlendBox(rec, gaussians.values + static_cast<size_t>(g) * C, options.depth, box,
                          static_cast<int32_t>(j - tile_ranges_[t] + 1), &tile, &pair_used_[j]);
     }
-    std::fill(pair_used_.begin() + j, pair_used_.begin() + tile_ranges_[t + 1], 0u);  // behind the last live pixel
+    std::fill(pair_used_.begin() + j, pair_used_.begin() + tile_ranges_[t + 1],
+              0u);  // behind the last live pixel
     tile_evaluations[t] = evaluations;
     for (int k = 0; k < kTilePixels; ++k) {
       const int x = tile.x0 + k % kTile, y = tile.y0 + k / kTile;
@@ -762,14 +790,15 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   stats_ = RenderStats{};
   stats_.visible_gaussians = std::count(visible_.begin(), visible_.end(), uint8_t{1});
   stats_.tile_pairs = num_pairs;
-  stats_.evaluations = std::accumulate(tile_evaluations.begin(), tile_evaluations.end(), int64_t{0});
+  stats_.evaluations =
+      std::accumulate(tile_evaluations.begin(), tile_evaluations.end(), int64_t{0});
   times.blend = Lap(&clock);
   stats_.forward = times;
 }
 
 template <typename S>
 void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, const S* grad_depth,
-                          GaussianGradients* out) {
+                                  GaussianGradients* out) {
   const RasterCamera& camera = camera_;
   const GaussianInputs& gaussians = gaussians_;
   const int N = gaussians.count, C = gaussians.channels, W = camera.width, H = camera.height;
@@ -807,7 +836,8 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
       tile.rec_depth[k] = tile.rec_dot[k] = 0;
       S bg_dot = 0;
       if (background && inside)
-        for (int c = 0; c < C; ++c) bg_dot += background[c] * grad_image[static_cast<size_t>(c) * W * H + pixel];
+        for (int c = 0; c < C; ++c)
+          bg_dot += background[c] * grad_image[static_cast<size_t>(c) * W * H + pixel];
       tile.g_final[k] = (-bg_dot + (inside && grad_alpha ? grad_alpha[pixel] : S(0))) * tile.T[k];
     }
     blended[t] = static_cast<uint32_t>(max_last);
@@ -815,12 +845,15 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
     for (uint32_t j = begin + max_last; j-- > begin;) {
       if (j >= begin + kPrefetch) {
         const uint32_t ahead = pair_gaussian_[j - kPrefetch];
-        Prefetch(&projected_[static_cast<size_t>(ahead) * kFields], gaussians.values + static_cast<size_t>(ahead) * C);
+        Prefetch(&projected_[static_cast<size_t>(ahead) * kFields],
+                 gaussians.values + static_cast<size_t>(ahead) * C);
       }
-      if ((pair_used_[j] & 0xffffu) == 0) continue;  // blended nothing: no record (the sums skip it)
+      if ((pair_used_[j] & 0xffffu) == 0)
+        continue;  // blended nothing: no record (the sums skip it)
       const uint32_t g = pair_gaussian_[j];
       const S* rec = &projected_[static_cast<size_t>(g) * kFields];
-      PairGradients(rec, gaussians.values + static_cast<size_t>(g) * C, Reach(rec, tile.x0, tile.y0), pair_used_[j],
+      PairGradients(rec, gaussians.values + static_cast<size_t>(g) * C,
+                    Reach(rec, tile.x0, tile.y0), pair_used_[j],
                     static_cast<int32_t>(j - begin + 1), inputs, &tile,
                     records + static_cast<size_t>(j - begin) * fields);
     }
@@ -830,8 +863,8 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
   // least one tile), tiles in parallel, then added to per-Gaussian sums pair by pair in tile
   // order: the sums do not depend on the threads or the windows.
   constexpr size_t kWindowBytesPerPair = 40;
-  const size_t window_pairs =
-      std::max<size_t>(1, kWindowBytesPerPair * num_pairs / (static_cast<size_t>(fields) * sizeof(S)));
+  const size_t window_pairs = std::max<size_t>(
+      1, kWindowBytesPerPair * num_pairs / (static_cast<size_t>(fields) * sizeof(S)));
   std::vector<S>& geometry = scratch_.geometry;
   std::vector<S>& records = scratch_.pair_records;
   // The sums of the Gaussians in depth order are cleared by their first window, the others' are
@@ -874,7 +907,8 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
         for (; q < end && pair_of[q] < p1; ++q) {
           if (q + 2 * kPrefetch < listed) {
             const uint32_t ahead = pair_of[q + 2 * kPrefetch];
-            if (ahead >= p0 && ahead < p1) __builtin_prefetch(&records[static_cast<size_t>(ahead - p0) * fields]);
+            if (ahead >= p0 && ahead < p1)
+              __builtin_prefetch(&records[static_cast<size_t>(ahead - p0) * fields]);
           }
           const uint32_t t = tile_of[q], j = pair_of[q];
           // Behind the tile's last blend, or blending no pixel: no record.
@@ -917,8 +951,9 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
         out->mean2d_norm[i] = visible_[i] ? std::sqrt(gx * gx + gy * gy) : S(0);
         if (!visible_[i]) std::fill_n(&out->values[static_cast<size_t>(i) * C], C, S(0));
       }
-      ProjectBackwardBatch(camera, gaussians, i0, count, batch.data(), &visible_[i0], out->means.data(),
-                           out->log_scales.data(), out->rotations.data(), out->opacity_logits.data());
+      ProjectBackwardBatch(camera, gaussians, i0, count, batch.data(), &visible_[i0],
+                           out->means.data(), out->log_scales.data(), out->rotations.data(),
+                           out->opacity_logits.data());
     }
   });
 
@@ -958,8 +993,9 @@ void BasicRasterizer<S>::Contributions(BasicPixelContributions<S>* out) const {
       for (int ly = box.y0; ly <= box.y1; ++ly) {
         const S dy = (static_cast<S>(y0 + ly) + 0.5f) - rec[kV];
         const int at = ly * kTile + box.x0;
-        if (BlendRow(x0 + box.x0, x0 + box.x1 + 1, dy, rec[kU], rec[kA], rec[kB], rec[kC], rec[kOpacity],
-                     static_cast<int32_t>(j - tile_ranges_[t] + 1), &T[at], w, &last[at], &done[at], &stopped) == 0)
+        if (BlendRow(x0 + box.x0, x0 + box.x1 + 1, dy, rec[kU], rec[kA], rec[kB], rec[kC],
+                     rec[kOpacity], static_cast<int32_t>(j - tile_ranges_[t] + 1), &T[at], w,
+                     &last[at], &done[at], &stopped) == 0)
           continue;
         for (int i = 0; i <= box.x1 - box.x0; ++i)
           if (w[i] > 0) entries.push_back({static_cast<uint16_t>(at + i), g, w[i]});
@@ -978,7 +1014,8 @@ void BasicRasterizer<S>::Contributions(BasicPixelContributions<S>* out) const {
   out->offsets.assign(static_cast<size_t>(W) * H + 1, 0);
   for (int t = 0; t < tiles; ++t)
     for (const Entry& e : by_tile[t]) {
-      const int x = (t % grid.cols) * kTile + e.pixel % kTile, y = (t / grid.cols) * kTile + e.pixel / kTile;
+      const int x = (t % grid.cols) * kTile + e.pixel % kTile,
+                y = (t / grid.cols) * kTile + e.pixel / kTile;
       ++out->offsets[static_cast<size_t>(y) * W + x + 1];
     }
   std::partial_sum(out->offsets.begin(), out->offsets.end(), out->offsets.begin());
@@ -988,7 +1025,8 @@ void BasicRasterizer<S>::Contributions(BasicPixelContributions<S>* out) const {
     const std::vector<Entry>& entries = by_tile[t];
     for (size_t k = 0; k < entries.size();) {
       const int local = entries[k].pixel;
-      const int x = (t % grid.cols) * kTile + local % kTile, y = (t / grid.cols) * kTile + local / kTile;
+      const int x = (t % grid.cols) * kTile + local % kTile,
+                y = (t / grid.cols) * kTile + local / kTile;
       uint64_t at = out->offsets[static_cast<size_t>(y) * W + x];
       for (; k < entries.size() && entries[k].pixel == local; ++k, ++at) {
         out->gaussian[at] = entries[k].gaussian;

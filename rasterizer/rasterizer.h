@@ -115,10 +115,10 @@ class BasicRasterizer {
   RenderOptions options_;
   RenderStats stats_;
   std::vector<uint8_t> visible_;
-  std::vector<S> projected_;            // per Gaussian: packed projection (see rasterizer.cc)
-  std::vector<uint32_t> tile_ranges_;   // per tile: [begin, end) into pair_gaussian_
-  std::vector<uint32_t> pair_gaussian_; // Gaussian of each pair, tiles in order, depth sorted
-  std::vector<S> final_transmittance_;  // per pixel
+  std::vector<S> projected_;                // per Gaussian: packed projection (see rasterizer.cc)
+  std::vector<uint32_t> tile_ranges_;       // per tile: [begin, end) into pair_gaussian_
+  std::vector<uint32_t> pair_gaussian_;     // Gaussian of each pair, tiles in order, depth sorted
+  std::vector<S> final_transmittance_;      // per pixel
   std::vector<uint32_t> last_contributor_;  // per pixel: index past the last pair it blended
   std::vector<uint32_t> pair_used_;         // per pair: the tile rows and columns it blended
 
@@ -127,14 +127,14 @@ class BasicRasterizer {
   struct Scratch {
     std::vector<uint32_t> order, keys, next, next_keys;  // depth sort
     std::vector<S> sorted_records;                       // projection records in depth order
-    std::vector<uint32_t> block_tile;                    // per binning block and tile: pairs, cursors
-    int sorted = 0, block_size = 0, blocks = 0;          // visible Gaussians in binning blocks
-    std::vector<std::vector<uint32_t>> tiles_of_block;   // per block: its Gaussians' tiles in order
-    std::vector<std::vector<uint32_t>> pairs_of_block;   // ... and the pair index of each
-    std::vector<uint32_t> tile_count;                    // per sorted Gaussian: its tiles
-    std::vector<uint32_t> consumed;                      // per sorted Gaussian: pairs summed so far
-    std::vector<uint32_t> blended;                       // per tile: pairs some pixel blended
-    std::vector<S> pair_records, geometry;               // backward: per-pair and per-Gaussian sums
+    std::vector<uint32_t> block_tile;            // per binning block and tile: pairs, cursors
+    int sorted = 0, block_size = 0, blocks = 0;  // visible Gaussians in binning blocks
+    std::vector<std::vector<uint32_t>> tiles_of_block;  // per block: its Gaussians' tiles in order
+    std::vector<std::vector<uint32_t>> pairs_of_block;  // ... and the pair index of each
+    std::vector<uint32_t> tile_count;                   // per sorted Gaussian: its tiles
+    std::vector<uint32_t> consumed;                     // per sorted Gaussian: pairs summed so far
+    std::vector<uint32_t> blended;                      // per tile: pairs some pixel blended
+    std::vector<S> pair_records, geometry;              // backward: per-pair and per-Gaussian sums
   };
   Scratch scratch_;
 };

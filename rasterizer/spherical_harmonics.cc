@@ -85,8 +85,8 @@ void EvaluateShBatch(const BasicShInputs<S>& in, int i0, int n, S* colors) {
 }
 
 template <typename S>
-void EvaluateShBackwardBatch(const BasicShInputs<S>& in, const S* d_colors, S* d_coefficients, S* d_means,
-                             int i0, int n) {
+void EvaluateShBackwardBatch(const BasicShInputs<S>& in, const S* d_colors, S* d_coefficients,
+                             S* d_means, int i0, int n) {
   using T = LanesOf<S>;
   const int K = ShCoefficients(in.max_degree), active = ShCoefficients(in.degree);
   const ShBatch<S> batch(in, i0, n);
@@ -107,7 +107,8 @@ void EvaluateShBackwardBatch(const BasicShInputs<S>& in, const S* d_colors, S* d
   if (in.degree == 0) return;
   // d colour / d direction: the basis gradient weighted by <coefficients, colour gradient>.
   T w[16], d_dir[3];
-  for (int k = 1; k < active; ++k) w[k] = batch.sh[3 * k] * g[0] + batch.sh[3 * k + 1] * g[1] + batch.sh[3 * k + 2] * g[2];
+  for (int k = 1; k < active; ++k)
+    w[k] = batch.sh[3 * k] * g[0] + batch.sh[3 * k + 1] * g[1] + batch.sh[3 * k + 2] * g[2];
   ShBasisGradient(in.degree, batch.d[0], batch.d[1], batch.d[2], w, d_dir);
   // Through the normalisation of the direction (nothing at zero length).
   const T dot = d_dir[0] * batch.d[0] + d_dir[1] * batch.d[1] + d_dir[2] * batch.d[2];
@@ -123,19 +124,23 @@ void EvaluateShBackwardBatch(const BasicShInputs<S>& in, const S* d_colors, S* d
 template <typename S>
 void EvaluateSh(const BasicShInputs<S>& in, S* colors) {
   constexpr int L = kLanes<LanesOf<S>>;
-  tbb::parallel_for(tbb::blocked_range<int>(0, in.count, 2048), [&](const tbb::blocked_range<int>& r) {
-    for (int i = r.begin(); i < r.end(); i += L) EvaluateShBatch(in, i, std::min(L, r.end() - i), colors);
-  });
+  tbb::parallel_for(tbb::blocked_range<int>(0, in.count, 2048),
+                    [&](const tbb::blocked_range<int>& r) {
+                      for (int i = r.begin(); i < r.end(); i += L)
+                        EvaluateShBatch(in, i, std::min(L, r.end() - i), colors);
+                    });
 }
 
 template <typename S>
 void EvaluateShBackward(const BasicShInputs<S>& in, const S* d_colors, S* d_coefficients,
                         S* d_means) {
   constexpr int L = kLanes<LanesOf<S>>;
-  tbb::parallel_for(tbb::blocked_range<int>(0, in.count, 2048), [&](const tbb::blocked_range<int>& r) {
-    for (int i = r.begin(); i < r.end(); i += L)
-      EvaluateShBackwardBatch(in, d_colors, d_coefficients, d_means, i, std::min(L, r.end() - i));
-  });
+  tbb::parallel_for(tbb::blocked_range<int>(0, in.count, 2048),
+                    [&](const tbb::blocked_range<int>& r) {
+                      for (int i = r.begin(); i < r.end(); i += L)
+                        EvaluateShBackwardBatch(in, d_colors, d_coefficients, d_means, i,
+                                                std::min(L, r.end() - i));
+                    });
 }
 
 template void EvaluateSh(const BasicShInputs<float>&, float*);

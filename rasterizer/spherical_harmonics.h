@@ -31,8 +31,8 @@ void ShBasis(int degree, T x, T y, T z, T* b) {
   constexpr double C0 = 0.28209479177387814, C1 = 0.4886025119029199;
   constexpr double C2[5] = {1.0925484305920792, -1.0925484305920792, 0.31539156525252005,
                             -1.0925484305920792, 0.5462742152960396};
-  constexpr double C3[7] = {-0.5900435899266435, 2.890611442640554, -0.4570457994644658,
-                            0.3731763325901154, -0.4570457994644658, 1.445305721320277,
+  constexpr double C3[7] = {-0.5900435899266435, 2.890611442640554,   -0.4570457994644658,
+                            0.3731763325901154,  -0.4570457994644658, 1.445305721320277,
                             -0.5900435899266435};
   b[0] = num(C0);
   if (degree < 1) return;
@@ -65,8 +65,8 @@ void ShBasisGradient(int degree, T x, T y, T z, const T* w, T grad[3]) {
   constexpr double C1 = 0.4886025119029199;
   constexpr double C2[5] = {1.0925484305920792, -1.0925484305920792, 0.31539156525252005,
                             -1.0925484305920792, 0.5462742152960396};
-  constexpr double C3[7] = {-0.5900435899266435, 2.890611442640554, -0.4570457994644658,
-                            0.3731763325901154, -0.4570457994644658, 1.445305721320277,
+  constexpr double C3[7] = {-0.5900435899266435, 2.890611442640554,   -0.4570457994644658,
+                            0.3731763325901154,  -0.4570457994644658, 1.445305721320277,
                             -0.5900435899266435};
   T gx = num(0), gy = num(0), gz = num(0);
   if (degree >= 1) {
@@ -75,24 +75,25 @@ void ShBasisGradient(int degree, T x, T y, T z, const T* w, T grad[3]) {
     gx += num(-C1) * w[3];
   }
   if (degree >= 2) {
-    const T a = num(C2[0]) * w[4], b = num(C2[1]) * w[5], c = num(C2[2]) * w[6], d = num(C2[3]) * w[7],
-            e = num(C2[4]) * w[8];
+    const T a = num(C2[0]) * w[4], b = num(C2[1]) * w[5], c = num(C2[2]) * w[6],
+            d = num(C2[3]) * w[7], e = num(C2[4]) * w[8];
     gx += a * y - num(2) * c * x + d * z + num(2) * e * x;
     gy += a * x + b * z - num(2) * c * y - num(2) * e * y;
     gz += b * y + num(4) * c * z + d * x;
   }
   if (degree >= 3) {
     const T xx = x * x, yy = y * y, zz = z * z, xy = x * y, yz = y * z, xz = x * z;
-    const T a = num(C3[0]) * w[9], b = num(C3[1]) * w[10], c = num(C3[2]) * w[11], d = num(C3[3]) * w[12],
-            e = num(C3[4]) * w[13], f = num(C3[5]) * w[14], g = num(C3[6]) * w[15];
+    const T a = num(C3[0]) * w[9], b = num(C3[1]) * w[10], c = num(C3[2]) * w[11],
+            d = num(C3[3]) * w[12], e = num(C3[4]) * w[13], f = num(C3[5]) * w[14],
+            g = num(C3[6]) * w[15];
     // b9 = y (3xx - yy), b10 = xyz, b11 = y (4zz - xx - yy), b12 = z (2zz - 3xx - 3yy),
     // b13 = x (4zz - xx - yy), b14 = z (xx - yy), b15 = x (xx - 3yy), each times its constant.
-    gx += a * num(6) * xy + b * yz - c * num(2) * xy - d * num(6) * xz + e * (num(4) * zz - num(3) * xx - yy) +
-          f * num(2) * xz + g * num(3) * (xx - yy);
+    gx += a * num(6) * xy + b * yz - c * num(2) * xy - d * num(6) * xz +
+          e * (num(4) * zz - num(3) * xx - yy) + f * num(2) * xz + g * num(3) * (xx - yy);
     gy += a * num(3) * (xx - yy) + b * xz + c * (num(4) * zz - xx - num(3) * yy) - d * num(6) * yz -
           e * num(2) * xy - f * num(2) * yz - g * num(6) * xy;
-    gz += b * xy + c * num(8) * yz + d * (num(6) * zz - num(3) * xx - num(3) * yy) + e * num(8) * xz +
-          f * (xx - yy);
+    gz += b * xy + c * num(8) * yz + d * (num(6) * zz - num(3) * xx - num(3) * yy) +
+          e * num(8) * xz + f * (xx - yy);
   }
   grad[0] = gx;
   grad[1] = gy;
