@@ -44,8 +44,9 @@ stage3:
   init: average         # paper: random
   init_iterations: 300
   # paper: 10000. At 1000 the field still blurs near-identical targets (the red and the green apple
-  # get one feature); 2000 separates them.
+  # get one feature); 2000 separates them with a hidden layer of 64 (README, stage 3).
   iterations: 2000
+  mlp_hidden: 64        # paper: 32, with which the two apples share a feature on 2 of 3 scene seeds
   lr_final_factor: 0.1  # paper: 0.001 over 10000; a shorter run anneals less
 
 query:
