@@ -65,22 +65,22 @@ inline v8d Sqrt(v8d x) {
   return PerLane(x, [](double v) { return std::sqrt(v); });
 #endif
 }
-inline v8d Exp(v8d x) {
 #if defined(SG_HAVE_LIBMVEC)
-  const __m512d r = _ZGVeN8v_exp(Load8(&x));
+// An 8-lane libmvec function on the lanes.
+inline v8d Call8(__m512d (*f)(__m512d), v8d x) {
+  const __m512d r = f(Load8(&x));
   return Load8(&r);
+}
+inline v8d Exp(v8d x) { return Call8(_ZGVeN8v_exp, x); }
+inline v8d Log(v8d x) { return Call8(_ZGVeN8v_log, x); }
 #else
+inline v8d Exp(v8d x) {
   return PerLane(x, [](double v) { return std::exp(v); });
-#endif
 }
 inline v8d Log(v8d x) {
-#if defined(SG_HAVE_LIBMVEC)
-  const __m512d r = _ZGVeN8v_log(Load8(&x));
-  return Load8(&r);
-#else
   return PerLane(x, [](double v) { return std::log(v); });
-#endif
 }
+#endif
 
 template <typename T>
 struct Mask;
