@@ -22,8 +22,6 @@ inline T Power(T A, T B, T C, T dx, T dy) {
   return T(-0.5) * (A * dx * dx + C * dy * dy) - B * dx * dy;
 }
 
-// exp(x) to about 2 ulp for x <= 0, written so that loops over pixels vectorise: Cody-Waite
-// range reduction to |r| <= ln2 / 2, the Cephes expf polynomial, and the exponent set by bits.
 // Value selects (not std::min/max, which return references): these become SIMD min/max.
 template <typename S>
 inline S MinOf(S a, S b) {
@@ -34,6 +32,9 @@ inline S MaxOf(S a, S b) {
   return a > b ? a : b;
 }
 
+// exp(x) within 4 ulp for x <= 0, written so that loops over pixels vectorise: Cody-Waite
+// range reduction to x = n ln2 + r with |r| <= ln2 / 2, a degree-5 near-minimax polynomial for
+// e^r (Chebyshev fit, absolute error 8e-8) and 2^n applied exactly.
 // One definition for a float and for SIMD lanes (`times_pow2(e, n)` returns e 2^n for an integral
 // float n in [-126, 0]: exact, so every implementation gives the same bits), so the SIMD loops and
 // the scalar ones compute the same bits.
@@ -46,14 +47,13 @@ inline F FastExpOf(F x, TimesPow2 times_pow2) {
   const F magic = F{} + 12582912.0f;
   const F n = (x * 1.44269504088896341f + magic) - magic;
   const F r = (x - n * 0.693359375f) + n * 2.12194440e-4f;
-  F p = F{} + 1.9875691500e-4f;
-  p = p * r + 1.3981999507e-3f;
-  p = p * r + 8.3334519073e-3f;
-  p = p * r + 4.1665795894e-2f;
-  p = p * r + 1.6666665459e-1f;
-  p = p * r + 5.0000001201e-1f;
-  const F e = p * r * r + r + 1.0f;
-  return times_pow2(e, n);
+  F p = F{} + 8.369148490856347e-3f;
+  p = p * r + 4.191750724961526e-2f;
+  p = p * r + 1.6666505260408124e-1f;
+  p = p * r + 4.9998869378303396e-1f;
+  p = p * r + 1.00000001077157f;
+  p = p * r + 1.0000000754548972f;
+  return times_pow2(p, n);
 }
 // e 2^n through the exponent bits; `to_int` truncates to the matching integer type.
 template <typename F, typename ToInt>
