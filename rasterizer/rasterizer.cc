@@ -14,6 +14,7 @@
 #include <limits>
 #include <numeric>
 #include <stdexcept>
+#include <type_traits>
 
 #include "rasterizer/blend_math.h"
 #include "rasterizer/projection.h"
@@ -71,15 +72,17 @@ inline void Prefetch(const S* rec, const S* values) {
 
 // Minimum over the rectangle [x0, x1] x [y0, y1] (offsets from the mean) of the quadratic form
 // A x² + 2 B x y + C y² of a positive definite conic; b_a = B / A and b_c = B / C give the
-// minimising y on a vertical side (-b_c x) and x on a horizontal one (-b_a y).
-template <typename S>
-S MinQuadratic(S A, S B, S C, S b_a, S b_c, S x0, S x1, S y0, S y1) {
-  if (x0 <= 0 && 0 <= x1 && y0 <= 0 && 0 <= y1) return 0;
-  auto q = [&](S x, S y) { return A * x * x + 2 * B * x * y + C * y * y; };
-  S best = std::numeric_limits<S>::infinity();
-  for (S x : {x0, x1}) best = std::min(best, q(x, std::clamp(-b_c * x, y0, y1)));
-  for (S y : {y0, y1}) best = std::min(best, q(std::clamp(-b_a * y, x0, x1), y));
-  return best;
+// minimising y on a vertical side (-b_c x) and x on a horizontal one (-b_a y). F is a scalar or
+// SIMD lanes (one rectangle per lane).
+template <typename F, typename S>
+F MinQuadratic(S A, S B, S C, S b_a, S b_c, F x0, F x1, F y0, F y1) {
+  auto q = [&](F x, F y) { return A * x * x + 2 * B * x * y + C * y * y; };
+  auto clamp = [](F v, F lo, F hi) { return MinOf<F>(MaxOf<F>(v, lo), hi); };
+  F best = MinOf<F>(q(x0, clamp(-b_c * x0, y0, y1)), q(x1, clamp(-b_c * x1, y0, y1)));
+  best = MinOf<F>(best, q(clamp(-b_a * y0, x0, x1), y0));
+  best = MinOf<F>(best, q(clamp(-b_a * y1, x0, x1), y1));
+  const F zero{};
+  return (x0 <= zero) & (zero <= x1) & (y0 <= zero) & (zero <= y1) ? zero : best;
 }
 
 // Blends one Gaussian into pixels [x_begin, x_end) of one image row (pixel columns x, stored at
@@ -547,7 +550,23 @@ struct TileGrid {
   int count() const { return cols * rows; }
 };
 
-// Calls f(tile) for every tile whose pixel centres the Gaussian can reach with alpha >= 1/255.
+// Column and row of lane l when a Gaussian's tiles, n columns wide (at most 16 tiles), are laid
+// out over the lanes row by row.
+struct TileLanes {
+  std::array<std::array<int32_t, kTile>, kTile + 1> column{}, row{};
+  constexpr TileLanes() {
+    for (int n = 1; n <= kTile; ++n)
+      for (int l = 0; l < kTile; ++l) {
+        column[n][l] = l % n;
+        row[n][l] = l / n;
+      }
+  }
+};
+constexpr TileLanes kTileLanes;
+
+// Calls f(tile) for every tile whose pixel centres the Gaussian can reach with alpha >= 1/255,
+// row by row. The exact ellipse-rectangle test runs in SIMD lanes, one tile per lane, for the
+// float records of up to 16 tiles (nearly every Gaussian).
 template <typename S, typename F>
 void ForEachTile(const S* rec, const TileGrid& grid, const RasterCamera& cam, F&& f) {
   const S u = rec[kU], v = rec[kV], half_width = rec[kHalfWidth], half_height = rec[kHalfHeight];
@@ -563,8 +582,33 @@ void ForEachTile(const S* rec, const TileGrid& grid, const RasterCamera& cam, F&
   const int y_lo = first(v - half_height, cam.height), y_hi = last(v + half_height, cam.height);
   if (x_lo > x_hi || y_lo > y_hi) return;
   const S b_a = rec[kB] / rec[kA], b_c = rec[kB] / rec[kC];
-  for (int ty = y_lo / kTile; ty <= y_hi / kTile; ++ty) {
-    for (int tx = x_lo / kTile; tx <= x_hi / kTile; ++tx) {
+  const int tx0 = x_lo / kTile, ty0 = y_lo / kTile;
+  const int nx = x_hi / kTile - tx0 + 1, ny = y_hi / kTile - ty0 + 1;
+  if constexpr (std::is_same_v<S, float>) {
+    if (nx * ny <= kTile) {
+      const vi column = Load<vi>(kTileLanes.column[nx].data()) + tx0;
+      const vi row = Load<vi>(kTileLanes.row[nx].data()) + ty0;
+      // The tile's pixels within the bounding box, as in the scalar loop below.
+      auto offsets = [](vi tile, int lo, int hi, S mean, vf* a, vf* b) {
+        const vi begin = tile * kTile, end = begin + (kTile - 1);
+        *a = __builtin_convertvector(begin > lo ? begin : lo, vf) + 0.5f - mean;
+        *b = __builtin_convertvector(end < hi ? end : hi, vf) + 0.5f - mean;
+      };
+      vf x0, x1, y0, y1;
+      offsets(column, x_lo, x_hi, u, &x0, &x1);
+      offsets(row, y_lo, y_hi, v, &y0, &y1);
+      const vi hit =
+          (Row<kTile>::kColumns < nx * ny) &
+          (MinQuadratic(rec[kA], rec[kB], rec[kC], b_a, b_c, x0, x1, y0, y1) <= rec[kExtent2]);
+      for (uint32_t bits = Bits(hit); bits != 0; bits &= bits - 1) {
+        const int l = __builtin_ctz(bits);
+        f(row[l] * grid.cols + column[l]);
+      }
+      return;
+    }
+  }
+  for (int ty = ty0; ty < ty0 + ny; ++ty) {
+    for (int tx = tx0; tx < tx0 + nx; ++tx) {
       // Exact ellipse-rectangle test over the tile's pixel centres.
       const S x0 = std::max(tx * kTile, x_lo) + 0.5f - u;
       const S x1 = std::min(tx * kTile + kTile - 1, x_hi) + 0.5f - u;
