@@ -49,14 +49,13 @@ inline SubRect Reach(const S* rec, int tile_x0, int tile_y0) {
     // The four bounds in the lanes of one register, without branches (std::clamp's mispredict on
     // every other pair): lanes x lo, x hi, y lo, y hi; ceil(t) = -floor(-t) on the lo lanes.
     const __m128 sign = _mm_setr_ps(-1, 1, -1, 1);
-    const __m128 edge = _mm_sub_ps(
-        _mm_setr_ps(rec[kU] - rec[kHalfWidth], rec[kU] + rec[kHalfWidth], rec[kV] - rec[kHalfHeight],
-                    rec[kV] + rec[kHalfHeight]),
-        _mm_set1_ps(0.5f));
-    const __m128 local = _mm_sub_ps(_mm_mul_ps(_mm_floor_ps(_mm_mul_ps(edge, sign)), sign),
-                                    _mm_cvtepi32_ps(_mm_setr_epi32(tile_x0, tile_x0, tile_y0, tile_y0)));
-    const __m128i bounds = _mm_cvttps_epi32(_mm_min_ps(_mm_max_ps(local, _mm_setr_ps(0, -1, 0, -1)),
-                                                       _mm_setr_ps(kTile, kTile - 1, kTile, kTile - 1)));
+    const float u = rec[kU], v = rec[kV], hw = rec[kHalfWidth], hh = rec[kHalfHeight];
+    const __m128 edge = _mm_sub_ps(_mm_setr_ps(u - hw, u + hw, v - hh, v + hh), _mm_set1_ps(0.5f));
+    const __m128 origin = _mm_cvtepi32_ps(_mm_setr_epi32(tile_x0, tile_x0, tile_y0, tile_y0));
+    const __m128 local = _mm_sub_ps(_mm_mul_ps(_mm_floor_ps(_mm_mul_ps(edge, sign)), sign), origin);
+    const __m128 lo = _mm_setr_ps(0, -1, 0, -1),
+                 hi = _mm_setr_ps(kTile, kTile - 1, kTile, kTile - 1);
+    const __m128i bounds = _mm_cvttps_epi32(_mm_min_ps(_mm_max_ps(local, lo), hi));
     return {_mm_cvtsi128_si32(bounds), _mm_extract_epi32(bounds, 1), _mm_extract_epi32(bounds, 2),
             _mm_extract_epi32(bounds, 3)};
   }
