@@ -5,6 +5,9 @@ add_library(sg_rasterizer ${SG_RASTERIZER_SOURCES})
 target_include_directories(sg_rasterizer PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sg_rasterizer PRIVATE TBB::tbb)
 sg_set_warnings(sg_rasterizer)
+# The pixel loops pass GCC vector types by value between inline functions of one file; without
+# AVX(-512) GCC warns that such calls would have another ABI, which matters only across files.
+target_compile_options(sg_rasterizer PRIVATE -Wno-psabi)
 # The hot path only: its pixel loops vectorise with the machine's widest SIMD. (Elsewhere GCC 12
 # reports false maybe-uninitialized warnings inside the AVX-512 intrinsics Eigen uses.)
 if(SG_NATIVE)
