@@ -10,9 +10,10 @@ namespace {
 
 enum Block { kMeans, kLogScales, kRotations, kOpacity, kShDc, kShRest };
 
+// The rasterizer's inputs, on huge pages (it reads them in scattered order).
 template <typename S>
-std::vector<S> ToScalar(const double* p, size_t n) {
-  return std::vector<S>(p, p + n);
+raster::HugeVector<S> ToScalar(const double* p, size_t n) {
+  return raster::HugeVector<S>(p, p + n);
 }
 
 }  // namespace
@@ -55,10 +56,10 @@ template <typename S>
 bool PhotometricCost::EvaluateAs(double const* const* parameters, double* objective,
                                  double** gradients) const {
   const int N = count_, K = raster::ShCoefficients(max_sh_degree_);
-  const std::vector<S> means = ToScalar<S>(parameters[kMeans], size_t(3) * N);
-  const std::vector<S> scales = ToScalar<S>(parameters[kLogScales], size_t(3) * N);
-  const std::vector<S> rotations = ToScalar<S>(parameters[kRotations], size_t(4) * N);
-  const std::vector<S> logits = ToScalar<S>(parameters[kOpacity], size_t(N));
+  const raster::HugeVector<S> means = ToScalar<S>(parameters[kMeans], size_t(3) * N);
+  const raster::HugeVector<S> scales = ToScalar<S>(parameters[kLogScales], size_t(3) * N);
+  const raster::HugeVector<S> rotations = ToScalar<S>(parameters[kRotations], size_t(4) * N);
+  const raster::HugeVector<S> logits = ToScalar<S>(parameters[kOpacity], size_t(N));
   // Interleave features_dc and features_rest into the (N, K, 3) layout the SH code reads.
   std::vector<S> sh(size_t(3) * K * N);
   for (int i = 0; i < N; ++i) {
@@ -72,7 +73,7 @@ bool PhotometricCost::EvaluateAs(double const* const* parameters, double* object
   for (int k = 0; k < 3; ++k)
     sh_in.camera_center[k] = -(camera_.R[k] * camera_.t[0] + camera_.R[3 + k] * camera_.t[1] +
                                camera_.R[6 + k] * camera_.t[2]);
-  std::vector<S> colors(size_t(3) * N);
+  raster::HugeVector<S> colors(size_t(3) * N);
   raster::EvaluateSh(sh_in, colors.data());
 
   raster::BasicRasterizer<S> rasterizer;
@@ -97,7 +98,7 @@ bool PhotometricCost::EvaluateAs(double const* const* parameters, double* object
   mean2d_gradient_.assign(g.mean2d_norm.begin(), g.mean2d_norm.end());
   visible_ = rasterizer.visible();
 
-  auto write = [&](int block, const std::vector<S>& from) {
+  auto write = [&](int block, const auto& from) {
     if (gradients[block])
       for (size_t k = 0; k < from.size(); ++k) gradients[block][k] = static_cast<double>(from[k]);
   };

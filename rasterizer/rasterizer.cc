@@ -639,9 +639,9 @@ void ForEachTile(const S* rec, const TileGrid& grid, const RasterCamera& cam, F&
 // stably: an LSD radix sort on the float's bits mapped to unsigned integers of the same order.
 // `keys`, `next` and `next_keys` are scratch.
 template <typename S>
-void SortByDepth(const std::vector<S>& records, std::vector<uint32_t>* order,
-                 std::vector<uint32_t>* keys, std::vector<uint32_t>* next,
-                 std::vector<uint32_t>* next_keys) {
+void SortByDepth(const HugeVector<S>& records, HugeVector<uint32_t>* order,
+                 HugeVector<uint32_t>* keys, HugeVector<uint32_t>* next,
+                 HugeVector<uint32_t>* next_keys) {
   const size_t n = order->size();
   keys->resize(n);
   next->resize(n);
@@ -924,8 +924,8 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
   constexpr size_t kWindowBytesPerPair = 40;
   const size_t window_pairs = std::max<size_t>(
       1, kWindowBytesPerPair * num_pairs / (static_cast<size_t>(fields) * sizeof(S)));
-  std::vector<S>& geometry = scratch_.geometry;
-  std::vector<S>& records = scratch_.pair_records;
+  HugeVector<S>& geometry = scratch_.geometry;
+  HugeVector<S>& records = scratch_.pair_records;
   // The sums of the Gaussians in depth order are cleared by their first window, the others' are
   // neither read nor cleared (their value gradients are zeroed at the end).
   geometry.resize(static_cast<size_t>(N) * kPairFields);

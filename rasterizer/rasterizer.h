@@ -6,6 +6,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "rasterizer/huge_pages.h"
+
 namespace sg::raster {
 
 // Pinhole camera with a world-to-camera pose, OpenCV axes (x right, y down, z forward); pixel
@@ -48,10 +50,10 @@ struct BasicRenderOutput {
 
 template <typename S>
 struct BasicGaussianGradients {
-  std::vector<S> means, log_scales, rotations, opacity_logits, values;  // same shapes as inputs
+  HugeVector<S> means, log_scales, rotations, opacity_logits, values;  // same shapes as inputs
   // |d loss / d projected 2D mean| per Gaussian in normalised device coordinates (pixel gradient
   // times W/2 and H/2): the view-space gradient 3DGS densification compares with 0.0002.
-  std::vector<S> mean2d_norm;
+  HugeVector<S> mean2d_norm;
 };
 
 // Wall-clock milliseconds of the phases of one Forward or Backward, for benchmarks.
@@ -115,26 +117,26 @@ class BasicRasterizer {
   RenderOptions options_;
   RenderStats stats_;
   std::vector<uint8_t> visible_;
-  std::vector<S> projected_;                // per Gaussian: packed projection (see rasterizer.cc)
+  HugeVector<S> projected_;                // per Gaussian: packed projection (see rasterizer.cc)
   std::vector<uint32_t> tile_ranges_;       // per tile: [begin, end) into pair_gaussian_
-  std::vector<uint32_t> pair_gaussian_;     // Gaussian of each pair, tiles in order, depth sorted
-  std::vector<S> final_transmittance_;      // per pixel
-  std::vector<uint32_t> last_contributor_;  // per pixel: index past the last pair it blended
-  std::vector<uint32_t> pair_used_;         // per pair: the tile rows and columns it blended
+  HugeVector<uint32_t> pair_gaussian_;     // Gaussian of each pair, tiles in order, depth sorted
+  HugeVector<S> final_transmittance_;      // per pixel
+  HugeVector<uint32_t> last_contributor_;  // per pixel: index past the last pair it blended
+  HugeVector<uint32_t> pair_used_;         // per pair: the tile rows and columns it blended
 
   // Working buffers of Forward and Backward, kept between calls so that repeated renders reuse
   // their pages instead of faulting in megabytes anew.
   struct Scratch {
-    std::vector<uint32_t> order, keys, next, next_keys;  // depth sort
-    std::vector<S> sorted_records;                       // projection records in depth order
-    std::vector<uint32_t> block_tile;            // per binning block and tile: pairs, cursors
+    HugeVector<uint32_t> order, keys, next, next_keys;  // depth sort
+    HugeVector<S> sorted_records;                       // projection records in depth order
+    HugeVector<uint32_t> block_tile;            // per binning block and tile: pairs, cursors
     int sorted = 0, block_size = 0, blocks = 0;  // visible Gaussians in binning blocks
     std::vector<std::vector<uint32_t>> tiles_of_block;  // per block: its Gaussians' tiles in order
     std::vector<std::vector<uint32_t>> pairs_of_block;  // ... and the pair index of each
-    std::vector<uint32_t> tile_count;                   // per sorted Gaussian: its tiles
-    std::vector<uint32_t> consumed;                     // per sorted Gaussian: pairs summed so far
+    HugeVector<uint32_t> tile_count;                   // per sorted Gaussian: its tiles
+    HugeVector<uint32_t> consumed;                     // per sorted Gaussian: pairs summed so far
     std::vector<uint32_t> blended;                      // per tile: pairs some pixel blended
-    std::vector<S> pair_records, geometry;              // backward: per-pair and per-Gaussian sums
+    HugeVector<S> pair_records, geometry;              // backward: per-pair and per-Gaussian sums
   };
   Scratch scratch_;
 };

@@ -113,10 +113,10 @@ GaussianCloud NeuralGaussianCloud(const ParameterStore& store, const raster::Ras
   NeuralGaussians<float> g;
   decoder.Decode(sizes, n, params.data(), camera, false, &g);
   GaussianCloud cloud;
-  cloud.positions = g.means;
+  cloud.positions.assign(g.means.begin(), g.means.end());
   cloud.normals.assign(g.means.size(), 0.0f);
-  cloud.log_scales = g.log_scales;
-  cloud.opacity_logits = g.opacity_logits;
+  cloud.log_scales.assign(g.log_scales.begin(), g.log_scales.end());
+  cloud.opacity_logits.assign(g.opacity_logits.begin(), g.opacity_logits.end());
   cloud.extra_names = label_names;
   for (int q = 0; q < g.count; ++q) {
     const float* r = &g.rotations[4 * q];

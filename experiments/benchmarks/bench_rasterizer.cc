@@ -20,7 +20,9 @@ namespace {
 struct ComparisonScene {
   RasterCamera camera;
   int channels;
-  std::vector<float> means, log_scales, rotations, logits, sh, values, target;
+  // On huge pages, as the callers in the project keep the rasterizer's inputs.
+  HugeVector<float> means, log_scales, rotations, logits, sh, values;
+  std::vector<float> target;
 
   ComparisonScene(int n, int side, int channels_) : channels(channels_) {
     std::mt19937 rng(42);
