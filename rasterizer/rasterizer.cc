@@ -635,38 +635,74 @@ void ForEachTile(const S* rec, const TileGrid& grid, const RasterCamera& cam, F&
   }
 }
 
-// Orders Gaussian indices by the float value of their depth (field kDepth of their records),
-// stably: an LSD radix sort on the float's bits mapped to unsigned integers of the same order.
-// `keys`, `next` and `next_keys` are scratch.
+// The indices of the visible Gaussians (kOpacity > 0) ordered by the float value of their depth,
+// stably (ties keep the index order, as in the reference renderer): an LSD radix sort of (key,
+// index) items, 8 bits a pass, the key being the float's bits mapped to unsigned integers of the
+// same order. A pass whose digit is the same for every item is skipped (the top byte, when the
+// depths are within a factor of two or so). The array is split into fixed chunks that count and
+// scatter in parallel; a stable sort's result is unique, so the threads cannot change it.
+// `items` and `next` are scratch.
 template <typename S>
-void SortByDepth(const HugeVector<S>& records, HugeVector<uint32_t>* order,
-                 HugeVector<uint32_t>* keys, HugeVector<uint32_t>* next,
-                 HugeVector<uint32_t>* next_keys) {
-  const size_t n = order->size();
-  keys->resize(n);
+void SortVisibleByDepth(const HugeVector<S>& records, int count, HugeVector<uint32_t>* order,
+                        HugeVector<uint64_t>* items, HugeVector<uint64_t>* next) {
+  constexpr int kMaxChunks = 8, kDigitBits = 8, kDigits = 1 << kDigitBits;
+  const int chunks = std::clamp(count / 16384, 1, kMaxChunks);
+  auto begin = [&](int c, size_t n) { return n * c / chunks; };
+  auto visible = [&](size_t i) { return records[i * kFields + kOpacity] > 0; };
+  std::array<size_t, kMaxChunks + 1> first{};  // per chunk of indices: its first item
+  tbb::parallel_for(0, chunks, [&](int c) {
+    size_t visible_count = 0;
+    for (size_t i = begin(c, count); i < begin(c + 1, count); ++i) visible_count += visible(i);
+    first[c + 1] = visible_count;
+  });
+  std::partial_sum(first.begin(), first.begin() + chunks + 1, first.begin());
+  const size_t n = first[chunks];
+  items->resize(n);
   next->resize(n);
-  next_keys->resize(n);
-  for (size_t k = 0; k < n; ++k) {
-    const float depth =
-        static_cast<float>(records[static_cast<size_t>((*order)[k]) * kFields + kDepth]);
-    uint32_t bits;
-    std::memcpy(&bits, &depth, sizeof(bits));
-    (*keys)[k] = bits & 0x80000000u ? ~bits : bits | 0x80000000u;
-  }
-  // Three passes of 11, 11 and 10 bits.
-  constexpr int kDigitBits = 11, kDigits = 1 << kDigitBits;
-  for (int shift = 0; shift < 32; shift += kDigitBits) {
-    std::array<uint32_t, kDigits + 1> start{};
-    for (uint32_t key : *keys) ++start[((key >> shift) & (kDigits - 1)) + 1];
-    std::partial_sum(start.begin(), start.end(), start.begin());
-    for (size_t k = 0; k < n; ++k) {
-      const uint32_t at = start[((*keys)[k] >> shift) & (kDigits - 1)]++;
-      (*next)[at] = (*order)[k];
-      (*next_keys)[at] = (*keys)[k];
+  tbb::parallel_for(0, chunks, [&](int c) {
+    uint64_t* item = items->data() + first[c];
+    for (size_t i = begin(c, count); i < begin(c + 1, count); ++i) {
+      if (!visible(i)) continue;
+      const float depth = static_cast<float>(records[i * kFields + kDepth]);
+      uint32_t bits;
+      std::memcpy(&bits, &depth, sizeof(bits));
+      const uint32_t key = bits & 0x80000000u ? ~bits : bits | 0x80000000u;
+      *item++ = uint64_t{key} << 32 | i;
     }
-    order->swap(*next);
-    keys->swap(*next_keys);
+  });
+  for (int shift = 32; shift < 64; shift += kDigitBits) {
+    auto digit = [shift](uint64_t item) { return (item >> shift) & (kDigits - 1); };
+    std::array<std::array<uint32_t, kDigits>, kMaxChunks> cursor;  // per chunk and digit
+    tbb::parallel_for(0, chunks, [&](int c) {
+      cursor[c].fill(0);
+      for (size_t k = begin(c, n); k < begin(c + 1, n); ++k) ++cursor[c][digit((*items)[k])];
+    });
+    bool one_digit = false;
+    uint32_t at = 0;
+    for (int d = 0; d < kDigits; ++d) {
+      const uint32_t digit_start = at;
+      for (int c = 0; c < chunks; ++c) {
+        const uint32_t items_of_chunk = cursor[c][d];
+        cursor[c][d] = at;
+        at += items_of_chunk;
+      }
+      one_digit |= at - digit_start == n;
+    }
+    if (one_digit) continue;
+    tbb::parallel_for(0, chunks, [&](int c) {
+      uint32_t* to = cursor[c].data();
+      for (size_t k = begin(c, n); k < begin(c + 1, n); ++k) {
+        const uint64_t item = (*items)[k];
+        (*next)[to[digit(item)]++] = item;
+      }
+    });
+    items->swap(*next);
   }
+  order->resize(n);
+  tbb::parallel_for(0, chunks, [&](int c) {
+    for (size_t k = begin(c, n); k < begin(c + 1, n); ++k)
+      (*order)[k] = static_cast<uint32_t>((*items)[k]);
+  });
 }
 
 }  // namespace
@@ -717,11 +753,7 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
   // out in depth order.
   Scratch& w = scratch_;
   const int tiles = grid.count();
-  w.order.clear();
-  for (int i = 0; i < N; ++i)
-    if (projected_[static_cast<size_t>(i) * kFields + kOpacity] > 0)
-      w.order.push_back(static_cast<uint32_t>(i));
-  SortByDepth(projected_, &w.order, &w.keys, &w.next, &w.next_keys);
+  SortVisibleByDepth(projected_, N, &w.order, &w.sort_items, &w.sort_next);
   times.sort = Lap(&clock);
   const int sorted = static_cast<int>(w.order.size());
   w.sorted_records.resize(static_cast<size_t>(sorted) *

@@ -127,7 +127,8 @@ class BasicRasterizer {
   // Working buffers of Forward and Backward, kept between calls so that repeated renders reuse
   // their pages instead of faulting in megabytes anew.
   struct Scratch {
-    HugeVector<uint32_t> order, keys, next, next_keys;  // depth sort
+    HugeVector<uint32_t> order;                 // visible Gaussians in depth order
+    HugeVector<uint64_t> sort_items, sort_next;  // depth sort: (key, index)
     HugeVector<S> sorted_records;                       // projection records in depth order
     HugeVector<uint32_t> block_tile;            // per binning block and tile: pairs, cursors
     int sorted = 0, block_size = 0, blocks = 0;  // visible Gaussians in binning blocks

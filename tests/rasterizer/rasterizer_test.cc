@@ -317,6 +317,40 @@ TEST(Rasterizer, ContributionsReproduceTheForward) {
   EXPECT_GT(entries, W * H);  // the scene overlaps: most pixels blend several Gaussians
 }
 
+// Pixels blend their Gaussians by depth, ties in index order (as the reference renderer does),
+// also when the depth sort splits its work into chunks (more than 16k visible Gaussians) and
+// skips digits that every depth shares.
+TEST(Rasterizer, BlendsByDepthWithTiesInIndexOrder) {
+  std::mt19937 rng(5);
+  Scene s;
+  s.channels = 1;
+  s.camera = MakeCamera(64, 48);
+  std::fill_n(s.camera.R, 9, 0.0f);
+  s.camera.R[0] = s.camera.R[4] = s.camera.R[8] = 1;  // camera z = world z, exactly
+  std::fill_n(s.camera.t, 3, 0.0f);
+  const float depths[] = {2.5f, 3.0f, 3.0f, 7.0f, 40.0f};  // bytes shared by all and by some
+  std::uniform_real_distribution<float> u(-0.45f, 0.45f);
+  std::uniform_int_distribution<int> pick(0, 4);
+  for (int i = 0; i < 150000; ++i) {
+    const float z = depths[pick(rng)];
+    s.Add(u(rng) * z, u(rng) * z, z, std::log(0.004f * z), -4.0f, rng, 0.0f);
+  }
+  Rasterizer r;
+  RenderOutput out;
+  r.Forward(s.camera, s.Inputs(), {}, &out);
+  PixelContributions pc;
+  r.Contributions(&pc);
+  int64_t ties = 0;
+  for (size_t p = 0; p + 1 < pc.offsets.size(); ++p)
+    for (uint64_t k = pc.offsets[p] + 1; k < pc.offsets[p + 1]; ++k) {
+      const uint32_t a = pc.gaussian[k - 1], b = pc.gaussian[k];
+      const float za = s.means[3 * a + 2], zb = s.means[3 * b + 2];
+      ASSERT_TRUE(za < zb || (za == zb && a < b)) << "pixel " << p << ": " << a << " then " << b;
+      ties += za == zb;
+    }
+  EXPECT_GT(ties, 10000);
+}
+
 TEST(Rasterizer, EmptySceneRendersTheBackground) {
   Scene s;
   s.camera = MakeCamera(20, 10);
