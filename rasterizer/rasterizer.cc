@@ -14,6 +14,7 @@
 #include <numeric>
 #include <stdexcept>
 #include <type_traits>
+#include <utility>
 
 #include "rasterizer/blend_math.h"
 #include "rasterizer/projection.h"
@@ -638,71 +639,42 @@ void ForEachTile(const S* rec, const TileGrid& grid, const RasterCamera& cam, F&
 // The indices of the visible Gaussians (kOpacity > 0) ordered by the float value of their depth,
 // stably (ties keep the index order, as in the reference renderer): an LSD radix sort of (key,
 // index) items, 8 bits a pass, the key being the float's bits mapped to unsigned integers of the
-// same order. A pass whose digit is the same for every item is skipped (the top byte, when the
-// depths are within a factor of two or so). The array is split into fixed chunks that count and
-// scatter in parallel; a stable sort's result is unique, so the threads cannot change it.
+// same order. The four digits' counts are taken in the pass that makes the items, and a pass whose
+// digit is the same for every item is skipped (the top byte, when the depths are within a factor
+// of two or so). Serial: split over threads, its passes took longer than they saved.
 // `items` and `next` are scratch.
 template <typename S>
 void SortVisibleByDepth(const HugeVector<S>& records, int count, HugeVector<uint32_t>* order,
                         HugeVector<uint64_t>* items, HugeVector<uint64_t>* next) {
-  constexpr int kMaxChunks = 8, kDigitBits = 8, kDigits = 1 << kDigitBits;
-  const int chunks = std::clamp(count / 16384, 1, kMaxChunks);
-  auto begin = [&](int c, size_t n) { return n * c / chunks; };
-  auto visible = [&](size_t i) { return records[i * kFields + kOpacity] > 0; };
-  std::array<size_t, kMaxChunks + 1> first{};  // per chunk of indices: its first item
-  tbb::parallel_for(0, chunks, [&](int c) {
-    size_t visible_count = 0;
-    for (size_t i = begin(c, count); i < begin(c + 1, count); ++i) visible_count += visible(i);
-    first[c + 1] = visible_count;
-  });
-  std::partial_sum(first.begin(), first.begin() + chunks + 1, first.begin());
-  const size_t n = first[chunks];
+  constexpr int kDigitBits = 8, kDigits = 1 << kDigitBits, kPasses = 32 / kDigitBits;
+  std::array<std::array<uint32_t, kDigits>, kPasses> start{};  // counts, then cursors
+  items->resize(static_cast<size_t>(count));
+  size_t n = 0;
+  for (int i = 0; i < count; ++i) {
+    const S* rec = &records[static_cast<size_t>(i) * kFields];
+    if (!(rec[kOpacity] > 0)) continue;
+    const float depth = static_cast<float>(rec[kDepth]);
+    uint32_t bits;
+    std::memcpy(&bits, &depth, sizeof(bits));
+    const uint32_t key = bits & 0x80000000u ? ~bits : bits | 0x80000000u;
+    for (int p = 0; p < kPasses; ++p) ++start[p][key >> (kDigitBits * p) & (kDigits - 1)];
+    (*items)[n++] = uint64_t{key} << 32 | static_cast<uint32_t>(i);
+  }
   items->resize(n);
   next->resize(n);
-  tbb::parallel_for(0, chunks, [&](int c) {
-    uint64_t* item = items->data() + first[c];
-    for (size_t i = begin(c, count); i < begin(c + 1, count); ++i) {
-      if (!visible(i)) continue;
-      const float depth = static_cast<float>(records[i * kFields + kDepth]);
-      uint32_t bits;
-      std::memcpy(&bits, &depth, sizeof(bits));
-      const uint32_t key = bits & 0x80000000u ? ~bits : bits | 0x80000000u;
-      *item++ = uint64_t{key} << 32 | i;
-    }
-  });
-  for (int shift = 32; shift < 64; shift += kDigitBits) {
-    auto digit = [shift](uint64_t item) { return (item >> shift) & (kDigits - 1); };
-    std::array<std::array<uint32_t, kDigits>, kMaxChunks> cursor;  // per chunk and digit
-    tbb::parallel_for(0, chunks, [&](int c) {
-      cursor[c].fill(0);
-      for (size_t k = begin(c, n); k < begin(c + 1, n); ++k) ++cursor[c][digit((*items)[k])];
-    });
-    bool one_digit = false;
+  for (int p = 0; p < kPasses; ++p) {
+    const int shift = 32 + kDigitBits * p;
+    if (std::find(start[p].begin(), start[p].end(), n) != start[p].end()) continue;
     uint32_t at = 0;
-    for (int d = 0; d < kDigits; ++d) {
-      const uint32_t digit_start = at;
-      for (int c = 0; c < chunks; ++c) {
-        const uint32_t items_of_chunk = cursor[c][d];
-        cursor[c][d] = at;
-        at += items_of_chunk;
-      }
-      one_digit |= at - digit_start == n;
-    }
-    if (one_digit) continue;
-    tbb::parallel_for(0, chunks, [&](int c) {
-      uint32_t* to = cursor[c].data();
-      for (size_t k = begin(c, n); k < begin(c + 1, n); ++k) {
-        const uint64_t item = (*items)[k];
-        (*next)[to[digit(item)]++] = item;
-      }
-    });
+    for (uint32_t& cursor : start[p]) at += std::exchange(cursor, at);
+    uint32_t* cursor = start[p].data();
+    const uint64_t* from = items->data();
+    uint64_t* to = next->data();
+    for (size_t k = 0; k < n; ++k) to[cursor[from[k] >> shift & (kDigits - 1)]++] = from[k];
     items->swap(*next);
   }
   order->resize(n);
-  tbb::parallel_for(0, chunks, [&](int c) {
-    for (size_t k = begin(c, n); k < begin(c + 1, n); ++k)
-      (*order)[k] = static_cast<uint32_t>((*items)[k]);
-  });
+  for (size_t k = 0; k < n; ++k) (*order)[k] = static_cast<uint32_t>((*items)[k]);
 }
 
 }  // namespace

@@ -318,8 +318,8 @@ TEST(Rasterizer, ContributionsReproduceTheForward) {
 }
 
 // Pixels blend their Gaussians by depth, ties in index order (as the reference renderer does),
-// also when the depth sort splits its work into chunks (more than 16k visible Gaussians) and
-// skips digits that every depth shares.
+// among many Gaussians whose depths share some bytes (the depth sort skips those digits) and
+// differ in others.
 TEST(Rasterizer, BlendsByDepthWithTiesInIndexOrder) {
   std::mt19937 rng(5);
   Scene s;
