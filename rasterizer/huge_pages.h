@@ -53,6 +53,10 @@ class MappingCache {
     return nullptr;
   }
   void Give(void* p, size_t size) {
+    if (size > kMaxBytes) {
+      munmap(p, size);
+      return;
+    }
     std::lock_guard<std::mutex> lock(mutex_);
     free_.push_back({p, size});
     bytes_ += size;
