@@ -26,8 +26,8 @@ template <typename S>
 struct NeuralGaussians {
   int count = 0;
   int channels = 3;  // RGB, + |g| + |h| with the segmentation field
-  raster::HugeVector<S> means, log_scales, rotations, opacity_logits, values;  // rasterizer layout,
-  // on huge pages: the rasterizer reads them in scattered order
+  // In the rasterizer's layout, on huge pages (the rasterizer reads them in scattered order).
+  raster::HugeVector<S> means, log_scales, rotations, opacity_logits, values;
   std::vector<int> anchor;  // per Gaussian: its anchor
   std::vector<int> slot;    // per Gaussian: its offset index j in 0..k-1
   std::vector<S> opacity;   // per Gaussian: tanh opacity in (0, 1)
