@@ -74,6 +74,22 @@ add_subdirectory(losses)
 add_subdirectory(clustering)
 add_subdirectory(experiments)
 
+# The layers run one way: rasterizer -> core -> losses, clustering -> experiments. A library may
+# link only the project's libraries below it (tests/layering_test.cc checks the includes too).
+set(SG_LAYER_BELOW_sg_rasterizer "")
+set(SG_LAYER_BELOW_sg_core sg_rasterizer)
+set(SG_LAYER_BELOW_sg_losses sg_rasterizer sg_core)
+set(SG_LAYER_BELOW_sg_clustering sg_rasterizer sg_core sg_losses)
+foreach(library sg_rasterizer sg_core sg_losses sg_clustering)
+  get_target_property(links ${library} LINK_LIBRARIES)
+  foreach(link ${links})
+    if(link MATCHES "^sg_(rasterizer|core|losses|clustering|experiments)$" AND
+       NOT link IN_LIST SG_LAYER_BELOW_${library})
+      message(FATAL_ERROR "${library} links ${link}, which is not below it")
+    endif()
+  endforeach()
+endforeach()
+
 if(SG_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

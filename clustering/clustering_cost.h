@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "clustering/clustering_network.h"
-#include "losses/scalar_objective_cost.h"
+#include "losses/costs/scalar_objective_cost.h"
 
 namespace sg {
 
@@ -22,8 +22,9 @@ struct ClusteringLossWeights {
 class ClusteringCost : public ScalarObjectiveCost {
  public:
   // `data` and `network` must outlive the cost; `batch` lists anchor indices.
-  ClusteringCost(const ClusteringData& data, const ClusteringNetwork& network, std::vector<int> batch,
-                 const ClusteringLossWeights& weights, bool double_precision = false);
+  ClusteringCost(const ClusteringData& data, const ClusteringNetwork& network,
+                 std::vector<int> batch, const ClusteringLossWeights& weights,
+                 bool double_precision = false);
 
   struct Terms {
     double recon_x = 0, recon_geometry = 0, recon_segmentation = 0, compact = 0;
@@ -31,7 +32,8 @@ class ClusteringCost : public ScalarObjectiveCost {
   const Terms& last() const { return last_; }  // unweighted, from the last evaluation
 
  protected:
-  bool EvaluateObjective(double const* const* parameters, double* objective, double** gradients) const override;
+  bool EvaluateObjective(double const* const* parameters, double* objective,
+                         double** gradients) const override;
 
  private:
   template <typename S>

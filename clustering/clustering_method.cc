@@ -32,8 +32,8 @@ void CheckClusteringInput(const AnchorFeatures& anchors, int target_superg,
   CheckBlock(anchors.segmentation, "segmentation features", anchors.size(), where);
 }
 
-SuperGaussianAssignment CompactAssignment(const std::vector<int>& labels) {
-  SuperGaussianAssignment out;
+SuperGAssignment CompactAssignment(const std::vector<int>& labels) {
+  SuperGAssignment out;
   out.superg_of_anchor.reserve(labels.size());
   std::unordered_map<int, int> index_of_label;
   for (const int label : labels) {

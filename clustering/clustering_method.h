@@ -27,7 +27,7 @@ struct AnchorFeatures {
   int size() const { return static_cast<int>(positions.rows()); }
 };
 
-struct SuperGaussianAssignment {
+struct SuperGAssignment {
   std::vector<int> superg_of_anchor;  // N entries in [0, num_superg)
   int num_superg = 0;
 };
@@ -36,7 +36,7 @@ class ClusteringMethod {
  public:
   virtual ~ClusteringMethod() = default;
   // `target_superg` is S from config; a method may return fewer (or, per-anchor, N).
-  virtual SuperGaussianAssignment Cluster(const AnchorFeatures& anchors, int target_superg) = 0;
+  virtual SuperGAssignment Cluster(const AnchorFeatures& anchors, int target_superg) = 0;
   // Learned state to keep in checkpoint 2 (null for methods without any).
   virtual const ParameterStore* parameters() const { return nullptr; }
 };
@@ -48,7 +48,7 @@ void CheckClusteringInput(const AnchorFeatures& anchors, int target_superg,
                           const std::string& method);
 
 // Renumbers arbitrary integer labels to 0..S'-1 in order of first appearance.
-SuperGaussianAssignment CompactAssignment(const std::vector<int>& labels);
+SuperGAssignment CompactAssignment(const std::vector<int>& labels);
 
 // Factories read their options from the run's config (stage2.*).
 using ClusteringFactory = std::function<std::unique_ptr<ClusteringMethod>(const Config&)>;

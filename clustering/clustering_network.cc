@@ -10,8 +10,8 @@
 namespace sg {
 namespace {
 
-const char* const kEncoderNames[ClusteringNetwork::kNumEncoders] = {"clustering.f_phi", "clustering.f_varphi",
-                                                                    "clustering.f_psi"};
+const char* const kEncoderNames[ClusteringNetwork::kNumEncoders] = {
+    "clustering.f_phi", "clustering.f_varphi", "clustering.f_psi"};
 constexpr const char* kAssociationName = "clustering.f_sg";
 
 // Rows scaled so that their mean squared norm is 1 (positions about their mean).
@@ -49,12 +49,14 @@ ClusteringData PrepareClusteringData(const AnchorFeatures& anchors, int num_supe
   const int n = anchors.size();
   if (n == 0) throw Error("stage 2", "no anchors to cluster");
   if (num_superg < 1) throw Error("stage2.num_superg", "must be at least 1");
-  if (anchors.geometry.rows() != n || (anchors.segmentation.cols() > 0 && anchors.segmentation.rows() != n))
+  if (anchors.geometry.rows() != n ||
+      (anchors.segmentation.cols() > 0 && anchors.segmentation.rows() != n))
     throw Error("stage 2", "anchor feature rows differ from the anchor count");
   ClusteringData d;
   d.x = Standardise(anchors.positions, true);
   d.g = Standardise(anchors.geometry, false);
-  d.s = anchors.segmentation.cols() > 0 ? Standardise(anchors.segmentation, false) : RowMatrix<double>(n, 0);
+  d.s = anchors.segmentation.cols() > 0 ? Standardise(anchors.segmentation, false)
+                                        : RowMatrix<double>(n, 0);
   const std::vector<int> seeds = FarthestPointSample(d.x, num_superg);
   const int S = static_cast<int>(seeds.size());
   std::vector<Eigen::Vector3f> seed_points;
@@ -86,7 +88,8 @@ ClusteringData PrepareClusteringData(const AnchorFeatures& anchors, int num_supe
   return d;
 }
 
-ClusteringNetwork::ClusteringNetwork(const ClusteringNetworkOptions& options, int geometry_dim, int segmentation_dim)
+ClusteringNetwork::ClusteringNetwork(const ClusteringNetworkOptions& options, int geometry_dim,
+                                     int segmentation_dim)
     : options_(options), dims_{3, segmentation_dim, geometry_dim} {
   if (options.k < 1) throw Error("stage2.k", "must be at least 1");
   if (options.unrolled < 0) throw Error("stage2.unrolled_iterations", "must be >= 0");
@@ -127,7 +130,8 @@ std::vector<MlpShape> ClusteringNetwork::Shapes() const {
 
 std::vector<int32_t> ClusteringNetwork::BlockSizes() const {
   std::vector<int32_t> sizes;
-  for (const MlpShape& s : Shapes()) sizes.insert(sizes.end(), {s.in * s.hidden, s.hidden, s.hidden * s.out, s.out});
+  for (const MlpShape& s : Shapes())
+    sizes.insert(sizes.end(), {s.in * s.hidden, s.hidden, s.hidden * s.out, s.out});
   return sizes;
 }
 
@@ -148,8 +152,9 @@ struct ClusteringNetwork::Association {
 };
 
 template <typename S>
-void ClusteringNetwork::Associate(const ClusteringData& d, const std::vector<int>& batch, const double* const* params,
-                                  const RowMatrix<S>& cx, const RowMatrix<S>& cs, const RowMatrix<S>& cg,
+void ClusteringNetwork::Associate(const ClusteringData& d, const std::vector<int>& batch,
+                                  const double* const* params, const RowMatrix<S>& cx,
+                                  const RowMatrix<S>& cs, const RowMatrix<S>& cg,
                                   Association<S>* a) const {
   const int B = static_cast<int>(batch.size()), k = d.k, rows = B * k;
   const RowMatrix<double>* data[kNumEncoders] = {&d.x, &d.s, &d.g};
@@ -191,8 +196,9 @@ namespace {
 
 // ê_j = sum A e_i / sum A over the rows pointing at j; centres no row points at keep `previous`.
 template <typename S>
-void Refine(const ClusteringData& d, const std::vector<int>& batch, const std::vector<S>& A, const RowMatrix<double>& e,
-            const RowMatrix<S>& previous, RowMatrix<S>* next, std::vector<S>* weight) {
+void Refine(const ClusteringData& d, const std::vector<int>& batch, const std::vector<S>& A,
+            const RowMatrix<double>& e, const RowMatrix<S>& previous, RowMatrix<S>* next,
+            std::vector<S>* weight) {
   const int k = d.k;
   *next = RowMatrix<S>::Zero(previous.rows(), previous.cols());
   weight->assign(size_t(previous.rows()), S(0));
@@ -214,8 +220,8 @@ void Refine(const ClusteringData& d, const std::vector<int>& batch, const std::v
 }  // namespace
 
 template <typename S>
-void ClusteringNetwork::Forward(const ClusteringData& d, const std::vector<int>& batch, const double* const* params,
-                                Trace<S>* trace) const {
+void ClusteringNetwork::Forward(const ClusteringData& d, const std::vector<int>& batch,
+                                const double* const* params, Trace<S>* trace) const {
   const int T = options_.unrolled;
   trace->cx.assign(1, d.x0.cast<S>());
   trace->cg.assign(1, d.g0.cast<S>());
@@ -238,8 +244,9 @@ void ClusteringNetwork::Forward(const ClusteringData& d, const std::vector<int>&
 }
 
 template <typename S>
-void ClusteringNetwork::Backward(const ClusteringData& d, const std::vector<int>& batch, const double* const* params,
-                                 const Trace<S>& trace, std::vector<S> dA, RowMatrix<S> dcx, RowMatrix<S> dcg,
+void ClusteringNetwork::Backward(const ClusteringData& d, const std::vector<int>& batch,
+                                 const double* const* params, const Trace<S>& trace,
+                                 std::vector<S> dA, RowMatrix<S> dcx, RowMatrix<S> dcg,
                                  RowMatrix<S> dcs, double** gradients) const {
   const int T = options_.unrolled, k = d.k, B = static_cast<int>(batch.size());
   const std::vector<std::string> names = TensorNames();
@@ -262,7 +269,8 @@ void ClusteringNetwork::Backward(const ClusteringData& d, const std::vector<int>
     auto accumulate = [&](int first, const MlpGradients<S>& g) {
       const RowMatrix<S> parts[4] = {g.w1, g.b1, g.w2, g.b2};
       for (int p = 0; p < 4; ++p) {
-        if (grad[first + p].size() == 0) grad[first + p] = RowMatrix<S>::Zero(parts[p].rows(), parts[p].cols());
+        if (grad[first + p].size() == 0)
+          grad[first + p] = RowMatrix<S>::Zero(parts[p].rows(), parts[p].cols());
         grad[first + p] += parts[p];
       }
     };
@@ -281,14 +289,17 @@ void ClusteringNetwork::Backward(const ClusteringData& d, const std::vector<int>
       }
       // diff = e_i - ê_j: the centre gets minus the row's gradient.
       for (int b = 0; b < B; ++b)
-        for (int m = 0; m < k; ++m) d_centres[e]->row(d.candidates[size_t(batch[b]) * k + m]) -= d_diff.row(b * k + m);
+        for (int m = 0; m < k; ++m)
+          d_centres[e]->row(d.candidates[size_t(batch[b]) * k + m]) -= d_diff.row(b * k + m);
     }
     accumulate(block, g_sg);
     if (t == 0) break;  // ê^(0) is data
-    // ê^(t) = Refine(A^(t-1)): d ê_j / d A_row = (e_i - ê_j) / w_j; centres without rows pass through.
+    // ê^(t) = Refine(A^(t-1)): d ê_j / d A_row = (e_i - ê_j) / w_j; centres without rows pass
+    // through.
     std::vector<S> weight(size_t(d.superg()), S(0));
     for (int b = 0; b < B; ++b)
-      for (int m = 0; m < k; ++m) weight[d.candidates[size_t(batch[b]) * k + m]] += trace.A[t - 1][b * k + m];
+      for (int m = 0; m < k; ++m)
+        weight[d.candidates[size_t(batch[b]) * k + m]] += trace.A[t - 1][b * k + m];
     std::vector<S> dA_prev(size_t(B) * k, S(0));
     const RowMatrix<double>* data[kNumEncoders] = {&d.x, &d.s, &d.g};
     const RowMatrix<S>* centres[kNumEncoders] = {&trace.cx[t], &trace.cs[t], &trace.cg[t]};
@@ -312,7 +323,8 @@ void ClusteringNetwork::Backward(const ClusteringData& d, const std::vector<int>
     }
 }
 
-SuperGaussianAssignment ClusteringNetwork::Assign(const ClusteringData& d, const double* const* params) const {
+SuperGAssignment ClusteringNetwork::Assign(const ClusteringData& d,
+                                           const double* const* params) const {
   std::vector<int> all(static_cast<size_t>(d.anchors()));
   for (int i = 0; i < d.anchors(); ++i) all[i] = i;
   Trace<float> trace;
@@ -328,12 +340,12 @@ SuperGaussianAssignment ClusteringNetwork::Assign(const ClusteringData& d, const
   return CompactAssignment(raw);
 }
 
-#define SG_INSTANTIATE(S)                                                                                       \
-  template void ClusteringNetwork::Forward(const ClusteringData&, const std::vector<int>&, const double* const*, \
-                                           Trace<S>*) const;                                                    \
-  template void ClusteringNetwork::Backward(const ClusteringData&, const std::vector<int>&, const double* const*, \
-                                            const Trace<S>&, std::vector<S>, RowMatrix<S>, RowMatrix<S>,          \
-                                            RowMatrix<S>, double**) const;
+#define SG_INSTANTIATE(S)                                                                    \
+  template void ClusteringNetwork::Forward(const ClusteringData&, const std::vector<int>&,   \
+                                           const double* const*, Trace<S>*) const;           \
+  template void ClusteringNetwork::Backward(                                                 \
+      const ClusteringData&, const std::vector<int>&, const double* const*, const Trace<S>&, \
+      std::vector<S>, RowMatrix<S>, RowMatrix<S>, RowMatrix<S>, double**) const;
 SG_INSTANTIATE(float)
 SG_INSTANTIATE(double)
 #undef SG_INSTANTIATE

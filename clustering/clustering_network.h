@@ -7,8 +7,8 @@
 //   ê_j <- sum_{i: j in N_i} A_ij e_i / sum_{i: j in N_i} A_ij,
 // with A recomputed from the new centres each time. An encoder switched off passes its difference
 // through unchanged (the appendix's component ablation; with none, F_sg sees the raw differences).
-// Every encoder and F_sg is a one-hidden-layer ReLU MLP (core/model/mlp.h) whose four tensors live in
-// the parameter store as "clustering.<name>.*".
+// Every encoder and F_sg is a one-hidden-layer ReLU MLP (core/model/mlp.h) whose four tensors live
+// in the parameter store as "clustering.<name>.*".
 #pragma once
 
 #include <random>
@@ -32,9 +32,9 @@ struct ClusteringNetworkOptions {
 // point sampling of S anchors, then the mean features of each one's Voronoi cell) and the k nearest
 // initial centres of every anchor.
 struct ClusteringData {
-  RowMatrix<double> x, g, s;        // N x 3, N x Dg, N x Ds (Ds may be 0)
-  RowMatrix<double> x0, g0, s0;     // S x ..., the initial centres
-  std::vector<int> candidates;      // N x k SuperG indices, nearest first
+  RowMatrix<double> x, g, s;     // N x 3, N x Dg, N x Ds (Ds may be 0)
+  RowMatrix<double> x0, g0, s0;  // S x ..., the initial centres
+  std::vector<int> candidates;   // N x k SuperG indices, nearest first
   int k = 0;
   int anchors() const { return static_cast<int>(x.rows()); }
   int superg() const { return static_cast<int>(x0.rows()); }
@@ -51,7 +51,8 @@ class ClusteringNetwork {
  public:
   enum Encoder { kPhi, kVarphi, kPsi, kNumEncoders };  // position, segmentation, geometry
 
-  ClusteringNetwork(const ClusteringNetworkOptions& options, int geometry_dim, int segmentation_dim);
+  ClusteringNetwork(const ClusteringNetworkOptions& options, int geometry_dim,
+                    int segmentation_dim);
 
   // Adds the tensors of the enabled MLPs (torch.nn.Linear initialisation).
   void AddTensors(ParameterStore* store, std::mt19937_64& rng) const;
@@ -66,29 +67,30 @@ class ClusteringNetwork {
   // t = 0..T (ê^(0) are the initial centres; centres no batch anchor points to keep theirs).
   template <typename S>
   struct Trace {
-    std::vector<RowMatrix<S>> cx, cg, cs;   // per t: centres
-    std::vector<std::vector<S>> A;          // per t: |batch| x k
+    std::vector<RowMatrix<S>> cx, cg, cs;  // per t: centres
+    std::vector<std::vector<S>> A;         // per t: |batch| x k
   };
   template <typename S>
-  void Forward(const ClusteringData& data, const std::vector<int>& batch, const double* const* parameters,
-               Trace<S>* trace) const;
+  void Forward(const ClusteringData& data, const std::vector<int>& batch,
+               const double* const* parameters, Trace<S>* trace) const;
 
   // Backward through the T refinements, given dL/dA^(T) (|batch| x k) and dL/dê^(T); writes the
   // gradient of every block (TensorNames order, overwritten) that is non-null.
   template <typename S>
-  void Backward(const ClusteringData& data, const std::vector<int>& batch, const double* const* parameters,
-                const Trace<S>& trace, std::vector<S> dA, RowMatrix<S> dcx, RowMatrix<S> dcg, RowMatrix<S> dcs,
-                double** gradients) const;
+  void Backward(const ClusteringData& data, const std::vector<int>& batch,
+                const double* const* parameters, const Trace<S>& trace, std::vector<S> dA,
+                RowMatrix<S> dcx, RowMatrix<S> dcg, RowMatrix<S> dcs, double** gradients) const;
 
   // Hard assignment: each anchor to its candidate of largest A^(T), over all anchors.
-  SuperGaussianAssignment Assign(const ClusteringData& data, const double* const* parameters) const;
+  SuperGAssignment Assign(const ClusteringData& data, const double* const* parameters) const;
 
  private:
   template <typename S>
   struct Association;  // one evaluation of A from centres, with what its backward needs
   template <typename S>
-  void Associate(const ClusteringData& data, const std::vector<int>& batch, const double* const* parameters,
-                 const RowMatrix<S>& cx, const RowMatrix<S>& cs, const RowMatrix<S>& cg, Association<S>* out) const;
+  void Associate(const ClusteringData& data, const std::vector<int>& batch,
+                 const double* const* parameters, const RowMatrix<S>& cx, const RowMatrix<S>& cs,
+                 const RowMatrix<S>& cg, Association<S>* out) const;
 
   std::vector<MlpShape> Shapes() const;  // per MLP, in block order
 

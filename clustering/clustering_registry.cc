@@ -10,10 +10,14 @@ namespace {
 
 ClusteringRegistry MakeClusteringRegistry() {
   ClusteringRegistry r("clustering method");
-  r.Add("learned", "the paper's clustering network over the k nearest SuperGs (eq. 4), trained on L_recon + L_compact",
+  r.Add("learned",
+        "the paper's clustering network over the k nearest SuperGs (eq. 4), trained on L_recon + "
+        "L_compact",
         [](const Config& c) { return std::make_unique<LearnedClustering>(c); });
   r.Add("kmeans", "k-means++ on normalised {x, f^g, f^s} with k = S (Table 4 e)",
-        [](const Config& c) { return std::make_unique<KMeansClustering>(static_cast<uint64_t>(c.GetInt("stage2.seed"))); });
+        [](const Config& c) {
+          return std::make_unique<KMeansClustering>(static_cast<uint64_t>(c.GetInt("stage2.seed")));
+        });
   r.Add("vccs", "PCL SupervoxelClustering on anchors, PCA of the features as normals",
         [](const Config&) { return std::make_unique<VccsClustering>(); });
   r.Add("per_anchor", "every anchor is its own SuperG (Table 4 a)",

@@ -135,8 +135,7 @@ void UpdateCentres(const RowMatrixXf& points, const std::vector<int>& assignment
 KMeansClustering::KMeansClustering(std::uint64_t seed, int max_iterations)
     : seed_(seed), max_iterations_(max_iterations) {}
 
-SuperGaussianAssignment KMeansClustering::Cluster(const AnchorFeatures& anchors,
-                                                  int target_superg) {
+SuperGAssignment KMeansClustering::Cluster(const AnchorFeatures& anchors, int target_superg) {
   CheckClusteringInput(anchors, target_superg, "kmeans");
   const RowMatrixXf points = NormalisedFeatures(anchors, /*with_positions=*/true);
   const Eigen::VectorXf point_norms = points.rowwise().squaredNorm();

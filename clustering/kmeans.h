@@ -14,7 +14,7 @@ class KMeansClustering : public ClusteringMethod {
   explicit KMeansClustering(std::uint64_t seed, int max_iterations = 50);
   // Empty clusters are re-seeded at the anchors farthest from their centres; any still empty at
   // the end are dropped, so num_superg counts non-empty SuperGs.
-  SuperGaussianAssignment Cluster(const AnchorFeatures& anchors, int target_superg) override;
+  SuperGAssignment Cluster(const AnchorFeatures& anchors, int target_superg) override;
 
  private:
   std::uint64_t seed_;

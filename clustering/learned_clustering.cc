@@ -7,10 +7,11 @@
 #include "clustering/clustering_cost.h"
 #include "core/optim/adam.h"
 #include "core/optim/stochastic_driver.h"
+#include "core/optim/training_loop.h"
 
 namespace sg {
 
-SuperGaussianAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int target_superg) {
+SuperGAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int target_superg) {
   CheckClusteringInput(anchors, target_superg, "learned");
   const Config& c = config_;
   ClusteringNetworkOptions o;
@@ -21,7 +22,8 @@ SuperGaussianAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors
   o.use_f_varphi = c.GetBool("stage2.use_f_varphi");
   o.use_f_psi = c.GetBool("stage2.use_f_psi");
   const ClusteringData data = PrepareClusteringData(anchors, target_superg, o.k);
-  const ClusteringNetwork network(o, static_cast<int>(data.g.cols()), static_cast<int>(data.s.cols()));
+  const ClusteringNetwork network(o, static_cast<int>(data.g.cols()),
+                                  static_cast<int>(data.s.cols()));
   std::mt19937_64 rng(static_cast<uint64_t>(c.GetInt("stage2.seed")));
   store_ = std::make_unique<ParameterStore>();
   ParameterStore& store = *store_;
@@ -36,7 +38,9 @@ SuperGaussianAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors
   // Anchor batches: a seeded permutation cut into pieces of stage2.anchor_batch (0: all anchors),
   // one residual block ("view") each; the driver samples one per step.
   const int n = data.anchors();
-  const int batch = c.GetInt("stage2.anchor_batch") > 0 ? std::min<int>(n, static_cast<int>(c.GetInt("stage2.anchor_batch"))) : n;
+  const int batch = c.GetInt("stage2.anchor_batch") > 0
+                        ? std::min<int>(n, static_cast<int>(c.GetInt("stage2.anchor_batch")))
+                        : n;
   std::vector<int> order(n);
   std::iota(order.begin(), order.end(), 0);
   std::shuffle(order.begin(), order.end(), rng);
@@ -55,11 +59,11 @@ SuperGaussianAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors
       drv.AddResidualBlock(static_cast<int>(b), costs[b], nullptr, network.TensorNames());
     }
   });
-  RunOptions run;
+  TrainingLoopOptions run;
   run.iterations = iterations;
-  run.seed = static_cast<uint64_t>(c.GetInt("stage2.seed"));
   run.stage = "stage 2";
-  run.metric = [&] {
+  TrainingHooks hooks;
+  hooks.detail = [&] {  // the terms of every batch at its last step, unweighted
     ClusteringCost::Terms sum;
     for (const ClusteringCost* cost : costs) {
       sum.recon_x += cost->last().recon_x / costs.size();
@@ -68,11 +72,11 @@ SuperGaussianAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors
       sum.compact += cost->last().compact / costs.size();
     }
     std::ostringstream s;
-    s << std::fixed << std::setprecision(4) << "recon x " << sum.recon_x << " f^g " << sum.recon_geometry << " f^s "
-      << sum.recon_segmentation << " compact " << sum.compact;
+    s << std::fixed << std::setprecision(4) << "recon x " << sum.recon_x << " f^g "
+      << sum.recon_geometry << " f^s " << sum.recon_segmentation << " compact " << sum.compact;
     return s.str();
   };
-  driver.Run(run);
+  Train(driver, static_cast<uint64_t>(c.GetInt("stage2.seed")), run, hooks);
 
   std::vector<const double*> parameters;
   for (const std::string& name : network.TensorNames()) parameters.push_back(store.Get(name).data);

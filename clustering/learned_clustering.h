@@ -16,7 +16,7 @@ namespace sg {
 class LearnedClustering : public ClusteringMethod {
  public:
   explicit LearnedClustering(const Config& config) : config_(config) {}
-  SuperGaussianAssignment Cluster(const AnchorFeatures& anchors, int target_superg) override;
+  SuperGAssignment Cluster(const AnchorFeatures& anchors, int target_superg) override;
   // The trained network's tensors, for checkpoint 2.
   const ParameterStore* parameters() const override { return store_.get(); }
 

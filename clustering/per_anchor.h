@@ -7,7 +7,7 @@ namespace sg {
 
 class PerAnchorClustering : public ClusteringMethod {
  public:
-  SuperGaussianAssignment Cluster(const AnchorFeatures& anchors, int target_superg) override;
+  SuperGAssignment Cluster(const AnchorFeatures& anchors, int target_superg) override;
 };
 
 }  // namespace sg

@@ -8,7 +8,7 @@
 
 namespace sg {
 
-double SuperGPurity(const SuperGaussianAssignment& assignment,
+double SuperGPurity(const SuperGAssignment& assignment,
                     const std::vector<int>& gt_instance_of_anchor) {
   const char* where = "SuperG purity";
   if (assignment.superg_of_anchor.size() != gt_instance_of_anchor.size())

@@ -11,7 +11,7 @@ namespace sg {
 // gt_instance_of_anchor < 0 (no instance) neither vote nor count (which instance wins a tie does
 // not change the fraction). Throws sg::Error on a size mismatch, an out-of-range SuperG or no
 // labelled anchor.
-double SuperGPurity(const SuperGaussianAssignment& assignment,
+double SuperGPurity(const SuperGAssignment& assignment,
                     const std::vector<int>& gt_instance_of_anchor);
 
 }  // namespace sg

@@ -93,8 +93,8 @@ std::vector<std::uint32_t> RunVccs(const Cloud::ConstPtr& cloud,
 }
 
 // Labels 0 take the label of the nearest labelled anchor; all anchors become one SuperG if none is.
-SuperGaussianAssignment FillUnlabelled(const std::vector<Eigen::Vector3f>& positions,
-                                       const std::vector<std::uint32_t>& labels) {
+SuperGAssignment FillUnlabelled(const std::vector<Eigen::Vector3f>& positions,
+                                const std::vector<std::uint32_t>& labels) {
   std::vector<Eigen::Vector3f> labelled_positions;
   std::vector<int> labelled_label;
   for (size_t i = 0; i < labels.size(); ++i) {
@@ -120,7 +120,7 @@ SuperGaussianAssignment FillUnlabelled(const std::vector<Eigen::Vector3f>& posit
 
 }  // namespace
 
-SuperGaussianAssignment VccsClustering::Cluster(const AnchorFeatures& anchors, int target_superg) {
+SuperGAssignment VccsClustering::Cluster(const AnchorFeatures& anchors, int target_superg) {
   CheckClusteringInput(anchors, target_superg, "vccs");
   std::vector<Eigen::Vector3f> positions(static_cast<size_t>(anchors.size()));
   for (int i = 0; i < anchors.size(); ++i)
@@ -138,10 +138,10 @@ SuperGaussianAssignment VccsClustering::Cluster(const AnchorFeatures& anchors, i
   // The count falls as the seed resolution grows: from about one supervoxel per voxel at twice the
   // voxel size to one at the extent.
   float fine = 2 * min_voxel, coarse = extent;
-  SuperGaussianAssignment best;
+  SuperGAssignment best;
   for (int run = 0; run < kMaxRuns; ++run) {
     const float seed_resolution = std::sqrt(fine * coarse);
-    SuperGaussianAssignment result =
+    SuperGAssignment result =
         FillUnlabelled(positions, RunVccs(cloud, normals, seed_resolution, min_voxel));
     const int count = result.num_superg;
     if (best.num_superg == 0 ||

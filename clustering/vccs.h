@@ -16,7 +16,7 @@ class VccsClustering : public ClusteringMethod {
  public:
   // Anchors that VCCS leaves outside every supervoxel join the supervoxel of their nearest labelled
   // anchor; if VCCS labels none (or all anchors coincide), all anchors form one SuperG.
-  SuperGaussianAssignment Cluster(const AnchorFeatures& anchors, int target_superg) override;
+  SuperGAssignment Cluster(const AnchorFeatures& anchors, int target_superg) override;
 };
 
 }  // namespace sg

@@ -1,6 +1,7 @@
-# sg_core: types, formats, configuration, registries, mask hierarchy, datasets, synthetic scene.
+# sg_core: types, formats and readers, configuration, registries, the dataset, the synthetic scene,
+# the neural-Gaussian model and the optimisation (Adam, the stochastic driver, the training loop).
+# It builds on the rasterizer only.
 file(GLOB_RECURSE SG_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
-list(FILTER SG_CORE_SOURCES EXCLUDE REGEX "/pipeline/")
 add_library(sg_core ${SG_CORE_SOURCES})
 target_include_directories(sg_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(sg_core
@@ -20,11 +21,3 @@ file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc.new
 configure_file(${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc.new ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc
                COPYONLY)
 target_sources(sg_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc)
-
-# sg_pipeline: the training stages, which use the rasterizer, the losses and the clustering
-# methods (all of which build on sg_core).
-file(GLOB SG_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/*.cc)
-add_library(sg_pipeline ${SG_PIPELINE_SOURCES})
-target_link_libraries(sg_pipeline PUBLIC sg_core sg_rasterizer sg_losses sg_clustering
-                                  PRIVATE nlohmann_json::nlohmann_json TBB::tbb sg_cholmod)
-sg_set_warnings(sg_pipeline)

@@ -23,7 +23,7 @@ Pose Pose::FromQuaternion(const Eigen::Quaterniond& q, const Eigen::Vector3d& t)
 Pose Pose::LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
                   const Eigen::Vector3d& up) {
   const Eigen::Vector3d z = (target - eye).normalized();  // forward
-  Eigen::Vector3d x = z.cross(up);                         // right (y is down)
+  Eigen::Vector3d x = z.cross(up);                        // right (y is down)
   if (x.norm() < 1e-9) x = z.unitOrthogonal();
   x.normalize();
   const Eigen::Vector3d y = z.cross(x);

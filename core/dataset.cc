@@ -1,19 +1,19 @@
 #include "core/dataset.h"
 
 #include <algorithm>
-#include <opencv2/imgproc.hpp>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 #include <set>
 #include <sstream>
 
 #include "core/config/config.h"
 #include "core/error.h"
-#include "core/io/json_file.h"
-#include "core/io/npy.h"
 #include "core/io/blender.h"
 #include "core/io/colmap.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
+#include "core/io/json_file.h"
+#include "core/io/npy.h"
 
 namespace fs = std::filesystem;
 
@@ -31,11 +31,13 @@ void Downscale(View* view, int factor) {
   const int h = std::max(1, (view->camera.height + factor / 2) / factor);
   view->camera = view->camera.Resized(w, h);
   if (!view->rgb.empty()) cv::resize(view->rgb, view->rgb, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-  if (!view->alpha.empty()) cv::resize(view->alpha, view->alpha, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  if (!view->alpha.empty())
+    cv::resize(view->alpha, view->alpha, cv::Size(w, h), 0, 0, cv::INTER_AREA);
 }
 
 void LoadColmap(const fs::path& root, const DatasetOptions& options, Dataset* d) {
-  const fs::path sparse = fs::is_directory(root / "sparse" / "0") ? root / "sparse" / "0" : root / "sparse";
+  const fs::path sparse =
+      fs::is_directory(root / "sparse" / "0") ? root / "sparse" / "0" : root / "sparse";
   const ColmapModel model = ReadColmapModel(sparse);
   const bool binary = fs::exists(sparse / "cameras.bin") && fs::exists(sparse / "images.bin") &&
                       fs::exists(sparse / "points3D.bin");
@@ -68,7 +70,8 @@ void LoadColmap(const fs::path& root, const DatasetOptions& options, Dataset* d)
             [](const View& a, const View& b) { return a.name < b.name; });
   for (const auto& [id, point] : model.points) {
     d->seed_points.push_back(point.xyz.cast<float>());
-    d->seed_colors.emplace_back(point.rgb[0] / 255.0f, point.rgb[1] / 255.0f, point.rgb[2] / 255.0f);
+    d->seed_colors.emplace_back(point.rgb[0] / 255.0f, point.rgb[1] / 255.0f,
+                                point.rgb[2] / 255.0f);
   }
 }
 
@@ -134,7 +137,8 @@ LanguageMasks Dataset::LanguageFor(int view) const {
   if (!has_language()) throw Error(root, "scene has no language_features folder");
   const View& v = views.at(view);
   LanguageMasks masks = ReadLangSplatFeatures(language_dir, v.name);
-  if (image_downscale > 1 && (masks.width() != v.camera.width || masks.height() != v.camera.height)) {
+  if (image_downscale > 1 &&
+      (masks.width() != v.camera.width || masks.height() != v.camera.height)) {
     const int w = std::max(1, (masks.width() + image_downscale / 2) / image_downscale);
     const int h = std::max(1, (masks.height() + image_downscale / 2) / image_downscale);
     if (w == v.camera.width && h == v.camera.height)
@@ -143,9 +147,9 @@ LanguageMasks Dataset::LanguageFor(int view) const {
   }
   if (masks.width() != v.camera.width || masks.height() != v.camera.height)
     throw Error(language_dir / (v.name + "_s.npy"),
-                "masks are " + std::to_string(masks.width()) + "x" + std::to_string(masks.height()) +
-                    " but the image is " + std::to_string(v.camera.width) + "x" +
-                    std::to_string(v.camera.height));
+                "masks are " + std::to_string(masks.width()) + "x" +
+                    std::to_string(masks.height()) + " but the image is " +
+                    std::to_string(v.camera.width) + "x" + std::to_string(v.camera.height));
   return masks;
 }
 
@@ -173,10 +177,12 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
     d.format = "colmap";
     LoadColmap(root, options, &d);
   } else if (options.format != "auto") {
-    throw Error("scene.format", "unknown format '" + options.format + "' (valid: auto, colmap, blender)");
+    throw Error("scene.format",
+                "unknown format '" + options.format + "' (valid: auto, colmap, blender)");
   } else {
-    throw Error(root, "neither a COLMAP scene (sparse/, images/) nor a Blender scene "
-                      "(transforms_train.json)");
+    throw Error(root,
+                "neither a COLMAP scene (sparse/, images/) nor a Blender scene "
+                "(transforms_train.json)");
   }
   if (d.views.empty()) throw Error(root, "scene has no views");
 
@@ -194,14 +200,17 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
   }
 
   if (d.format == "colmap") {
-    const fs::path split = options.split_file.empty() ? root / "split.json" : Under(root, options.split_file);
-    if (!options.split_file.empty() && !fs::exists(split)) throw Error(split, "split file not found");
+    const fs::path split =
+        options.split_file.empty() ? root / "split.json" : Under(root, options.split_file);
+    if (!options.split_file.empty() && !fs::exists(split))
+      throw Error(split, "split file not found");
     if (fs::exists(split)) {
       ReadSplit(split, &d);
     } else {
       for (size_t v = 0; v < d.views.size(); ++v) {
-        const bool held_out = d.labels.empty() ? options.test_every > 0 && v % options.test_every == 0
-                                               : d.labels.count(d.views[v].name) > 0;
+        const bool held_out = d.labels.empty()
+                                  ? options.test_every > 0 && v % options.test_every == 0
+                                  : d.labels.count(d.views[v].name) > 0;
         (held_out ? d.test : d.train).push_back(static_cast<int>(v));
       }
     }
@@ -212,7 +221,8 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
     d.language_dir = Under(root, options.language_features);
     for (int v : d.train) {
       const fs::path s = d.language_dir / (d.views[v].name + "_s.npy");
-      if (!fs::exists(s)) throw Error(s, "masks missing for training view '" + d.views[v].name + "'");
+      if (!fs::exists(s))
+        throw Error(s, "masks missing for training view '" + d.views[v].name + "'");
     }
   }
   if (fs::exists(Under(root, options.text_features))) {
@@ -224,8 +234,8 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
       if (f.shape.size() == 2 && f.shape[1] != d.text_features->embeddings.cols())
         throw Error(Under(root, options.text_features),
                     "text embeddings have " + std::to_string(d.text_features->embeddings.cols()) +
-                        " dimensions, the masks' CLIP features (" + first.filename().string() + ") " +
-                        std::to_string(f.shape[1]));
+                        " dimensions, the masks' CLIP features (" + first.filename().string() +
+                        ") " + std::to_string(f.shape[1]));
     }
   }
   const fs::path semantic = Under(root, options.semantic);

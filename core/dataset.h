@@ -30,7 +30,7 @@ struct DatasetOptions {
   // LERF-OVS keeps labels outside the scene folder (label/<scene>/); empty: <root>/label.
   std::filesystem::path labels;
   std::filesystem::path semantic = "semantic";
-  std::filesystem::path split_file;  // empty: <root>/split.json when present
+  std::filesystem::path split_file;     // empty: <root>/split.json when present
   Eigen::Vector3f background{1, 1, 1};  // for RGBA images
   int image_downscale = 1;
   int test_every = 0;  // without a split file or labels, hold out every n-th view (0: none)
@@ -44,10 +44,10 @@ struct Dataset {
   std::string format;  // "colmap" or "blender"
   int image_downscale = 1;
   std::vector<View> views;
-  std::vector<int> train, test;  // indices into views
+  std::vector<int> train, test;                           // indices into views
   std::vector<Eigen::Vector3f> seed_points, seed_colors;  // COLMAP points3D (colours in [0, 1])
 
-  std::filesystem::path language_dir;           // empty when the scene has no SAM masks
+  std::filesystem::path language_dir;            // empty when the scene has no SAM masks
   std::map<std::string, LerfFrameLabel> labels;  // by view name
   std::optional<TextFeatures> text_features;
   std::optional<ClassMap> class_map;

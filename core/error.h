@@ -33,11 +33,4 @@ class NonFiniteError : public Error {
   using Error::Error;
 };
 
-// Thrown by commands and plugins that are planned but not built yet, so nothing pretends to work.
-class NotBuiltError : public Error {
- public:
-  NotBuiltError(const std::string& what, const std::string& issue)
-      : Error(what, "not built yet (planned in the " + issue + " issue)") {}
-};
-
 }  // namespace sg

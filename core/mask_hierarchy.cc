@@ -48,9 +48,8 @@ MaskHierarchy BuildMaskHierarchy(const std::vector<cv::Mat>& masks,
   }
   std::vector<int> order(n);
   std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    return pixels_of[a].size() < pixels_of[b].size();
-  });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return pixels_of[a].size() < pixels_of[b].size(); });
   std::vector<int> rank(n);
   for (int r = 0; r < n; ++r) rank[order[r]] = r;
 

@@ -21,10 +21,10 @@ struct MaskHierarchy {
   cv::Mat patch_ids;     // CV_32S, H x W: index into the patches P, -1 for none or ignored
   int num_instances = 0;
   int num_patches = 0;
-  std::vector<int> instance_source;   // per instance: index of the input mask it comes from
-  std::vector<int> patch_instance;    // per patch: its instance, -1 if it lies in none
-  std::vector<int> patch_pixels;      // per patch: pixel count
-  Eigen::MatrixXi correlation;        // num_patches x num_patches, diagonal = masks covering p
+  std::vector<int> instance_source;  // per instance: index of the input mask it comes from
+  std::vector<int> patch_instance;   // per patch: its instance, -1 if it lies in none
+  std::vector<int> patch_pixels;     // per patch: pixel count
+  Eigen::MatrixXi correlation;       // num_patches x num_patches, diagonal = masks covering p
 };
 
 // `masks` are CV_8U (0 / non-zero), all of one size. Steps: sort by area; from the smallest up, a

@@ -1,6 +1,6 @@
 // Plugin registries: name -> factory, filled by explicit calls from one place per kind
-// (losses/loss_registry.cc, clustering/clustering_registry.cc, ...), never by static initialisers.
-// A planned plugin can be listed before it exists; creating it is an error that says so.
+// (losses/plugins/loss_registry.cc, clustering/clustering_registry.cc, ...), never by static
+// initialisers, so the whole list of a kind is in one file.
 #pragma once
 
 #include <algorithm>
@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/closest_name.h"
 #include "core/error.h"
 
 namespace sg {
@@ -19,9 +20,7 @@ class Registry {
   struct Entry {
     std::string name;
     std::string description;  // one line, shown by `supergseg plugins`
-    Factory factory;          // empty for a planned plugin
-    std::string planned_in;   // issue that builds a planned plugin, empty when built
-    bool built() const { return planned_in.empty(); }
+    Factory factory;
   };
 
   explicit Registry(std::string kind) : kind_(std::move(kind)) {}
@@ -30,27 +29,24 @@ class Registry {
   const std::vector<Entry>& entries() const { return entries_; }
 
   void Add(const std::string& name, const std::string& description, Factory factory) {
-    Insert(Entry{name, description, std::move(factory), {}});
-  }
-  void AddPlanned(const std::string& name, const std::string& description,
-                  const std::string& issue) {
-    Insert(Entry{name, description, {}, issue});
+    Insert(Entry{name, description, std::move(factory)});
   }
 
   bool Contains(const std::string& name) const { return Find(name) != nullptr; }
 
   // The entry for `name`; `where` (a config key or option) is named in the error for an unknown
-  // name, which lists the valid ones.
+  // name, which lists the valid ones and suggests the nearest.
   const Entry& Get(const std::string& name, const std::string& where) const {
     if (const Entry* e = Find(name)) return *e;
-    throw Error(where, "unknown " + kind_ + " '" + name + "' (valid: " + NameList() + ")");
+    std::string reason = "unknown " + kind_ + " '" + name + "' (valid: " + NameList() + ")";
+    if (const std::string best = ClosestName(name, Names()); !best.empty())
+      reason += "; did you mean '" + best + "'?";
+    throw Error(where, reason);
   }
 
-  // The factory for a built plugin; a planned one throws NotBuiltError.
+  // The factory for `name` (Get's error for an unknown one).
   const Factory& Require(const std::string& name, const std::string& where) const {
-    const Entry& e = Get(name, where);
-    if (!e.built()) throw NotBuiltError(kind_ + " '" + name + "'", e.planned_in);
-    return e.factory;
+    return Get(name, where).factory;
   }
 
   std::vector<std::string> Names() const {

@@ -13,8 +13,8 @@ struct View {
   std::string name;                  // image stem, e.g. "frame_00041" or "r_0"
   std::filesystem::path image_path;  // absolute or relative to the working directory
   Camera camera;
-  Pose pose;    // world to camera, OpenCV axes
-  cv::Mat rgb;  // CV_32FC3 RGB in [0, 1]; empty when images were not loaded
+  Pose pose;      // world to camera, OpenCV axes
+  cv::Mat rgb;    // CV_32FC3 RGB in [0, 1]; empty when images were not loaded
   cv::Mat alpha;  // CV_32FC1, only for RGBA sources
 };
 

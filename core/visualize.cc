@@ -16,12 +16,24 @@ cv::Vec3f IdColor(int id) {
   const double c = v * s, x = c * (1 - std::abs(std::fmod(h, 2.0) - 1)), m = v - c;
   double r = 0, g = 0, b = 0;
   switch (static_cast<int>(h)) {
-    case 0: r = c, g = x; break;
-    case 1: r = x, g = c; break;
-    case 2: g = c, b = x; break;
-    case 3: g = x, b = c; break;
-    case 4: r = x, b = c; break;
-    default: r = c, b = x; break;
+    case 0:
+      r = c, g = x;
+      break;
+    case 1:
+      r = x, g = c;
+      break;
+    case 2:
+      g = c, b = x;
+      break;
+    case 3:
+      g = x, b = c;
+      break;
+    case 4:
+      r = x, b = c;
+      break;
+    default:
+      r = c, b = x;
+      break;
   }
   return {static_cast<float>(r + m), static_cast<float>(g + m), static_cast<float>(b + m)};
 }
@@ -86,13 +98,16 @@ FeaturePca FitFeaturePca(const std::vector<const float*>& maps, int dim, int pla
   pca.mean.assign(dim, 0.0f);
   pca.basis.assign(size_t(dim) * 3, 0.0f);
   if (n < 2) return pca;
-  Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> X(rows.data(), n, dim);
+  Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> X(
+      rows.data(), n, dim);
   const Eigen::RowVectorXf mean = X.colwise().mean();
   const Eigen::MatrixXf centred = X.rowwise() - mean;
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXf> eig(centred.transpose() * centred / float(n));
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXf> eig(centred.transpose() * centred /
+                                                           float(n));
   for (int c = 0; c < dim; ++c) pca.mean[c] = mean[c];
   for (int k = 0; k < std::min(3, dim); ++k)
-    for (int c = 0; c < dim; ++c) pca.basis[size_t(k) * dim + c] = eig.eigenvectors()(c, dim - 1 - k);
+    for (int c = 0; c < dim; ++c)
+      pca.basis[size_t(k) * dim + c] = eig.eigenvectors()(c, dim - 1 - k);
   for (int k = 0; k < 3; ++k) {
     std::vector<float> v(n);
     for (int i = 0; i < n; ++i) {
@@ -117,7 +132,8 @@ cv::Mat ColorizeFeatures(const FeaturePca& pca, const float* map, int height, in
       cv::Vec3f& rgb = out.at<cv::Vec3f>(y, xx);
       for (int k = 0; k < 3; ++k) {
         float s = 0;
-        for (int c = 0; c < pca.dim; ++c) s += (x[c] - pca.mean[c]) * pca.basis[size_t(k) * pca.dim + c];
+        for (int c = 0; c < pca.dim; ++c)
+          s += (x[c] - pca.mean[c]) * pca.basis[size_t(k) * pca.dim + c];
         rgb[k] = std::clamp((s - pca.lo[k]) / (pca.hi[k] - pca.lo[k]), 0.0f, 1.0f);
       }
     }

@@ -1,22 +1,19 @@
-# sg_sweep: ablation tables (table files, step plans, the local backend, reports).
-file(GLOB SG_SWEEP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sweep/*.cc)
-add_library(sg_sweep ${SG_SWEEP_SOURCES})
-target_link_libraries(sg_sweep PUBLIC sg_core sg_opencv_core sg_opencv_imgproc
-                               PRIVATE nlohmann_json::nlohmann_json yaml-cpp)
-sg_set_warnings(sg_sweep)
-
-# sg_cli: the subcommands of `supergseg` (a library, so tests can call them in-process);
-# supergseg: the executable.
-file(GLOB SG_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
-list(REMOVE_ITEM SG_CLI_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
-add_library(sg_cli ${SG_CLI_SOURCES})
-target_link_libraries(sg_cli PUBLIC sg_core sg_pipeline sg_losses sg_clustering sg_sweep gflags
-                             PRIVATE nlohmann_json::nlohmann_json yaml-cpp)
-target_compile_definitions(sg_cli PRIVATE SG_DEFAULT_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/configs")
-sg_set_warnings(sg_cli)
+# sg_experiments: the top layer. pipeline/ (the stages, fit-gaussians, query, click, evaluation and
+# reports), language/ (the stage-3 language methods and their registry), sweep/ (ablation tables,
+# local and Slurm backends) and cli/ (the subcommands of `supergseg`, a library so that tests can
+# call them in-process). supergseg: the executable.
+file(GLOB SG_EXPERIMENTS_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/language/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/sweep/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
+list(REMOVE_ITEM SG_EXPERIMENTS_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
+add_library(sg_experiments ${SG_EXPERIMENTS_SOURCES})
+target_link_libraries(sg_experiments PUBLIC sg_core sg_losses sg_clustering gflags
+                                     PRIVATE nlohmann_json::nlohmann_json yaml-cpp TBB::tbb sg_cholmod)
+target_compile_definitions(sg_experiments PRIVATE SG_DEFAULT_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/configs")
+sg_set_warnings(sg_experiments)
 
 add_executable(supergseg cli/main.cc)
-target_link_libraries(supergseg PRIVATE sg_cli)
+target_link_libraries(supergseg PRIVATE sg_experiments)
 sg_set_warnings(supergseg)
 set_target_properties(supergseg PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
@@ -26,7 +23,7 @@ if(SG_BUILD_BENCHMARKS)
   foreach(src ${SG_BENCH_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE sg_core sg_rasterizer sg_losses sg_clustering sg_pipeline benchmark::benchmark)
+    target_link_libraries(${name} PRIVATE sg_experiments benchmark::benchmark)
     sg_set_warnings(${name})
     set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
   endforeach()

@@ -22,7 +22,8 @@ void ExpectError(const std::function<void()>& fn, const Fragments&... fragments)
     ADD_FAILURE() << "no error; expected one containing" << list;
   } catch (const Error& e) {
     for (const std::string& f : expected)
-      EXPECT_NE(std::string(e.what()).find(f), std::string::npos) << "'" << f << "' not in: " << e.what();
+      EXPECT_NE(std::string(e.what()).find(f), std::string::npos)
+          << "'" << f << "' not in: " << e.what();
   }
 }
 

@@ -14,8 +14,10 @@
 
 namespace sg::testing {
 
-inline void ExpectGradientCheckerAgrees(const ceres::CostFunction& cost, const std::vector<const double*>& blocks,
-                                        const ceres::NumericDiffOptions& numeric, double relative, double floor) {
+inline void ExpectGradientCheckerAgrees(const ceres::CostFunction& cost,
+                                        const std::vector<const double*>& blocks,
+                                        const ceres::NumericDiffOptions& numeric, double relative,
+                                        double floor) {
   const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
   ceres::GradientChecker checker(&cost, no_manifolds, numeric);
   ceres::GradientChecker::ProbeResults results;
@@ -31,7 +33,8 @@ inline void ExpectGradientCheckerAgrees(const ceres::CostFunction& cost, const s
         const double error = std::abs(a(r, c) - n(r, c));
         if (error > floor && error > relative * std::max(std::abs(a(r, c)), std::abs(n(r, c)))) {
           if (++bad <= 10)
-            ADD_FAILURE() << "block " << b << " entry " << c << ": analytic " << a(r, c) << ", numeric " << n(r, c);
+            ADD_FAILURE() << "block " << b << " entry " << c << ": analytic " << a(r, c)
+                          << ", numeric " << n(r, c);
         }
       }
   }

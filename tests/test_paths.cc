@@ -24,9 +24,9 @@ std::filesystem::path CliPath() { return SG_CLI_PATH; }
 
 std::filesystem::path MakeTempDir(const std::string& tag) {
   std::random_device rd;
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("sg_test_" + tag + "_" + std::to_string(::getpid()) + "_" +
-                    std::to_string(rd()));
+  const auto dir =
+      std::filesystem::temp_directory_path() /
+      ("sg_test_" + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(rd()));
   std::filesystem::create_directories(dir);
   return dir;
 }

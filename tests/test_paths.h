@@ -11,14 +11,15 @@ std::filesystem::path SourceDir();
 std::filesystem::path FixtureDir();  // tests/data
 // ../shared/data beside the project, or $SG_SHARED_DATA; empty when neither exists.
 std::filesystem::path SharedDataDir();
-std::filesystem::path CliPath();     // the built supergseg executable
+std::filesystem::path CliPath();  // the built supergseg executable
 // A fresh empty folder under the system temp folder; tests remove what they make.
 std::filesystem::path MakeTempDir(const std::string& tag);
 
 }  // namespace sg::testing
 
 // Skips the current test with a visible message when the shared data folder is absent.
-#define SG_REQUIRE_SHARED_DATA(var)                                                          \
-  const std::filesystem::path var = ::sg::testing::SharedDataDir();                         \
-  if (var.empty()) GTEST_SKIP() << "shared data (../shared/data or $SG_SHARED_DATA) absent; " \
-                                   "skipping test on real data"
+#define SG_REQUIRE_SHARED_DATA(var)                                          \
+  const std::filesystem::path var = ::sg::testing::SharedDataDir();          \
+  if (var.empty())                                                           \
+  GTEST_SKIP() << "shared data (../shared/data or $SG_SHARED_DATA) absent; " \
+                  "skipping test on real data"

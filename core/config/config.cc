@@ -9,6 +9,7 @@
 #include <set>
 #include <utility>
 
+#include "core/closest_name.h"
 #include "core/error.h"
 #include "core/io/file.h"
 
@@ -284,21 +285,6 @@ std::vector<std::string> ChildrenOf(const ConfigSchema& schema, const std::strin
   return out;
 }
 
-size_t EditDistance(const std::string& a, const std::string& b) {
-  std::vector<size_t> row(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    size_t diagonal = row[0];
-    row[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j) {
-      const size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
-}
-
 // The reason for an unknown dotted key: the valid names of the nearest enclosing section, and the
 // closest schema key when it is a likely typo or a key put in the wrong section.
 std::string UnknownKeyReason(const ConfigSchema& schema, const std::string& key) {
@@ -318,18 +304,10 @@ std::string UnknownKeyReason(const ConfigSchema& schema, const std::string& key)
     reason = "unknown config key '" + key + "' (valid in " + section + ": " +
              Join(ChildrenOf(schema, section)) + ")";
   }
-  const ConfigKey* best = nullptr;
-  size_t best_distance = 0;
-  for (const ConfigKey& k : schema.keys()) {
-    const size_t d = EditDistance(key, k.key);
-    if (!best || d < best_distance) {
-      best = &k;
-      best_distance = d;
-    }
-  }
-  if (best && best_distance <= std::max<size_t>(2, key.size() / 5)) {
-    reason += "; did you mean '" + best->key + "'?";
-  }
+  std::vector<std::string> keys;
+  for (const ConfigKey& k : schema.keys()) keys.push_back(k.key);
+  if (const std::string best = ClosestName(key, keys); !best.empty())
+    reason += "; did you mean '" + best + "'?";
   return reason;
 }
 

@@ -180,8 +180,9 @@ void AddStage1(SchemaBuilder& b) {
            "single-level loss, 0.5)");
   b.Double("stage1.ins_temperature_max", "1.0", 1e-6, 100.0,
            "upper clip of the per-mask temperature tau_p of L_Ins (OmniSeg3D)");
-  b.Double("stage1.hier_temperature_min", "0.1", 1e-6, 100.0,
-           "lower clip of the per-patch temperature of L_Hier (OmniSeg3D's hierarchical loss, 0.1)");
+  b.Double(
+      "stage1.hier_temperature_min", "0.1", 1e-6, 100.0,
+      "lower clip of the per-patch temperature of L_Hier (OmniSeg3D's hierarchical loss, 0.1)");
   b.Double("stage1.hier_temperature_max", "1.0", 1e-6, 100.0,
            "upper clip of the per-patch temperature of L_Hier (OmniSeg3D)");
   b.Double("stage1.hier_level_weight_base", "5.0", 1.0, 1e6,
@@ -193,9 +194,10 @@ void AddStage1(SchemaBuilder& b) {
 
   b.Int("stage1.checkpoint_every", 5000, 0, kMaxIterations,
         "iterations between intermediate checkpoints; 0: final checkpoint only (project choice)");
-  b.Int("stage1.random_init_points", 10000, 1, 1e8,
-        "scenes without seed points (NeRF-synthetic): anchors start from this many random points in "
-        "3DGS's [-1.3, 1.3]^3 cube");
+  b.Int(
+      "stage1.random_init_points", 10000, 1, 1e8,
+      "scenes without seed points (NeRF-synthetic): anchors start from this many random points in "
+      "3DGS's [-1.3, 1.3]^3 cube");
   b.Int("stage1.seed", 0, 0, 4294967295.0, "random seed of view sampling and initialisation");
   b.Int("stage1.threads", 0, 0, 1024, "worker threads; 0: all hardware threads");
 }
@@ -226,11 +228,12 @@ void AddStage2(SchemaBuilder& b) {
       "use the segmentation-feature-difference MLP F_varphi (paper appendix, components ablation)");
   b.Bool("stage2.use_f_psi", true,
          "use the geometry-feature-difference MLP F_psi (paper appendix, components ablation)");
-  b.Choice("stage2.features", "all",
-           {"xyz_geometry", "plus_instance", "plus_hierarchical", "instance_hierarchical", "all"},
-           "anchor attributes used for clustering, paper Table 4: b {x, f^g}, c + instance, "
-           "d + hierarchical, f all (f^s, paper section 3.3) or instance_hierarchical (both decoded "
-           "features side by side)");
+  b.Choice(
+      "stage2.features", "all",
+      {"xyz_geometry", "plus_instance", "plus_hierarchical", "instance_hierarchical", "all"},
+      "anchor attributes used for clustering, paper Table 4: b {x, f^g}, c + instance, "
+      "d + hierarchical, f all (f^s, paper section 3.3) or instance_hierarchical (both decoded "
+      "features side by side)");
   b.Double("stage2.lambda_compact", "1.0", 0.0, 1e6,
            "weight of L_compact (paper eq. 6; no value given, 1)");
   b.Double("stage2.lambda_recon_x", "1.0", 0.0, 1e6,
@@ -258,13 +261,16 @@ void AddStage3(SchemaBuilder& b) {
   b.Double("stage3.lr_final_factor", "0.001", 0.0, 1.0,
            "final / initial learning rate, exponential annealing (paper appendix: 0.001x)");
   b.Choice("stage3.init", "random", {"random", "average", "registration"},
-           "learned field's start: random (paper), or first fitted to the averaged targets of the `average` "
+           "learned field's start: random (paper), or first fitted to the averaged targets of the "
+           "`average` "
            "method, or to the registration solution (project options)");
   b.Int("stage3.init_iterations", 300, 1, kMaxIterations,
-        "full-batch Adam steps fitting the field to the initial features (stage3.init other than random)");
+        "full-batch Adam steps fitting the field to the initial features (stage3.init other than "
+        "random)");
   b.Double("stage3.init_lr", "0.01", 0.0, 10.0, "constant learning rate of those steps");
   b.Double("stage3.registration_lambda", "0.001", 0.0, 1e6,
-           "prior weight of stage3.method / init registration, per supervised pixel: pulls each SuperG towards "
+           "prior weight of stage3.method / init registration, per supervised pixel: pulls each "
+           "SuperG towards "
            "the averaged targets (project choice; must be > 0)");
   b.Int("stage3.seed", 0, 0, 4294967295.0, "random seed of the latent initialisation");
 }
@@ -277,7 +283,8 @@ void AddQuery(SchemaBuilder& b) {
   b.Double("query.tau_hier", "0.9", -1.0, 1.0,
            "hierarchical-feature similarity that links SuperGs into parts (paper: 0.9)");
   b.Choice("query.grouping_linkage", "single", {"single", "mean"},
-           "SuperG graph grouping: single = connected components (paper); mean = average linkage on the same "
+           "SuperG graph grouping: single = connected components (paper); mean = average linkage "
+           "on the same "
            "graph, merging while the groups' mean features pass tau (project option)");
   b.Double("query.alpha_threshold", "0.7", 0.0, 1.0,
            "rendered alpha above which a pixel belongs to the selection (OpenGaussian: 0.7)");
@@ -286,8 +293,10 @@ void AddQuery(SchemaBuilder& b) {
   b.Double("query.relevance_temperature", "10", 0.0, 1000.0,
            "scale of the cosines in the relevance softmax (LangSplat: 10)");
   b.Choice("query.selection", "superg", {"superg", "instance"},
-           "text selection: superg = the most relevant SuperG and its instance group (OpenGaussian protocol, "
-           "paper); instance = the group of highest support-weighted mean relevance, shrunk towards 0.5 by "
+           "text selection: superg = the most relevant SuperG and its instance group (OpenGaussian "
+           "protocol, "
+           "paper); instance = the group of highest support-weighted mean relevance, shrunk "
+           "towards 0.5 by "
            "query.selection_prior_support (project option)");
   b.Double("query.selection_prior_support", "1.0", 1e-6, 1e6,
            "query.selection instance: the prior's weight, in median SuperG stage-3 supports");
@@ -308,26 +317,40 @@ void AddSynth(SchemaBuilder& b) {
 
 // Vanilla 3DGS (`supergseg fit-gaussians`): the defaults of 3DGS's arguments/__init__.py.
 void AddGaussians(SchemaBuilder& b) {
-  b.Int("gaussians.iterations", 30000, 0, kMaxIterations, "Adam steps, one random training view each (3DGS: 30k)");
+  b.Int("gaussians.iterations", 30000, 0, kMaxIterations,
+        "Adam steps, one random training view each (3DGS: 30k)");
   b.Int("gaussians.sh_degree", 3, 0, 3, "maximum spherical-harmonics degree (3DGS sh_degree)");
-  b.Int("gaussians.sh_increase_every", 1000, 1, kMaxIterations, "raise the active SH degree every n steps (3DGS: 1000)");
-  b.Double("gaussians.lr_position", "0.00016", 0, 1, "initial mean learning rate x scene extent (3DGS position_lr_init)");
-  b.Double("gaussians.lr_position_final", "0.0000016", 0, 1, "final mean learning rate x scene extent (3DGS position_lr_final)");
-  b.Double("gaussians.lr_feature", "0.0025", 0, 1, "SH DC learning rate; the rest use 1/20 (3DGS feature_lr)");
+  b.Int("gaussians.sh_increase_every", 1000, 1, kMaxIterations,
+        "raise the active SH degree every n steps (3DGS: 1000)");
+  b.Double("gaussians.lr_position", "0.00016", 0, 1,
+           "initial mean learning rate x scene extent (3DGS position_lr_init)");
+  b.Double("gaussians.lr_position_final", "0.0000016", 0, 1,
+           "final mean learning rate x scene extent (3DGS position_lr_final)");
+  b.Double("gaussians.lr_feature", "0.0025", 0, 1,
+           "SH DC learning rate; the rest use 1/20 (3DGS feature_lr)");
   b.Double("gaussians.lr_opacity", "0.05", 0, 1, "opacity-logit learning rate (3DGS opacity_lr)");
   b.Double("gaussians.lr_scaling", "0.005", 0, 1, "log-scale learning rate (3DGS scaling_lr)");
   b.Double("gaussians.lr_rotation", "0.001", 0, 1, "quaternion learning rate (3DGS rotation_lr)");
   b.Double("gaussians.lambda_ssim", "0.2", 0, 1, "weight of D-SSIM against L1 (3DGS lambda_dssim)");
-  b.Int("gaussians.densify_from", 500, 0, kMaxIterations, "first densification step (3DGS densify_from_iter)");
-  b.Int("gaussians.densify_until", 15000, 0, kMaxIterations, "last densification step (3DGS densify_until_iter)");
-  b.Int("gaussians.densify_every", 100, 1, kMaxIterations, "densification interval (3DGS densification_interval)");
-  b.Int("gaussians.opacity_reset_every", 3000, 1, kMaxIterations, "opacity reset interval (3DGS opacity_reset_interval)");
-  b.Double("gaussians.densify_grad_threshold", "0.0002", 0, 1, "view-space gradient that triggers clone/split (3DGS)");
-  b.Double("gaussians.percent_dense", "0.01", 0, 1, "clone below, split above this x extent (3DGS percent_dense)");
+  b.Int("gaussians.densify_from", 500, 0, kMaxIterations,
+        "first densification step (3DGS densify_from_iter)");
+  b.Int("gaussians.densify_until", 15000, 0, kMaxIterations,
+        "last densification step (3DGS densify_until_iter)");
+  b.Int("gaussians.densify_every", 100, 1, kMaxIterations,
+        "densification interval (3DGS densification_interval)");
+  b.Int("gaussians.opacity_reset_every", 3000, 1, kMaxIterations,
+        "opacity reset interval (3DGS opacity_reset_interval)");
+  b.Double("gaussians.densify_grad_threshold", "0.0002", 0, 1,
+           "view-space gradient that triggers clone/split (3DGS)");
+  b.Double("gaussians.percent_dense", "0.01", 0, 1,
+           "clone below, split above this x extent (3DGS percent_dense)");
   b.Double("gaussians.prune_opacity", "0.005", 0, 1, "prune Gaussians with opacity below (3DGS)");
-  b.Int("gaussians.random_init_points", 100000, 1, 1e8, "random points in [-1.3, 1.3]^3 when the scene has no seed points (3DGS, NeRF-synthetic)");
-  b.Int("gaussians.max_gaussians", 3000000, 1, 1e9, "densification stops adding beyond this count (memory guard)");
-  b.Int("gaussians.seed", 0, 0, 4294967295.0, "seed of view sampling, random init and split samples");
+  b.Int("gaussians.random_init_points", 100000, 1, 1e8,
+        "random points in [-1.3, 1.3]^3 when the scene has no seed points (3DGS, NeRF-synthetic)");
+  b.Int("gaussians.max_gaussians", 3000000, 1, 1e9,
+        "densification stops adding beyond this count (memory guard)");
+  b.Int("gaussians.seed", 0, 0, 4294967295.0,
+        "seed of view sampling, random init and split samples");
 }
 
 ConfigSchema BuildDefault() {

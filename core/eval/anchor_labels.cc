@@ -12,8 +12,8 @@
 
 namespace sg {
 
-std::vector<int> PointGroundTruth(const Dataset& d, const RowMatrix<float>& points, const std::string& kind,
-                                  double tolerance) {
+std::vector<int> PointGroundTruth(const Dataset& d, const RowMatrix<float>& points,
+                                  const std::string& kind, double tolerance) {
   const int n = static_cast<int>(points.rows());
   std::vector<std::map<int, int>> votes(n);
   bool any = false;
@@ -32,11 +32,14 @@ std::vector<int> PointGroundTruth(const Dataset& d, const RowMatrix<float>& poin
     for (int i = 0; i < n; ++i) {
       const Eigen::Vector3d c = view.pose.ToCamera(points.row(i).transpose().cast<double>());
       if (c.z() <= 0) continue;
-      const int u = static_cast<int>(std::floor((view.camera.fx * c.x() / c.z() + view.camera.cx) * sx));
-      const int v = static_cast<int>(std::floor((view.camera.fy * c.y() / c.z() + view.camera.cy) * sy));
+      const int u =
+          static_cast<int>(std::floor((view.camera.fx * c.x() / c.z() + view.camera.cx) * sx));
+      const int v =
+          static_cast<int>(std::floor((view.camera.fy * c.y() / c.z() + view.camera.cy) * sy));
       if (u < 0 || v < 0 || u >= W || v >= H) continue;
       const float z = depth[size_t(v) * W + u];
-      if (z <= 0 || std::abs(z - c.z()) > tolerance * c.z()) continue;  // occluded, or off the surface
+      if (z <= 0 || std::abs(z - c.z()) > tolerance * c.z())
+        continue;  // occluded, or off the surface
       ++votes[i][ids.at<int>(v, u)];
     }
   }
@@ -50,7 +53,8 @@ std::vector<int> PointGroundTruth(const Dataset& d, const RowMatrix<float>& poin
   return label;
 }
 
-std::vector<int> AnchorGroundTruth(const Dataset& d, const ParameterStore& stage1, const std::string& kind) {
+std::vector<int> AnchorGroundTruth(const Dataset& d, const ParameterStore& stage1,
+                                   const std::string& kind) {
   const View& view = d.views[d.train.empty() ? 0 : d.train.front()];
   const std::vector<const double*> params = Stage1Parameters(stage1);
   NeuralGaussianDecoder<float> decoder;

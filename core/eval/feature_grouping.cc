@@ -31,7 +31,8 @@ double AdjustedRandIndex(const std::vector<int>& a, const std::vector<int>& b) {
   return (index - expected) / (maximum - expected);
 }
 
-std::vector<int> GroupByCosine(const float* f, int dim, int plane, const std::vector<int>& pixels, double threshold) {
+std::vector<int> GroupByCosine(const float* f, int dim, int plane, const std::vector<int>& pixels,
+                               double threshold) {
   const int n = static_cast<int>(pixels.size());
   Eigen::MatrixXf x(n, dim);
   for (int i = 0; i < n; ++i) {

@@ -17,7 +17,7 @@ double AdjustedRandIndex(const std::vector<int>& a, const std::vector<int>& b);
 // starts one), merging of groups whose mean directions match above the threshold, then one pass
 // that moves every pixel to its most similar group mean. Deterministic.
 // Returns a group per listed pixel.
-std::vector<int> GroupByCosine(const float* features, int dim, int plane, const std::vector<int>& pixels,
-                               double threshold);
+std::vector<int> GroupByCosine(const float* features, int dim, int plane,
+                               const std::vector<int>& pixels, double threshold);
 
 }  // namespace sg

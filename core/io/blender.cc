@@ -8,9 +8,9 @@
 #include <string>
 
 #include "core/error.h"
-#include "core/io/json_file.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
+#include "core/io/json_file.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -100,8 +100,9 @@ void CheckNoDistortion(const json& frame, const json& top, const std::string& wh
   for (const char* key : {"k1", "k2", "k3", "k4", "p1", "p2"}) {
     const json* v = FindKey(frame, top, key);
     if (v && Number(*v, where, what + key) != 0)
-      throw Error(where, what + key + " is non-zero: distorted cameras are unsupported; undistort "
-                                      "the images first");
+      throw Error(where, what + key +
+                             " is non-zero: distorted cameras are unsupported; undistort "
+                             "the images first");
   }
 }
 

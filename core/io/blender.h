@@ -12,11 +12,11 @@ namespace sg {
 
 struct BlenderOptions {
   Eigen::Vector3f background{1, 1, 1};  // RGBA images are composited onto this colour
-  bool load_images = true;  // false: only read the image size from the first image
+  bool load_images = true;              // false: only read the image size from the first image
 };
 
-// Frames of one transforms file; image paths are resolved relative to the file's folder, with ".png"
-// appended when the stored path has no extension.
+// Frames of one transforms file; image paths are resolved relative to the file's folder, with
+// ".png" appended when the stored path has no extension.
 std::vector<View> ReadBlenderTransforms(const std::filesystem::path& json_path,
                                         const BlenderOptions& options = {});
 

@@ -55,7 +55,8 @@ class Reader {
   }
   std::vector<double> Doubles(int64_t n, const std::string& what) {
     if (n < 0 || static_cast<uint64_t>(n) > (end_ - at_) / sizeof(double))
-      throw Error(path_, "truncated or corrupt checkpoint (" + what + " needs " + std::to_string(n) + " values)");
+      throw Error(path_, "truncated or corrupt checkpoint (" + what + " needs " +
+                             std::to_string(n) + " values)");
     std::vector<double> v(static_cast<size_t>(n));
     if (!v.empty()) std::memcpy(v.data(), bytes_.data() + at_, v.size() * sizeof(double));
     at_ += v.size() * sizeof(double);
@@ -67,7 +68,8 @@ class Reader {
 
  private:
   void Need(size_t n, const char* what) const {
-    if (n > end_ - at_) throw Error(path_, std::string("truncated or corrupt checkpoint (at ") + what + ")");
+    if (n > end_ - at_)
+      throw Error(path_, std::string("truncated or corrupt checkpoint (at ") + what + ")");
   }
   const std::filesystem::path& path_;
   const std::string& bytes_;
@@ -76,7 +78,8 @@ class Reader {
 
 }  // namespace
 
-void WriteCheckpoint(const std::filesystem::path& path, const CheckpointInfo& info, const ParameterStore& store) {
+void WriteCheckpoint(const std::filesystem::path& path, const CheckpointInfo& info,
+                     const ParameterStore& store) {
   Writer w;
   w.bytes.append(kMagic, sizeof(kMagic));
   w.Put(kVersion);
@@ -114,11 +117,13 @@ CheckpointInfo ReadCheckpoint(const std::filesystem::path& path, ParameterStore*
   const size_t end = bytes.size() - sizeof(uint64_t);
   uint64_t stored;
   std::memcpy(&stored, bytes.data() + end, sizeof(stored));
-  if (stored != Fnv1a(bytes.data(), end)) throw Error(path, "checkpoint checksum mismatch (truncated or corrupt)");
+  if (stored != Fnv1a(bytes.data(), end))
+    throw Error(path, "checkpoint checksum mismatch (truncated or corrupt)");
   Reader r(path, bytes, end);
   const uint32_t version = r.Get<uint32_t>("version");
   if (version != kVersion)
-    throw Error(path, "checkpoint version " + std::to_string(version) + " (this build reads " + std::to_string(kVersion) + ")");
+    throw Error(path, "checkpoint version " + std::to_string(version) + " (this build reads " +
+                          std::to_string(kVersion) + ")");
   CheckpointInfo info;
   info.stage = static_cast<int>(r.Get<uint32_t>("stage"));
   info.iteration = r.Get<int64_t>("iteration");
@@ -133,7 +138,8 @@ CheckpointInfo ReadCheckpoint(const std::filesystem::path& path, ParameterStore*
     const std::string name = r.Str("tensor name");
     const int32_t rows = r.Get<int32_t>("rows"), cols = r.Get<int32_t>("cols");
     if (rows < 0 || cols < 0) throw Error(path, "tensor '" + name + "' has a negative size");
-    const int index = store->Add(name, rows, cols, r.Doubles(int64_t(rows) * cols, "tensor '" + name + "'"));
+    const int index =
+        store->Add(name, rows, cols, r.Doubles(int64_t(rows) * cols, "tensor '" + name + "'"));
     const uint32_t companions = r.Get<uint32_t>("companion count");
     for (uint32_t c = 0; c < companions; ++c) {
       const std::string key = r.Str("companion key");

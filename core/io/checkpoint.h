@@ -5,8 +5,8 @@
 //
 // Layout (little-endian): "SGCKPT01", u32 version, u32 stage, i64 iteration,
 //   u32 #metadata, (str key, str value)*, u32 #tensors,
-//   (str name, i32 rows, i32 cols, f64[rows*cols], u32 #companions, (str key, i32 cols, f64[rows*cols])*)*,
-//   u64 FNV-1a of everything before it. A str is u32 length + bytes.
+//   (str name, i32 rows, i32 cols, f64[rows*cols], u32 #companions, (str key, i32 cols,
+//   f64[rows*cols])*)*, u64 FNV-1a of everything before it. A str is u32 length + bytes.
 #pragma once
 
 #include <cstdint>
@@ -24,7 +24,8 @@ struct CheckpointInfo {
   std::map<std::string, std::string> metadata;
 };
 
-void WriteCheckpoint(const std::filesystem::path& path, const CheckpointInfo& info, const ParameterStore& store);
+void WriteCheckpoint(const std::filesystem::path& path, const CheckpointInfo& info,
+                     const ParameterStore& store);
 
 // Fills an empty store; errors name the file and what is wrong.
 CheckpointInfo ReadCheckpoint(const std::filesystem::path& path, ParameterStore* store);

@@ -25,10 +25,17 @@ struct ModelInfo {
 
 // COLMAP's camera model table (colmap/sensor/models.h); the ids are those stored in cameras.bin.
 constexpr ModelInfo kModels[] = {
-    {"SIMPLE_PINHOLE", 0, 3}, {"PINHOLE", 1, 4},         {"SIMPLE_RADIAL", 2, 4},
-    {"RADIAL", 3, 5},         {"OPENCV", 4, 8},          {"OPENCV_FISHEYE", 5, 8},
-    {"FULL_OPENCV", 6, 12},   {"FOV", 7, 5},             {"SIMPLE_RADIAL_FISHEYE", 8, 4},
-    {"RADIAL_FISHEYE", 9, 5}, {"THIN_PRISM_FISHEYE", 10, 12},
+    {"SIMPLE_PINHOLE", 0, 3},
+    {"PINHOLE", 1, 4},
+    {"SIMPLE_RADIAL", 2, 4},
+    {"RADIAL", 3, 5},
+    {"OPENCV", 4, 8},
+    {"OPENCV_FISHEYE", 5, 8},
+    {"FULL_OPENCV", 6, 12},
+    {"FOV", 7, 5},
+    {"SIMPLE_RADIAL_FISHEYE", 8, 4},
+    {"RADIAL_FISHEYE", 9, 5},
+    {"THIN_PRISM_FISHEYE", 10, 12},
 };
 
 const ModelInfo* FindModel(std::string_view name) {
@@ -261,8 +268,7 @@ void ParseImagesText(const fs::path& path, ColmapModel* model) {
     LineFields f(line, lines.Where());
     ColmapImage im;
     im.id = f.Int<int>("image id");
-    const double qw = f.Double("QW"), qx = f.Double("QX"), qy = f.Double("QY"),
-                 qz = f.Double("QZ");
+    const double qw = f.Double("QW"), qx = f.Double("QX"), qy = f.Double("QY"), qz = f.Double("QZ");
     im.q = Eigen::Quaterniond(qw, qx, qy, qz);
     for (int k = 0; k < 3; ++k) im.t[k] = f.Double("translation");
     im.camera_id = f.Int<int>("camera id");
@@ -515,8 +521,9 @@ ColmapModel ReadColmapModel(const fs::path& dir) {
   };
   if (complete(".bin")) return ReadColmapBinary(dir);
   if (complete(".txt")) return ReadColmapText(dir);
-  throw Error(dir, "no complete COLMAP model: expected cameras, images and points3D all as .bin "
-                   "or all as .txt (a COLMAP run usually puts them in sparse/0)");
+  throw Error(dir,
+              "no complete COLMAP model: expected cameras, images and points3D all as .bin "
+              "or all as .txt (a COLMAP run usually puts them in sparse/0)");
 }
 
 void WriteColmapText(const ColmapModel& model, const fs::path& dir) {
@@ -524,7 +531,8 @@ void WriteColmapText(const ColmapModel& model, const fs::path& dir) {
   std::string cameras =
       "# Camera list with one line of data per camera:\n"
       "#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n"
-      "# Number of cameras: " + std::to_string(model.cameras.size()) + "\n";
+      "# Number of cameras: " +
+      std::to_string(model.cameras.size()) + "\n";
   for (const auto& [id, c] : model.cameras) {
     cameras += std::to_string(id) + " " + c.model + " " + std::to_string(c.width) + " " +
                std::to_string(c.height);
@@ -541,7 +549,8 @@ void WriteColmapText(const ColmapModel& model, const fs::path& dir) {
       "# Image list with two lines of data per image:\n"
       "#   IMAGE_ID, QW, QX, QY, QZ, TX, TY, TZ, CAMERA_ID, NAME\n"
       "#   POINTS2D[] as (X, Y, POINT3D_ID)\n"
-      "# Number of images: " + std::to_string(model.images.size()) +
+      "# Number of images: " +
+      std::to_string(model.images.size()) +
       ", mean observations per image: " + Mean(observations, model.images.size()) + "\n";
   for (const auto& [id, im] : model.images) {
     images += std::to_string(id);
@@ -565,8 +574,9 @@ void WriteColmapText(const ColmapModel& model, const fs::path& dir) {
   std::string points =
       "# 3D point list with one line of data per point:\n"
       "#   POINT3D_ID, X, Y, Z, R, G, B, ERROR, TRACK[] as (IMAGE_ID, POINT2D_IDX)\n"
-      "# Number of points: " + std::to_string(model.points.size()) + ", mean track length: " +
-      Mean(track_total, model.points.size()) + "\n";
+      "# Number of points: " +
+      std::to_string(model.points.size()) +
+      ", mean track length: " + Mean(track_total, model.points.size()) + "\n";
   for (const auto& [id, p] : model.points) {
     points += std::to_string(id);
     for (int k = 0; k < 3; ++k) {
@@ -636,8 +646,10 @@ void WriteColmapBinary(const ColmapModel& model, const fs::path& dir) {
 Camera ToPinholeCamera(const ColmapCamera& camera, const std::string& where) {
   const std::string what = "camera " + std::to_string(camera.id);
   size_t expected = 0;
-  if (camera.model == "PINHOLE") expected = 4;
-  else if (camera.model == "SIMPLE_PINHOLE") expected = 3;
+  if (camera.model == "PINHOLE")
+    expected = 4;
+  else if (camera.model == "SIMPLE_PINHOLE")
+    expected = 3;
   else
     throw Error(where, what + " uses the camera model " + camera.model +
                            ", which is unsupported (only PINHOLE and SIMPLE_PINHOLE); undistort "

@@ -3,9 +3,9 @@
 #pragma once
 
 #include <filesystem>
-#include <vector>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace sg {
 

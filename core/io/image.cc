@@ -12,8 +12,7 @@ namespace {
 
 cv::Mat Decode(const std::filesystem::path& path) {
   const std::string bytes = ReadFileBytes(path);
-  const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8U,
-                       const_cast<char*>(bytes.data()));
+  const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data()));
   cv::Mat image;
   try {
     image = cv::imdecode(buffer, cv::IMREAD_UNCHANGED);
@@ -29,15 +28,22 @@ cv::Mat Decode(const std::filesystem::path& path) {
 RgbImage ReadRgbImage(const std::filesystem::path& path, const Eigen::Vector3f& background) {
   cv::Mat raw = Decode(path);
   double scale = 1.0;
-  if (raw.depth() == CV_8U) scale = 1.0 / 255.0;
-  else if (raw.depth() == CV_16U) scale = 1.0 / 65535.0;
-  else throw Error(path, "unsupported pixel depth (expected 8- or 16-bit)");
+  if (raw.depth() == CV_8U)
+    scale = 1.0 / 255.0;
+  else if (raw.depth() == CV_16U)
+    scale = 1.0 / 65535.0;
+  else
+    throw Error(path, "unsupported pixel depth (expected 8- or 16-bit)");
   cv::Mat f;
   raw.convertTo(f, CV_32F, scale);
   RgbImage out;
   switch (f.channels()) {
-    case 1: cv::cvtColor(f, out.rgb, cv::COLOR_GRAY2RGB); break;
-    case 3: cv::cvtColor(f, out.rgb, cv::COLOR_BGR2RGB); break;
+    case 1:
+      cv::cvtColor(f, out.rgb, cv::COLOR_GRAY2RGB);
+      break;
+    case 3:
+      cv::cvtColor(f, out.rgb, cv::COLOR_BGR2RGB);
+      break;
     case 4: {
       std::vector<cv::Mat> ch;
       cv::split(f, ch);  // B, G, R, A
@@ -48,7 +54,8 @@ RgbImage ReadRgbImage(const std::filesystem::path& path, const Eigen::Vector3f& 
       cv::merge(rgb, out.rgb);
       break;
     }
-    default: throw Error(path, "unsupported channel count " + std::to_string(f.channels()));
+    default:
+      throw Error(path, "unsupported channel count " + std::to_string(f.channels()));
   }
   return out;
 }
@@ -83,13 +90,16 @@ void WritePng(const std::filesystem::path& path, const cv::Mat& image) {
   } else {
     throw Error(path, "unsupported image type for PNG");
   }
-  if (out.channels() == 3) cv::cvtColor(out, out, cv::COLOR_RGB2BGR);
-  else if (out.channels() == 4) cv::cvtColor(out, out, cv::COLOR_RGBA2BGRA);
-  else if (out.channels() != 1) throw Error(path, "unsupported channel count for PNG");
+  if (out.channels() == 3)
+    cv::cvtColor(out, out, cv::COLOR_RGB2BGR);
+  else if (out.channels() == 4)
+    cv::cvtColor(out, out, cv::COLOR_RGBA2BGRA);
+  else if (out.channels() != 1)
+    throw Error(path, "unsupported channel count for PNG");
   std::vector<uint8_t> encoded;
   if (!cv::imencode(".png", out, encoded)) throw Error(path, "PNG encoding failed");
-  WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(encoded.data()),
-                                         encoded.size()));
+  WriteFileAtomic(path,
+                  std::string_view(reinterpret_cast<const char*>(encoded.data()), encoded.size()));
 }
 
 std::vector<float> PlanarFromImage(const cv::Mat& rgb) {
@@ -109,7 +119,8 @@ cv::Mat ImageFromPlanar(const float* planar, int height, int width) {
   const size_t plane = size_t(height) * width;
   for (int y = 0; y < height; ++y)
     for (int x = 0; x < width; ++x)
-      for (int c = 0; c < 3; ++c) out.at<cv::Vec3f>(y, x)[c] = planar[c * plane + size_t(y) * width + x];
+      for (int c = 0; c < 3; ++c)
+        out.at<cv::Vec3f>(y, x)[c] = planar[c * plane + size_t(y) * width + x];
   return out;
 }
 

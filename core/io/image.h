@@ -1,5 +1,5 @@
-// PNG/JPEG images as OpenCV matrices. Colour images are CV_32FC3 in RGB order with values in [0, 1];
-// alpha, when present, is composited onto a background colour.
+// PNG/JPEG images as OpenCV matrices. Colour images are CV_32FC3 in RGB order with values in [0,
+// 1]; alpha, when present, is composited onto a background colour.
 #pragma once
 
 #include <Eigen/Core>

@@ -29,8 +29,8 @@ struct LanguageMasks {
   int width() const { return levels[0].cols; }
 };
 
-// Checks: 4 levels of the same size, every id integral and in [-1, M_total), ids of each level after
-// those of the previous one, feature rows finite with unit norm (within 1e-2; renormalised).
+// Checks: 4 levels of the same size, every id integral and in [-1, M_total), ids of each level
+// after those of the previous one, feature rows finite with unit norm (within 1e-2; renormalised).
 // A level with no masks (all -1) is accepted and has level_count 0.
 LanguageMasks ReadLangSplatFeatures(const std::filesystem::path& language_features_dir,
                                     const std::string& stem);

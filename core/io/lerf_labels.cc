@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "core/error.h"
-#include "core/io/json_file.h"
 #include "core/io/file.h"
+#include "core/io/json_file.h"
 
 namespace fs = std::filesystem;
 using nlohmann::json;

@@ -26,13 +26,21 @@ T Load(const uint8_t* p) {
 template <typename T>
 NpyDType DTypeOf();
 template <>
-NpyDType DTypeOf<float>() { return NpyDType::kFloat32; }
+NpyDType DTypeOf<float>() {
+  return NpyDType::kFloat32;
+}
 template <>
-NpyDType DTypeOf<int32_t>() { return NpyDType::kInt32; }
+NpyDType DTypeOf<int32_t>() {
+  return NpyDType::kInt32;
+}
 template <>
-NpyDType DTypeOf<int64_t>() { return NpyDType::kInt64; }
+NpyDType DTypeOf<int64_t>() {
+  return NpyDType::kInt64;
+}
 template <>
-NpyDType DTypeOf<uint8_t>() { return NpyDType::kUInt8; }
+NpyDType DTypeOf<uint8_t>() {
+  return NpyDType::kUInt8;
+}
 
 // Minimal parser for the Python-literal header dict: {'descr': '<f4', 'fortran_order': False,
 // 'shape': (4, 5), }. Only the three keys numpy writes are accepted.
@@ -125,8 +133,10 @@ class HeaderParser {
       }
       shape.push_back(v);
       Skip();
-      if (Peek() == ',') ++i_;
-      else if (Peek() != ')') Fail("expected ',' or ')' in shape");
+      if (Peek() == ',')
+        ++i_;
+      else if (Peek() != ')')
+        Fail("expected ',' or ')' in shape");
     }
     return shape;
   }
@@ -140,22 +150,32 @@ class HeaderParser {
 
 const char* NpyDTypeName(NpyDType dtype) {
   switch (dtype) {
-    case NpyDType::kFloat32: return "<f4";
-    case NpyDType::kFloat16: return "<f2";
-    case NpyDType::kInt32: return "<i4";
-    case NpyDType::kInt64: return "<i8";
-    case NpyDType::kUInt8: return "|u1";
+    case NpyDType::kFloat32:
+      return "<f4";
+    case NpyDType::kFloat16:
+      return "<f2";
+    case NpyDType::kInt32:
+      return "<i4";
+    case NpyDType::kInt64:
+      return "<i8";
+    case NpyDType::kUInt8:
+      return "|u1";
   }
   return "?";
 }
 
 size_t NpyDTypeSize(NpyDType dtype) {
   switch (dtype) {
-    case NpyDType::kFloat32: return 4;
-    case NpyDType::kFloat16: return 2;
-    case NpyDType::kInt32: return 4;
-    case NpyDType::kInt64: return 8;
-    case NpyDType::kUInt8: return 1;
+    case NpyDType::kFloat32:
+      return 4;
+    case NpyDType::kFloat16:
+      return 2;
+    case NpyDType::kInt32:
+      return 4;
+    case NpyDType::kInt64:
+      return 8;
+    case NpyDType::kUInt8:
+      return 1;
   }
   return 0;
 }
@@ -181,11 +201,21 @@ std::vector<float> NpyArray::ToFloat() const {
   const uint8_t* p = bytes.data();
   for (int64_t i = 0; i < n; ++i) {
     switch (dtype) {
-      case NpyDType::kFloat32: out[i] = Load<float>(p + 4 * i); break;
-      case NpyDType::kFloat16: out[i] = HalfToFloat(Load<uint16_t>(p + 2 * i)); break;
-      case NpyDType::kInt32: out[i] = static_cast<float>(Load<int32_t>(p + 4 * i)); break;
-      case NpyDType::kInt64: out[i] = static_cast<float>(Load<int64_t>(p + 8 * i)); break;
-      case NpyDType::kUInt8: out[i] = p[i]; break;
+      case NpyDType::kFloat32:
+        out[i] = Load<float>(p + 4 * i);
+        break;
+      case NpyDType::kFloat16:
+        out[i] = HalfToFloat(Load<uint16_t>(p + 2 * i));
+        break;
+      case NpyDType::kInt32:
+        out[i] = static_cast<float>(Load<int32_t>(p + 4 * i));
+        break;
+      case NpyDType::kInt64:
+        out[i] = static_cast<float>(Load<int64_t>(p + 8 * i));
+        break;
+      case NpyDType::kUInt8:
+        out[i] = p[i];
+        break;
     }
   }
   return out;
@@ -197,11 +227,21 @@ std::vector<int64_t> NpyArray::ToInt64() const {
   const uint8_t* p = bytes.data();
   for (int64_t i = 0; i < n; ++i) {
     switch (dtype) {
-      case NpyDType::kFloat32: out[i] = static_cast<int64_t>(Load<float>(p + 4 * i)); break;
-      case NpyDType::kFloat16: out[i] = static_cast<int64_t>(HalfToFloat(Load<uint16_t>(p + 2 * i))); break;
-      case NpyDType::kInt32: out[i] = Load<int32_t>(p + 4 * i); break;
-      case NpyDType::kInt64: out[i] = Load<int64_t>(p + 8 * i); break;
-      case NpyDType::kUInt8: out[i] = p[i]; break;
+      case NpyDType::kFloat32:
+        out[i] = static_cast<int64_t>(Load<float>(p + 4 * i));
+        break;
+      case NpyDType::kFloat16:
+        out[i] = static_cast<int64_t>(HalfToFloat(Load<uint16_t>(p + 2 * i)));
+        break;
+      case NpyDType::kInt32:
+        out[i] = Load<int32_t>(p + 4 * i);
+        break;
+      case NpyDType::kInt64:
+        out[i] = Load<int64_t>(p + 8 * i);
+        break;
+      case NpyDType::kUInt8:
+        out[i] = p[i];
+        break;
     }
   }
   return out;
@@ -245,18 +285,24 @@ NpyArray ParseNpy(std::string_view bytes, const std::string& name) {
   NpyArray a;
   HeaderParser(bytes.substr(offset, header_len), name).Parse(&descr, &fortran, &a.shape);
   if (fortran) throw Error(name, "Fortran-order arrays are not supported (save with C order)");
-  if (descr == "<f4") a.dtype = NpyDType::kFloat32;
-  else if (descr == "<f2") a.dtype = NpyDType::kFloat16;
-  else if (descr == "<i4") a.dtype = NpyDType::kInt32;
-  else if (descr == "<i8") a.dtype = NpyDType::kInt64;
-  else if (descr == "|u1" || descr == "<u1") a.dtype = NpyDType::kUInt8;
+  if (descr == "<f4")
+    a.dtype = NpyDType::kFloat32;
+  else if (descr == "<f2")
+    a.dtype = NpyDType::kFloat16;
+  else if (descr == "<i4")
+    a.dtype = NpyDType::kInt32;
+  else if (descr == "<i8")
+    a.dtype = NpyDType::kInt64;
+  else if (descr == "|u1" || descr == "<u1")
+    a.dtype = NpyDType::kUInt8;
   else if (!descr.empty() && descr[0] == '>')
     throw Error(name, "big-endian dtype '" + descr + "' is not supported");
   else
     throw Error(name, "unsupported dtype '" + descr + "' (float32, float16, int32, int64, uint8)");
   int64_t n = 1;
   for (int64_t d : a.shape) {
-    if (d != 0 && n > kMaxElements / d) throw Error(name, "shape " + a.ShapeString() + " too large");
+    if (d != 0 && n > kMaxElements / d)
+      throw Error(name, "shape " + a.ShapeString() + " too large");
     n *= d;
   }
   const size_t payload = static_cast<size_t>(n) * NpyDTypeSize(a.dtype);
@@ -345,7 +391,8 @@ uint16_t FloatToHalf(float f) {
   if (abs >= 0x477ff000u) return static_cast<uint16_t>(sign | 0x7c00);  // overflow to Inf
   if (abs < 0x38800000u) {  // subnormal or zero in half precision
     const float magnitude = std::fabs(f);
-    return static_cast<uint16_t>(sign | static_cast<uint16_t>(std::nearbyint(magnitude * 16777216.0f)));
+    return static_cast<uint16_t>(sign |
+                                 static_cast<uint16_t>(std::nearbyint(magnitude * 16777216.0f)));
   }
   // Normal: rebias the exponent and round the mantissa to nearest even.
   const uint32_t rebased = abs - (static_cast<uint32_t>(127 - 15) << 23);

@@ -20,7 +20,7 @@ struct NpyArray {
   std::vector<int64_t> shape;
   std::vector<uint8_t> bytes;  // C order, little-endian
 
-  int64_t size() const;  // number of elements
+  int64_t size() const;             // number of elements
   std::string ShapeString() const;  // "(4, 120, 160)"
 
   // All elements converted to float / int64 (float16 is widened exactly).

@@ -26,8 +26,8 @@ int RestCount(int sh_degree) { return kRestCounts[sh_degree]; }
 std::vector<std::string> StandardNames(int rest) {
   std::vector<std::string> names = {"x", "y", "z", "nx", "ny", "nz", "f_dc_0", "f_dc_1", "f_dc_2"};
   for (int i = 0; i < rest; ++i) names.push_back("f_rest_" + std::to_string(i));
-  for (const char* n : {"opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2",
-                        "rot_3"})
+  for (const char* n :
+       {"opacity", "scale_0", "scale_1", "scale_2", "rot_0", "rot_1", "rot_2", "rot_3"})
     names.push_back(n);
   return names;
 }
@@ -213,7 +213,8 @@ GaussianCloud ReadGaussianPly(const std::filesystem::path& path) {
   std::vector<bool> used(vertex.properties.size(), false);
   for (const std::string& name : standard) {
     const auto it = index.find(name);
-    if (it != index.end()) used[it->second] = true;
+    if (it != index.end())
+      used[it->second] = true;
     else if (has_normals || (name != "nx" && name != "ny" && name != "nz"))
       throw Error(where, "vertex property '" + name + "' is missing");
   }

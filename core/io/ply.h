@@ -1,6 +1,6 @@
 // Standard 3DGS PLY (binary little-endian): x y z nx ny nz f_dc_0..2 f_rest_* opacity scale_0..2
-// rot_0..3. Scales are logs, opacity a logit, rotation a quaternion (w, x, y, z), as in 3DGS, so the
-// files open in the usual Gaussian-splatting viewers.
+// rot_0..3. Scales are logs, opacity a logit, rotation a quaternion (w, x, y, z), as in 3DGS, so
+// the files open in the usual Gaussian-splatting viewers.
 #pragma once
 
 #include <filesystem>
@@ -10,7 +10,7 @@
 namespace sg {
 
 struct GaussianCloud {
-  int sh_degree = 0;             // 0..3; f_rest has 3 * ((sh_degree + 1)^2 - 1) entries per Gaussian
+  int sh_degree = 0;  // 0..3; f_rest has 3 * ((sh_degree + 1)^2 - 1) entries per Gaussian
   std::vector<float> positions;  // N x 3
   std::vector<float> normals;    // N x 3 (zeros in 3DGS files)
   std::vector<float> sh_dc;      // N x 3

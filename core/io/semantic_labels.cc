@@ -6,9 +6,9 @@
 #include <string>
 
 #include "core/error.h"
-#include "core/io/json_file.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
+#include "core/io/json_file.h"
 
 namespace fs = std::filesystem;
 using nlohmann::ordered_json;

@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "core/error.h"
-#include "core/io/json_file.h"
 #include "core/io/file.h"
+#include "core/io/json_file.h"
 #include "core/io/npy.h"
 
 namespace fs = std::filesystem;

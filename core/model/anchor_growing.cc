@@ -23,7 +23,8 @@ GridKey Cell(const double* p, double size) {
 }  // namespace
 
 void AccumulateAnchorStatistics(ParameterStore* store, const AnchorViewStatistics& v) {
-  const int positions = store->Index(AnchorModel::kPosition), offsets = store->Index(AnchorModel::kOffsets);
+  const int positions = store->Index(AnchorModel::kPosition),
+            offsets = store->Index(AnchorModel::kOffsets);
   const int k = store->Get(offsets).cols / 3;
   double* opacity = store->Companion(positions, kOpacity, 1);
   double* visits = store->Companion(positions, kVisits, 1);
@@ -39,8 +40,10 @@ void AccumulateAnchorStatistics(ParameterStore* store, const AnchorViewStatistic
   }
 }
 
-AnchorAdjustResult AdjustAnchors(ParameterStore* store, const AnchorAdjustOptions& o, std::mt19937_64& rng) {
-  const int positions = store->Index(AnchorModel::kPosition), offsets = store->Index(AnchorModel::kOffsets);
+AnchorAdjustResult AdjustAnchors(ParameterStore* store, const AnchorAdjustOptions& o,
+                                 std::mt19937_64& rng) {
+  const int positions = store->Index(AnchorModel::kPosition),
+            offsets = store->Index(AnchorModel::kOffsets);
   const int n0 = store->Get(positions).rows, k = store->Get(offsets).cols / 3;
   const double min_count = 0.5 * o.min_visits;
   AnchorAdjustResult result;
@@ -64,17 +67,20 @@ AnchorAdjustResult AdjustAnchors(ParameterStore* store, const AnchorAdjustOption
     const double threshold = o.grad_threshold * std::pow(2.0, level);
     const double cell = o.voxel_size * std::floor(16.0 / std::pow(4.0, level));
     if (!(cell > 0)) break;
-    const TensorView x = store->Get(positions), off = store->Get(offsets), scaling = store->Get(AnchorModel::kScaling);
+    const TensorView x = store->Get(positions), off = store->Get(offsets),
+                     scaling = store->Get(AnchorModel::kScaling);
     std::set<GridKey> occupied;
     for (int a = 0; a < x.rows; ++a) occupied.insert(Cell(&x.at(a, 0), cell));
     // New cell -> the source slots that fall in it (slots of the anchors present at the start).
     std::map<GridKey, std::vector<int>> sources;
     for (int s = 0; s < n0 * k; ++s) {
       const bool candidate = judged[s] && mean_gradient[s] >= threshold;
-      if (!(uniform(rng) > std::pow(0.5, level + 1)) || !candidate) continue;  // draw for every slot
+      if (!(uniform(rng) > std::pow(0.5, level + 1)) || !candidate)
+        continue;  // draw for every slot
       const int a = s / k, j = s % k;
       double p[3];
-      for (int d = 0; d < 3; ++d) p[d] = x.at(a, d) + off.at(a, 3 * j + d) * std::exp(scaling.at(a, d));
+      for (int d = 0; d < 3; ++d)
+        p[d] = x.at(a, d) + off.at(a, 3 * j + d) * std::exp(scaling.at(a, d));
       const GridKey key = Cell(p, cell);
       if (!occupied.count(key)) sources[key].push_back(a);
     }

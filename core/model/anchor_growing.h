@@ -16,10 +16,10 @@ namespace sg {
 
 // What one training step saw (Stage1ViewCost::Evaluation has these).
 struct AnchorViewStatistics {
-  const std::vector<int>* visible_anchors = nullptr;  // in the frustum
-  const std::vector<int>* anchor = nullptr;           // per neural Gaussian
-  const std::vector<int>* slot = nullptr;             // per neural Gaussian, offset index
-  const std::vector<float>* opacity = nullptr;        // per neural Gaussian
+  const std::vector<int>* visible_anchors = nullptr;    // in the frustum
+  const std::vector<int>* anchor = nullptr;             // per neural Gaussian
+  const std::vector<int>* slot = nullptr;               // per neural Gaussian, offset index
+  const std::vector<float>* opacity = nullptr;          // per neural Gaussian
   const std::vector<float>* mean2d_gradient = nullptr;  // per neural Gaussian, NDC (3DGS)
   const std::vector<uint8_t>* drawn = nullptr;          // per neural Gaussian: radii > 0
 };
@@ -42,6 +42,7 @@ struct AnchorAdjustResult {
 // offsets, log-scaling log(voxel)), then prunes, and resets the statistics that were used, as
 // Scaffold-GS's adjust_anchor. Rows are appended and removed in the store (optimiser moments
 // follow; new rows start at zero).
-AnchorAdjustResult AdjustAnchors(ParameterStore* store, const AnchorAdjustOptions& options, std::mt19937_64& rng);
+AnchorAdjustResult AdjustAnchors(ParameterStore* store, const AnchorAdjustOptions& options,
+                                 std::mt19937_64& rng);
 
 }  // namespace sg

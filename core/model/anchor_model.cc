@@ -40,7 +40,8 @@ std::vector<std::string> AnchorModel::TensorNames() {
 }
 
 std::vector<MlpShape> AnchorModel::DecoderShapes(const AnchorModelOptions& o) {
-  const int k = o.num_offsets, geometry_in = o.feature_dim + 4, segmentation_in = o.segmentation_dim + 3;
+  const int k = o.num_offsets, geometry_in = o.feature_dim + 4,
+            segmentation_in = o.segmentation_dim + 3;
   return {{geometry_in, o.hidden, k},
           {geometry_in, o.hidden, 7 * k},
           {geometry_in, o.hidden, 3 * k},
@@ -64,9 +65,12 @@ AnchorModelOptions AnchorModel::ReadOptions(const ParameterStore& store) {
   bool fits = store.Get(kOffsets).cols == 3 * k && store.Get(kScaling).cols == 6;
   for (size_t d = 0; d < decoders.size(); ++d) {
     const MlpShape got = ReadMlpShape(store, decoders[d]);
-    fits = fits && got.in == expected[d].in && got.hidden == expected[d].hidden && got.out == expected[d].out;
+    fits = fits && got.in == expected[d].in && got.hidden == expected[d].hidden &&
+           got.out == expected[d].out;
   }
-  if (!fits) throw Error("anchor model", "tensor shapes do not fit one another (k = " + std::to_string(k) + ")");
+  if (!fits)
+    throw Error("anchor model",
+                "tensor shapes do not fit one another (k = " + std::to_string(k) + ")");
   for (const std::string& t : PerAnchorTensors())
     if (store.Get(t).rows != store.Get(kPosition).rows)
       throw Error(t, "has " + std::to_string(store.Get(t).rows) + " rows for " +
@@ -74,7 +78,8 @@ AnchorModelOptions AnchorModel::ReadOptions(const ParameterStore& store) {
   return o;
 }
 
-std::vector<Eigen::Vector3f> VoxelizePoints(const std::vector<Eigen::Vector3f>& points, double size) {
+std::vector<Eigen::Vector3f> VoxelizePoints(const std::vector<Eigen::Vector3f>& points,
+                                            double size) {
   if (!(size > 0)) throw Error("stage1.voxel_size", "must be > 0");
   std::map<std::array<int64_t, 3>, bool> voxels;
   for (const Eigen::Vector3f& p : points) {
@@ -99,7 +104,8 @@ double AnchorModel::Initialize(ParameterStore* store, const std::vector<Eigen::V
   const std::vector<Eigen::Vector3f> anchors = VoxelizePoints(points, voxel);
   const int n = static_cast<int>(anchors.size()), k = o.num_offsets;
 
-  std::vector<double> position(size_t(3) * n), scaling(size_t(6) * n), segmentation(size_t(o.segmentation_dim) * n);
+  std::vector<double> position(size_t(3) * n), scaling(size_t(6) * n),
+      segmentation(size_t(o.segmentation_dim) * n);
   const std::vector<double> d2 = MeanSquaredNeighbourDistance(anchors);
   for (int i = 0; i < n; ++i) {
     for (int a = 0; a < 3; ++a) position[3 * i + a] = anchors[i][a];

@@ -18,13 +18,13 @@ namespace sg {
 class Config;
 
 struct AnchorModelOptions {
-  int num_offsets = 10;        // k
-  int feature_dim = 32;        // f^g
-  int segmentation_dim = 32;   // f^s
-  int instance_dim = 16;       // g per neural Gaussian
-  int hierarchical_dim = 16;   // h per neural Gaussian
-  int hidden = 32;             // every decoder's hidden layer
-  double voxel_size = 0.0;     // 0: the median nearest-neighbour distance of the seed points
+  int num_offsets = 10;       // k
+  int feature_dim = 32;       // f^g
+  int segmentation_dim = 32;  // f^s
+  int instance_dim = 16;      // g per neural Gaussian
+  int hierarchical_dim = 16;  // h per neural Gaussian
+  int hidden = 32;            // every decoder's hidden layer
+  double voxel_size = 0.0;    // 0: the median nearest-neighbour distance of the seed points
   static AnchorModelOptions FromConfig(const Config& config);  // stage1.* keys
 };
 
@@ -65,6 +65,7 @@ struct AnchorModel {
 
 // Voxel centres (round(p / size) * size, as Scaffold-GS) of the distinct voxels holding points,
 // in lexicographic voxel order.
-std::vector<Eigen::Vector3f> VoxelizePoints(const std::vector<Eigen::Vector3f>& points, double size);
+std::vector<Eigen::Vector3f> VoxelizePoints(const std::vector<Eigen::Vector3f>& points,
+                                            double size);
 
 }  // namespace sg

@@ -1,10 +1,9 @@
 #include "core/model/gaussian_model.h"
 
-#include <algorithm>
-#include <cmath>
-
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <map>
 
 #include "core/error.h"
@@ -17,7 +16,6 @@ constexpr double kShC0 = 0.28209479177387814;
 double Logit(double p) { return std::log(p / (1 - p)); }
 double Sigmoid(double x) { return 1 / (1 + std::exp(-x)); }
 int ShRest(int degree) { return 3 * ((degree + 1) * (degree + 1) - 1); }
-
 
 }  // namespace
 
@@ -32,7 +30,8 @@ int GaussianModel::Count(const ParameterStore& store) { return store.Get(kOpacit
 void GaussianModel::Initialize(ParameterStore* store, const std::vector<Eigen::Vector3f>& points,
                                const std::vector<Eigen::Vector3f>& colors, int max_sh_degree) {
   if (points.empty()) throw Error("Gaussian model", "no points to initialise from");
-  if (colors.size() != points.size()) throw Error("Gaussian model", "points and colours differ in count");
+  if (colors.size() != points.size())
+    throw Error("Gaussian model", "points and colours differ in count");
   const int n = static_cast<int>(points.size());
   const std::vector<double> dist2 = MeanSquaredNeighbourDistance(points);
   std::vector<double> means, scales, rotations, opacity, dc;
@@ -95,7 +94,8 @@ void GaussianModel::FromCloud(ParameterStore* store, const GaussianCloud& c) {
     for (int i = 0; i < n; ++i)
       for (int k = 0; k < rest; ++k)
         for (int ch = 0; ch < 3; ++ch)
-          values[size_t(i) * 3 * rest + 3 * k + ch] = c.sh_rest[size_t(i) * 3 * rest + ch * rest + k];
+          values[size_t(i) * 3 * rest + 3 * k + ch] =
+              c.sh_rest[size_t(i) * 3 * rest + ch * rest + k];
     store->Add(kShRest, n, 3 * rest, values);
   }
 }
@@ -103,7 +103,8 @@ void GaussianModel::FromCloud(ParameterStore* store, const GaussianCloud& c) {
 DensifyResult DensifyAndPrune(ParameterStore* store, const std::vector<double>& mean_grad,
                               const DensifyOptions& o, std::mt19937_64& rng) {
   const int n = GaussianModel::Count(*store);
-  if (static_cast<int>(mean_grad.size()) != n) throw Error("densify", "gradient statistics do not match the Gaussians");
+  if (static_cast<int>(mean_grad.size()) != n)
+    throw Error("densify", "gradient statistics do not match the Gaussians");
   std::vector<std::string> names;
   for (const std::string& name : store->Names()) names.push_back(name);
   const TensorView scales = store->Get(GaussianModel::kLogScales);
@@ -123,16 +124,20 @@ DensifyResult DensifyAndPrune(ParameterStore* store, const std::vector<double>& 
   for (const std::string& name : names) {
     const TensorView t = store->Get(name);
     std::vector<double>& rows = appended[name];
-    for (int i : clone) rows.insert(rows.end(), &t.data[int64_t(i) * t.cols], &t.data[int64_t(i + 1) * t.cols]);
+    for (int i : clone)
+      rows.insert(rows.end(), &t.data[int64_t(i) * t.cols], &t.data[int64_t(i + 1) * t.cols]);
   }
-  const TensorView means = store->Get(GaussianModel::kMeans), rotations = store->Get(GaussianModel::kRotations);
+  const TensorView means = store->Get(GaussianModel::kMeans),
+                   rotations = store->Get(GaussianModel::kRotations);
   for (int i : split) {
-    Eigen::Quaterniond q(rotations.at(i, 0), rotations.at(i, 1), rotations.at(i, 2), rotations.at(i, 3));
+    Eigen::Quaterniond q(rotations.at(i, 0), rotations.at(i, 1), rotations.at(i, 2),
+                         rotations.at(i, 3));
     const Eigen::Matrix3d R = q.normalized().toRotationMatrix();
     for (int sample = 0; sample < 2; ++sample) {
       Eigen::Vector3d offset;
       for (int k = 0; k < 3; ++k) offset[k] = normal(rng) * std::exp(scales.at(i, k));
-      const Eigen::Vector3d m = R * offset + Eigen::Vector3d(means.at(i, 0), means.at(i, 1), means.at(i, 2));
+      const Eigen::Vector3d m =
+          R * offset + Eigen::Vector3d(means.at(i, 0), means.at(i, 1), means.at(i, 2));
       for (const std::string& name : names) {
         const TensorView t = store->Get(name);
         std::vector<double>& rows = appended[name];
@@ -159,7 +164,8 @@ DensifyResult DensifyAndPrune(ParameterStore* store, const std::vector<double>& 
   for (int i = 0; i < n + added; ++i) {
     if (Sigmoid(opacity.at(i, 0)) < o.min_opacity) remove[i] = true;
     if (o.prune_large) {
-      const double s = std::exp(std::max({new_scales.at(i, 0), new_scales.at(i, 1), new_scales.at(i, 2)}));
+      const double s =
+          std::exp(std::max({new_scales.at(i, 0), new_scales.at(i, 1), new_scales.at(i, 2)}));
       if (s > 0.1 * o.scene_extent) remove[i] = true;
     }
   }

@@ -33,8 +33,8 @@ struct LanguageField {
   static constexpr const char* kSupport = "language.support";
 
   // Adds the latent (normal, sigma 0.1), F_L (nn.Linear initialisation) and the positions.
-  static void AddTensors(const RowMatrix<float>& centres, const LanguageFieldShape& shape, std::mt19937_64& rng,
-                         ParameterStore* store);
+  static void AddTensors(const RowMatrix<float>& centres, const LanguageFieldShape& shape,
+                         std::mt19937_64& rng, ParameterStore* store);
   // The learnable tensors in cost-block order: latent, then F_L's four.
   static std::vector<std::string> TensorNames();
   static LanguageFieldShape ReadShape(const ParameterStore& store);
@@ -47,7 +47,7 @@ RowMatrix<float> NormalisedPositions(const RowMatrix<float>& centres);
 template <typename S>
 struct LanguageDecoding {
   MlpWeights<S> weights;
-  RowMatrix<S> input, hidden, raw;  // [latent, position], relu layer, F_L output
+  RowMatrix<S> input, hidden, raw;           // [latent, position], relu layer, F_L output
   Eigen::Matrix<S, Eigen::Dynamic, 1> norm;  // |raw| per row
   RowMatrix<S> features;                     // raw / |raw|
 };

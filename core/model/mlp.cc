@@ -20,7 +20,8 @@ std::array<std::string, 4> MlpTensorNames(const std::string& name) {
   return {name + ".w1", name + ".b1", name + ".w2", name + ".b2"};
 }
 
-void AddMlp(ParameterStore* store, const std::string& name, const MlpShape& shape, std::mt19937_64& rng) {
+void AddMlp(ParameterStore* store, const std::string& name, const MlpShape& shape,
+            std::mt19937_64& rng) {
   if (shape.in <= 0 || shape.hidden <= 0 || shape.out <= 0)
     throw Error(name, "MLP sizes must be positive");
   const auto names = MlpTensorNames(name);
@@ -102,7 +103,8 @@ void MlpBackward(const MlpWeights<S>& w, const RowMatrix<S>& x, const RowMatrix<
     p.w2.noalias() = h.transpose() * d;
     p.b2 = d.colwise().sum();
     // ReLU passes the gradient where the unit was active (hidden > 0), as torch's ReLU backward.
-    const RowMatrix<S> d_hidden = ((d * w.w2.transpose()).array() * (h.array() > S(0)).template cast<S>()).matrix();
+    const RowMatrix<S> d_hidden =
+        ((d * w.w2.transpose()).array() * (h.array() > S(0)).template cast<S>()).matrix();
     p.w1.noalias() = x.middleRows(begin, n).transpose() * d_hidden;
     p.b1 = d_hidden.colwise().sum();
     if (dx) dx->middleRows(begin, n).noalias() = d_hidden * w.w1.transpose();
@@ -121,9 +123,11 @@ void MlpBackward(const MlpWeights<S>& w, const RowMatrix<S>& x, const RowMatrix<
 
 template struct MlpWeights<float>;
 template struct MlpWeights<double>;
-template void MlpBackward(const MlpWeights<float>&, const RowMatrix<float>&, const RowMatrix<float>&,
-                          const RowMatrix<float>&, MlpGradients<float>*, RowMatrix<float>*);
-template void MlpBackward(const MlpWeights<double>&, const RowMatrix<double>&, const RowMatrix<double>&,
-                          const RowMatrix<double>&, MlpGradients<double>*, RowMatrix<double>*);
+template void MlpBackward(const MlpWeights<float>&, const RowMatrix<float>&,
+                          const RowMatrix<float>&, const RowMatrix<float>&, MlpGradients<float>*,
+                          RowMatrix<float>*);
+template void MlpBackward(const MlpWeights<double>&, const RowMatrix<double>&,
+                          const RowMatrix<double>&, const RowMatrix<double>&, MlpGradients<double>*,
+                          RowMatrix<double>*);
 
 }  // namespace sg

@@ -30,7 +30,8 @@ std::array<std::string, 4> MlpTensorNames(const std::string& name);
 
 // Adds the four tensors with torch.nn.Linear's default initialisation (weights and biases uniform
 // in +-1/sqrt(fan_in)), which Scaffold-GS's decoders start from.
-void AddMlp(ParameterStore* store, const std::string& name, const MlpShape& shape, std::mt19937_64& rng);
+void AddMlp(ParameterStore* store, const std::string& name, const MlpShape& shape,
+            std::mt19937_64& rng);
 
 // The shape of MLP `name` in the store; an error naming the tensor if the four are inconsistent.
 MlpShape ReadMlpShape(const ParameterStore& store, const std::string& name);

@@ -1,9 +1,9 @@
 #include "core/model/neural_gaussians.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <tbb/parallel_for.h>
 
 namespace sg {
 namespace {
@@ -36,15 +36,17 @@ S LogitOfTanhDerivative(S o) {
 // results do not depend on the threads.
 template <typename F>
 void ForEachAnchorRow(int rows, F&& f) {
-  tbb::parallel_for(tbb::blocked_range<int>(0, rows, 256), [&](const tbb::blocked_range<int>& range) {
-    for (int r = range.begin(); r < range.end(); ++r) f(r);
-  });
+  tbb::parallel_for(tbb::blocked_range<int>(0, rows, 256),
+                    [&](const tbb::blocked_range<int>& range) {
+                      for (int r = range.begin(); r < range.end(); ++r) f(r);
+                    });
 }
 
 }  // namespace
 
-std::vector<int> FrustumCullAnchors(const raster::RasterCamera& cam, int num_anchors, const double* positions,
-                                    const double* offsets, const double* scaling, int k) {
+std::vector<int> FrustumCullAnchors(const raster::RasterCamera& cam, int num_anchors,
+                                    const double* positions, const double* offsets,
+                                    const double* scaling, int k) {
   constexpr double kMarginPixels = 2.0;
   const double fx = cam.fx, fy = cam.fy;
   const double left = cam.cx + kMarginPixels, right = cam.width - cam.cx + kMarginPixels;
@@ -66,9 +68,11 @@ std::vector<int> FrustumCullAnchors(const raster::RasterCamera& cam, int num_anc
     }
     const double radius = reach + 4.0 * std::exp(std::max({s[3], s[4], s[5]}));
     double p[3];
-    for (int r = 0; r < 3; ++r) p[r] = cam.R[3 * r] * x[0] + cam.R[3 * r + 1] * x[1] + cam.R[3 * r + 2] * x[2] + cam.t[r];
+    for (int r = 0; r < 3; ++r)
+      p[r] = cam.R[3 * r] * x[0] + cam.R[3 * r + 1] * x[1] + cam.R[3 * r + 2] * x[2] + cam.t[r];
     // Signed distances to the four side planes through the camera centre (inside positive).
-    const bool inside = p[2] + radius > cam.near_plane && (fx * p[0] + left * p[2]) / n_left > -radius &&
+    const bool inside = p[2] + radius > cam.near_plane &&
+                        (fx * p[0] + left * p[2]) / n_left > -radius &&
                         (right * p[2] - fx * p[0]) / n_right > -radius &&
                         (fy * p[1] + top * p[2]) / n_top > -radius &&
                         (bottom * p[2] - fy * p[1]) / n_bottom > -radius;
@@ -79,8 +83,9 @@ std::vector<int> FrustumCullAnchors(const raster::RasterCamera& cam, int num_anc
 
 template <typename S>
 void NeuralGaussianDecoder<S>::Decode(const AnchorModelOptions& sizes, int num_anchors,
-                                      const double* const* params, const raster::RasterCamera& camera,
-                                      bool segmentation, NeuralGaussians<S>* out) {
+                                      const double* const* params,
+                                      const raster::RasterCamera& camera, bool segmentation,
+                                      NeuralGaussians<S>* out) {
   sizes_ = sizes;
   num_anchors_ = num_anchors;
   parameters_ = params;
@@ -88,14 +93,16 @@ void NeuralGaussianDecoder<S>::Decode(const AnchorModelOptions& sizes, int num_a
   const int k = sizes.num_offsets, F = sizes.feature_dim, Fs = sizes.segmentation_dim;
   const int Di = sizes.instance_dim, Dh = sizes.hierarchical_dim;
   for (int a = 0; a < 3; ++a)
-    centre_[a] = S(-(camera.R[a] * camera.t[0] + camera.R[3 + a] * camera.t[1] + camera.R[6 + a] * camera.t[2]));
+    centre_[a] = S(-(camera.R[a] * camera.t[0] + camera.R[3 + a] * camera.t[1] +
+                     camera.R[6 + a] * camera.t[2]));
   visible_ = FrustumCullAnchors(camera, num_anchors, params[kPositionBlock], params[kOffsetsBlock],
                                 params[kScalingBlock], k);
   const int n = static_cast<int>(visible_.size());
 
   const std::vector<MlpShape> shapes = AnchorModel::DecoderShapes(sizes);
   const int decoders = segmentation ? kNumDecoders : kInstanceDecoder;
-  for (int d = 0; d < decoders; ++d) decoders_[d] = MlpWeights<S>(shapes[d], params + kFirstDecoderBlock + 4 * d);
+  for (int d = 0; d < decoders; ++d)
+    decoders_[d] = MlpWeights<S>(shapes[d], params + kFirstDecoderBlock + 4 * d);
 
   geometry_input_.resize(n, F + 4);
   if (segmentation) segmentation_input_.resize(n, Fs + 3);
@@ -109,12 +116,14 @@ void NeuralGaussianDecoder<S>::Decode(const AnchorModelOptions& sizes, int num_a
     for (int a = 0; a < 3; ++a) geometry_input_(r, F + a) = u[a] / dist;
     geometry_input_(r, F + 3) = dist;
     if (segmentation) {
-      for (int c = 0; c < Fs; ++c) segmentation_input_(r, c) = S(params[kSegmentationBlock][size_t(i) * Fs + c]);
+      for (int c = 0; c < Fs; ++c)
+        segmentation_input_(r, c) = S(params[kSegmentationBlock][size_t(i) * Fs + c]);
       for (int a = 0; a < 3; ++a) segmentation_input_(r, Fs + a) = S(x[a]);
     }
   });
   for (int d = 0; d < decoders; ++d)
-    decoders_[d].Forward(d < kInstanceDecoder ? geometry_input_ : segmentation_input_, &output_[d], &hidden_[d]);
+    decoders_[d].Forward(d < kInstanceDecoder ? geometry_input_ : segmentation_input_, &output_[d],
+                         &hidden_[d]);
 
   // Gather the Gaussians with positive opacity: their indices first (in anchor order, so the
   // layout does not depend on the threads), then their attributes, anchor rows in parallel.
@@ -147,16 +156,19 @@ void NeuralGaussianDecoder<S>::Decode(const AnchorModelOptions& sizes, int num_a
       out->slot[q] = j;
       out->opacity[q] = std::tanh(o);
       out->opacity_logits[q] = LogitOfTanh(o);
-      for (int a = 0; a < 3; ++a) out->means[3 * size_t(q) + a] = S(x[a]) + S(offsets[3 * j + a]) * S(std::exp(s[a]));
+      for (int a = 0; a < 3; ++a)
+        out->means[3 * size_t(q) + a] = S(x[a]) + S(offsets[3 * j + a]) * S(std::exp(s[a]));
       const S* cov = &output_[kCovDecoder](r, 7 * j);
       // log(exp(s) sigmoid(v)) = s + log sigmoid(v) = s - softplus(-v).
-      for (int a = 0; a < 3; ++a) out->log_scales[3 * size_t(q) + a] = S(s[3 + a]) - Softplus(-cov[a]);
+      for (int a = 0; a < 3; ++a)
+        out->log_scales[3 * size_t(q) + a] = S(s[3 + a]) - Softplus(-cov[a]);
       for (int a = 0; a < 4; ++a) out->rotations[4 * size_t(q) + a] = cov[3 + a];
       S* value = &out->values[size_t(q) * C];
       for (int c = 0; c < 3; ++c) value[c] = Sigmoid(output_[kColorDecoder](r, 3 * j + c));
       if (segmentation) {
         for (int c = 0; c < Di; ++c) value[3 + c] = output_[kInstanceDecoder](r, j * Di + c);
-        for (int c = 0; c < Dh; ++c) value[3 + Di + c] = output_[kHierarchicalDecoder](r, j * Dh + c);
+        for (int c = 0; c < Dh; ++c)
+          value[3 + Di + c] = output_[kHierarchicalDecoder](r, j * Dh + c);
       }
     }
   });
@@ -186,17 +198,21 @@ void NeuralGaussianDecoder<S>::Backward(const NeuralGaussianGradients<S>& g, dou
     for (int j = 0; j < k; ++j) {
       const int q = gaussian_of_[size_t(r) * k + j];
       if (q < 0) continue;  // dropped: no gradient, as Scaffold-GS's mask
-      d_out[kOpacityDecoder](r, j) = at(g.opacity_logits, q) * LogitOfTanhDerivative(output_[kOpacityDecoder](r, j));
+      d_out[kOpacityDecoder](r, j) =
+          at(g.opacity_logits, q) * LogitOfTanhDerivative(output_[kOpacityDecoder](r, j));
       for (int a = 0; a < 3; ++a) {
         const S dm = at(g.means, 3 * size_t(q) + a), e = S(std::exp(s[a]));
-        if (grads[kOffsetsBlock]) grads[kOffsetsBlock][size_t(i) * 3 * k + 3 * j + a] += double(dm * e);
-        if (grads[kScalingBlock]) grads[kScalingBlock][6 * i + a] += double(dm * S(offsets[3 * j + a]) * e);
+        if (grads[kOffsetsBlock])
+          grads[kOffsetsBlock][size_t(i) * 3 * k + 3 * j + a] += double(dm * e);
+        if (grads[kScalingBlock])
+          grads[kScalingBlock][6 * i + a] += double(dm * S(offsets[3 * j + a]) * e);
         if (grads[kPositionBlock]) grads[kPositionBlock][3 * i + a] += double(dm);
         const S dls = at(g.log_scales, 3 * size_t(q) + a);
         if (grads[kScalingBlock]) grads[kScalingBlock][6 * i + 3 + a] += double(dls);
         d_out[kCovDecoder](r, 7 * j + a) = dls * Sigmoid(-output_[kCovDecoder](r, 7 * j + a));
       }
-      for (int a = 0; a < 4; ++a) d_out[kCovDecoder](r, 7 * j + 3 + a) = at(g.rotations, 4 * size_t(q) + a);
+      for (int a = 0; a < 4; ++a)
+        d_out[kCovDecoder](r, 7 * j + 3 + a) = at(g.rotations, 4 * size_t(q) + a);
       const S* dv = g.values ? g.values + size_t(q) * C : nullptr;
       for (int c = 0; c < 3; ++c) {
         const S y = Sigmoid(output_[kColorDecoder](r, 3 * j + c));
@@ -204,12 +220,14 @@ void NeuralGaussianDecoder<S>::Backward(const NeuralGaussianGradients<S>& g, dou
       }
       if (segmentation_) {
         for (int c = 0; c < Di; ++c) d_out[kInstanceDecoder](r, j * Di + c) = at(dv, 3 + c);
-        for (int c = 0; c < Dh; ++c) d_out[kHierarchicalDecoder](r, j * Dh + c) = at(dv, 3 + Di + c);
+        for (int c = 0; c < Dh; ++c)
+          d_out[kHierarchicalDecoder](r, j * Dh + c) = at(dv, 3 + Di + c);
       }
     }
   });
 
-  RowMatrix<S> d_geometry = RowMatrix<S>::Zero(n, F + 4), d_segmentation = RowMatrix<S>::Zero(n, Fs + 3);
+  RowMatrix<S> d_geometry = RowMatrix<S>::Zero(n, F + 4),
+               d_segmentation = RowMatrix<S>::Zero(n, Fs + 3);
   for (int d = 0; d < kNumDecoders; ++d) {
     double* const* block = grads + kFirstDecoderBlock + 4 * d;
     if (d >= decoders) {  // not decoded for this view: no influence
@@ -222,7 +240,8 @@ void NeuralGaussianDecoder<S>::Backward(const NeuralGaussianGradients<S>& g, dou
     const bool geometric = d < kInstanceDecoder;
     MlpGradients<S> mg;
     RowMatrix<S> dx;
-    MlpBackward(decoders_[d], geometric ? geometry_input_ : segmentation_input_, hidden_[d], d_out[d], &mg, &dx);
+    MlpBackward(decoders_[d], geometric ? geometry_input_ : segmentation_input_, hidden_[d],
+                d_out[d], &mg, &dx);
     (geometric ? d_geometry : d_segmentation) += dx;
     const S* sources[4] = {mg.w1.data(), mg.b1.data(), mg.w2.data(), mg.b2.data()};
     const Eigen::Index counts[4] = {mg.w1.size(), mg.b1.size(), mg.w2.size(), mg.b2.size()};
@@ -234,11 +253,14 @@ void NeuralGaussianDecoder<S>::Backward(const NeuralGaussianGradients<S>& g, dou
   ForEachAnchorRow(n, [&](int r) {
     const int i = visible_[r];
     if (grads[kFeatureBlock])
-      for (int c = 0; c < F; ++c) grads[kFeatureBlock][size_t(i) * F + c] += double(d_geometry(r, c));
+      for (int c = 0; c < F; ++c)
+        grads[kFeatureBlock][size_t(i) * F + c] += double(d_geometry(r, c));
     if (segmentation_ && grads[kSegmentationBlock])
-      for (int c = 0; c < Fs; ++c) grads[kSegmentationBlock][size_t(i) * Fs + c] += double(d_segmentation(r, c));
+      for (int c = 0; c < Fs; ++c)
+        grads[kSegmentationBlock][size_t(i) * Fs + c] += double(d_segmentation(r, c));
     if (!grads[kPositionBlock]) return;
-    // dir = u / |u|, dist = |u| with u = x - centre: d dir = (I - dir dirᵀ) du / |u|, d dist = dirᵀ du.
+    // dir = u / |u|, dist = |u| with u = x - centre: d dir = (I - dir dirᵀ) du / |u|, d dist = dirᵀ
+    // du.
     const S dist = geometry_input_(r, F + 3);
     S dir[3], d_dir[3], dot = 0;
     for (int a = 0; a < 3; ++a) {

@@ -1,8 +1,8 @@
 // Scaffold-GS's generate_neural_gaussians with the paper's segmentation decoders, for one view,
 // and its analytic backward. For every anchor in the view frustum, with u = x - camera centre:
-//   input  [f^g, u / |u|, |u|]      -> opacity MLP (k, tanh), covariance MLP (7k), colour MLP (3k, sigmoid)
-//   input  [f^s, x]                 -> F_I (k x |g|), F_H (k x |h|)
-//   Gaussian j: mean x + offset_j * exp(s[0:3]), scale exp(s[3:6]) * sigmoid(cov[0:3]),
+//   input  [f^g, u / |u|, |u|]      -> opacity MLP (k, tanh), covariance MLP (7k), colour MLP (3k,
+//   sigmoid) input  [f^s, x]                 -> F_I (k x |g|), F_H (k x |h|) Gaussian j: mean x +
+//   offset_j * exp(s[0:3]), scale exp(s[3:6]) * sigmoid(cov[0:3]),
 //               rotation cov[3:7] (normalised by the rasterizer), opacity tanh(.) where > 0
 // Gaussians with opacity <= 0 are dropped, as Scaffold-GS masks them. Channels handed to the
 // rasterizer: RGB, then g and h when the segmentation field is decoded.
@@ -18,8 +18,22 @@ namespace sg {
 
 // Block indices of the stage-1 tensors (AnchorModel::TensorNames order); decoder d's four
 // tensors start at kFirstDecoderBlock + 4 d, in AnchorModel::Decoders() order.
-enum Stage1Block { kPositionBlock, kOffsetsBlock, kFeatureBlock, kScalingBlock, kSegmentationBlock, kFirstDecoderBlock };
-enum Stage1Decoder { kOpacityDecoder, kCovDecoder, kColorDecoder, kInstanceDecoder, kHierarchicalDecoder, kNumDecoders };
+enum Stage1Block {
+  kPositionBlock,
+  kOffsetsBlock,
+  kFeatureBlock,
+  kScalingBlock,
+  kSegmentationBlock,
+  kFirstDecoderBlock
+};
+enum Stage1Decoder {
+  kOpacityDecoder,
+  kCovDecoder,
+  kColorDecoder,
+  kInstanceDecoder,
+  kHierarchicalDecoder,
+  kNumDecoders
+};
 constexpr int kNumStage1Blocks = kFirstDecoderBlock + 4 * kNumDecoders;
 
 template <typename S>
@@ -33,7 +47,13 @@ struct NeuralGaussians {
   std::vector<S> opacity;   // per Gaussian: tanh opacity in (0, 1)
 
   raster::BasicGaussianInputs<S> Inputs() const {
-    return {count, channels, means.data(), log_scales.data(), rotations.data(), opacity_logits.data(), values.data()};
+    return {count,
+            channels,
+            means.data(),
+            log_scales.data(),
+            rotations.data(),
+            opacity_logits.data(),
+            values.data()};
   }
 };
 
@@ -71,7 +91,8 @@ class NeuralGaussianDecoder {
   std::vector<int> visible_;
   std::vector<int> gaussian_of_;  // per (visible row, offset): Gaussian index or -1
   MlpWeights<S> decoders_[kNumDecoders];
-  RowMatrix<S> geometry_input_, segmentation_input_;  // [f^g, dir, dist], [f^s, x] per visible anchor
+  RowMatrix<S> geometry_input_,
+      segmentation_input_;  // [f^g, dir, dist], [f^s, x] per visible anchor
   RowMatrix<S> hidden_[kNumDecoders], output_[kNumDecoders];
 };
 

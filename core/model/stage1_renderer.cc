@@ -6,7 +6,7 @@
 #include "core/error.h"
 #include "core/io/image.h"
 #include "core/model/anchor_model.h"
-#include "core/model/super_gaussians.h"
+#include "core/model/superg_set.h"
 
 namespace sg {
 
@@ -20,10 +20,11 @@ void RenderStage1(const AnchorModelOptions& sizes, int num_anchors, const double
   r->rasterizer.Forward(camera, r->gaussians.Inputs(), {r->background.data(), false}, &r->output);
 }
 
-template void RenderStage1(const AnchorModelOptions&, int, const double* const*, const raster::RasterCamera&,
-                           const float[3], bool, Stage1Render<float>*);
-template void RenderStage1(const AnchorModelOptions&, int, const double* const*, const raster::RasterCamera&,
-                           const float[3], bool, Stage1Render<double>*);
+template void RenderStage1(const AnchorModelOptions&, int, const double* const*,
+                           const raster::RasterCamera&, const float[3], bool, Stage1Render<float>*);
+template void RenderStage1(const AnchorModelOptions&, int, const double* const*,
+                           const raster::RasterCamera&, const float[3], bool,
+                           Stage1Render<double>*);
 
 std::vector<const double*> Stage1Parameters(const ParameterStore& store) {
   std::vector<const double*> p;
@@ -36,7 +37,8 @@ Stage1Image RenderStage1Image(const ParameterStore& store, const raster::RasterC
   const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
   const std::vector<const double*> params = Stage1Parameters(store);
   Stage1Render<float> r;
-  RenderStage1(sizes, AnchorModel::Count(store), params.data(), camera, background, segmentation, &r);
+  RenderStage1(sizes, AnchorModel::Count(store), params.data(), camera, background, segmentation,
+               &r);
   const int W = camera.width, H = camera.height;
   const size_t plane = size_t(W) * H;
   Stage1Image image;
@@ -54,9 +56,11 @@ Stage1Image RenderStage1Image(const ParameterStore& store, const raster::RasterC
   return image;
 }
 
-std::vector<float> RenderAnchorValues(const ParameterStore& store, const raster::RasterCamera& camera,
-                                      const RowMatrix<float>& values_of_anchor, const float* background,
-                                      const std::vector<uint8_t>* keep, std::vector<float>* alpha) {
+std::vector<float> RenderAnchorValues(const ParameterStore& store,
+                                      const raster::RasterCamera& camera,
+                                      const RowMatrix<float>& values_of_anchor,
+                                      const float* background, const std::vector<uint8_t>* keep,
+                                      std::vector<float>* alpha) {
   const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
   const int n = AnchorModel::Count(store), C = static_cast<int>(values_of_anchor.cols());
   if (values_of_anchor.rows() != n || C == 0 || (keep && static_cast<int>(keep->size()) != n))
@@ -76,7 +80,8 @@ std::vector<float> RenderAnchorValues(const ParameterStore& store, const raster:
     kept.log_scales.insert(kept.log_scales.end(), &g.log_scales[3 * q], &g.log_scales[3 * q] + 3);
     kept.rotations.insert(kept.rotations.end(), &g.rotations[4 * q], &g.rotations[4 * q] + 4);
     kept.opacity_logits.push_back(g.opacity_logits[q]);
-    kept.values.insert(kept.values.end(), values_of_anchor.row(a).data(), values_of_anchor.row(a).data() + C);
+    kept.values.insert(kept.values.end(), values_of_anchor.row(a).data(),
+                       values_of_anchor.row(a).data() + C);
   }
   raster::Rasterizer rasterizer;
   raster::RenderOutput out;
@@ -86,13 +91,15 @@ std::vector<float> RenderAnchorValues(const ParameterStore& store, const raster:
 }
 
 cv::Mat RenderAnchorColours(const ParameterStore& store, const raster::RasterCamera& camera,
-                            const std::vector<cv::Vec3f>& colour_of_anchor, const float background[3],
-                            const std::vector<uint8_t>* keep, cv::Mat* alpha) {
+                            const std::vector<cv::Vec3f>& colour_of_anchor,
+                            const float background[3], const std::vector<uint8_t>* keep,
+                            cv::Mat* alpha) {
   RowMatrix<float> colours(colour_of_anchor.size(), 3);
   for (size_t a = 0; a < colour_of_anchor.size(); ++a)
     for (int c = 0; c < 3; ++c) colours(a, c) = colour_of_anchor[a][c];
   std::vector<float> a;
-  const std::vector<float> image = RenderAnchorValues(store, camera, colours, background, keep, alpha ? &a : nullptr);
+  const std::vector<float> image =
+      RenderAnchorValues(store, camera, colours, background, keep, alpha ? &a : nullptr);
   if (alpha) {
     alpha->create(camera.height, camera.width, CV_32FC1);
     std::copy(a.begin(), a.end(), alpha->ptr<float>());
@@ -106,8 +113,10 @@ GaussianCloud NeuralGaussianCloud(const ParameterStore& store, const raster::Ras
                                   const std::vector<std::vector<int>>& labels_of_anchor) {
   const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
   const int n = AnchorModel::Count(store);
-  if (static_cast<int>(colour_of_anchor.size()) != n || labels_of_anchor.size() != label_names.size())
-    throw Error("NeuralGaussianCloud", "one colour per anchor and one label list per name expected");
+  if (static_cast<int>(colour_of_anchor.size()) != n ||
+      labels_of_anchor.size() != label_names.size())
+    throw Error("NeuralGaussianCloud",
+                "one colour per anchor and one label list per name expected");
   const std::vector<const double*> params = Stage1Parameters(store);
   NeuralGaussianDecoder<float> decoder;
   NeuralGaussians<float> g;
@@ -120,20 +129,24 @@ GaussianCloud NeuralGaussianCloud(const ParameterStore& store, const raster::Ras
   cloud.extra_names = label_names;
   for (int q = 0; q < g.count; ++q) {
     const float* r = &g.rotations[4 * q];
-    const float norm = std::max(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]), 1e-12f);
+    const float norm =
+        std::max(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]), 1e-12f);
     for (int a = 0; a < 4; ++a) cloud.rotations.push_back(r[a] / norm);
     for (int c = 0; c < 3; ++c) cloud.sh_dc.push_back(RgbToShDc(colour_of_anchor[g.anchor[q]][c]));
-    for (const std::vector<int>& labels : labels_of_anchor) cloud.extra.push_back(static_cast<float>(labels[g.anchor[q]]));
+    for (const std::vector<int>& labels : labels_of_anchor)
+      cloud.extra.push_back(static_cast<float>(labels[g.anchor[q]]));
   }
   return cloud;
 }
 
-AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store, const std::vector<raster::RasterCamera>& cameras,
+AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store,
+                                          const std::vector<raster::RasterCamera>& cameras,
                                           float interior_cosine) {
   const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
   const int n = AnchorModel::Count(store), Di = sizes.instance_dim, Dh = sizes.hierarchical_dim;
   const std::vector<const double*> params = Stage1Parameters(store);
-  RowMatrix<double> instance = RowMatrix<double>::Zero(n, Di), hierarchical = RowMatrix<double>::Zero(n, Dh);
+  RowMatrix<double> instance = RowMatrix<double>::Zero(n, Di),
+                    hierarchical = RowMatrix<double>::Zero(n, Dh);
   const float black[3] = {0, 0, 0};
   for (const raster::RasterCamera& camera : cameras) {
     Stage1Render<float> r;
@@ -145,9 +158,12 @@ AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store, const std
       std::vector<float> unit(size_t(dim) * plane);
       for (size_t p = 0; p < plane; ++p) {
         double n2 = 0;
-        for (int c = 0; c < dim; ++c) n2 += double(r.output.image[(first + c) * plane + p]) * r.output.image[(first + c) * plane + p];
+        for (int c = 0; c < dim; ++c)
+          n2 += double(r.output.image[(first + c) * plane + p]) *
+                r.output.image[(first + c) * plane + p];
         const float inv = static_cast<float>(1.0 / std::sqrt(n2 + 1e-12));
-        for (int c = 0; c < dim; ++c) unit[c * plane + p] = r.output.image[(first + c) * plane + p] * inv;
+        for (int c = 0; c < dim; ++c)
+          unit[c * plane + p] = r.output.image[(first + c) * plane + p] * inv;
       }
       // Only pixels inside a region of one feature lift: where a pixel's feature leaves its
       // neighbours' (cosine <= interior_cosine), it is a blend across a boundary.
@@ -159,7 +175,8 @@ AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store, const std
             for (int dx = -1; dx <= 1 && interior; ++dx) {
               const int yy = std::clamp(y + dy, 0, H - 1), xx = std::clamp(x + dx, 0, W - 1);
               float dot = 0;
-              for (int c = 0; c < dim; ++c) dot += unit[c * plane + p] * unit[c * plane + size_t(yy) * W + xx];
+              for (int c = 0; c < dim; ++c)
+                dot += unit[c * plane + p] * unit[c * plane + size_t(yy) * W + xx];
               interior = dot > interior_cosine;
             }
           if (interior)
@@ -177,8 +194,10 @@ AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store, const std
   }
   AnchorSegmentation out = DecodeAnchorSegmentation(store);
   for (int i = 0; i < n; ++i) {
-    if (instance.row(i).norm() > 1e-9) out.instance.row(i) = instance.row(i).normalized().cast<float>();
-    if (hierarchical.row(i).norm() > 1e-9) out.hierarchical.row(i) = hierarchical.row(i).normalized().cast<float>();
+    if (instance.row(i).norm() > 1e-9)
+      out.instance.row(i) = instance.row(i).normalized().cast<float>();
+    if (hierarchical.row(i).norm() > 1e-9)
+      out.hierarchical.row(i) = hierarchical.row(i).normalized().cast<float>();
   }
   return out;
 }

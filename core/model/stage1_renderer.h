@@ -46,16 +46,20 @@ Stage1Image RenderStage1Image(const ParameterStore& store, const raster::RasterC
 // The model's geometry with every neural Gaussian carrying its anchor's row of `values_of_anchor`
 // (N x C), drawing only the anchors with keep[i] != 0 when `keep` is given: planar C x H x W
 // channels over `background` (C values, or null for zero), and alpha when asked.
-std::vector<float> RenderAnchorValues(const ParameterStore& store, const raster::RasterCamera& camera,
-                                      const RowMatrix<float>& values_of_anchor, const float* background = nullptr,
-                                      const std::vector<uint8_t>* keep = nullptr, std::vector<float>* alpha = nullptr);
+std::vector<float> RenderAnchorValues(const ParameterStore& store,
+                                      const raster::RasterCamera& camera,
+                                      const RowMatrix<float>& values_of_anchor,
+                                      const float* background = nullptr,
+                                      const std::vector<uint8_t>* keep = nullptr,
+                                      std::vector<float>* alpha = nullptr);
 
 // The model's geometry with every neural Gaussian coloured by its anchor (`colour_of_anchor`, RGB
 // in [0, 1]), drawing only the anchors with keep[i] != 0 when `keep` is given (a selection). Writes
 // alpha (CV_32FC1) when asked. For SuperG, instance and part pictures and query masks.
 cv::Mat RenderAnchorColours(const ParameterStore& store, const raster::RasterCamera& camera,
-                            const std::vector<cv::Vec3f>& colour_of_anchor, const float background[3],
-                            const std::vector<uint8_t>* keep = nullptr, cv::Mat* alpha = nullptr);
+                            const std::vector<cv::Vec3f>& colour_of_anchor,
+                            const float background[3], const std::vector<uint8_t>* keep = nullptr,
+                            cv::Mat* alpha = nullptr);
 
 // Per anchor: the rendered, per-pixel normalised instance and hierarchical features of the given
 // views, gathered back onto the anchors with the blend weights of their Gaussians (sum over
@@ -65,7 +69,8 @@ cv::Mat RenderAnchorColours(const ParameterStore& store, const raster::RasterCam
 // neighbour's (cosine <= interior_cosine) are left out: they blend two regions across a boundary.
 // Anchors no view draws get their decoded features.
 struct AnchorSegmentation;
-AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store, const std::vector<raster::RasterCamera>& cameras,
+AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store,
+                                          const std::vector<raster::RasterCamera>& cameras,
                                           float interior_cosine = 0.95f);
 
 // The neural Gaussians decoded at `camera` (Scaffold-GS's Gaussians depend on the view) as a

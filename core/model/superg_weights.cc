@@ -11,28 +11,32 @@
 namespace sg {
 
 size_t SuperGWeights::bytes() const {
-  return pixels.size() * sizeof(int32_t) + offsets.size() * sizeof(uint32_t) + superg.size() * sizeof(int32_t) +
-         weight.size() * sizeof(float);
+  return pixels.size() * sizeof(int32_t) + offsets.size() * sizeof(uint32_t) +
+         superg.size() * sizeof(int32_t) + weight.size() * sizeof(float);
 }
 
 template <typename S>
 RowMatrix<S> SuperGWeights::Apply(const RowMatrix<S>& values) const {
-  if (values.rows() != num_superg) throw Error("SuperGWeights::Apply", "one row of values per SuperG expected");
+  if (values.rows() != num_superg)
+    throw Error("SuperGWeights::Apply", "one row of values per SuperG expected");
   RowMatrix<S> out = RowMatrix<S>::Zero(rows(), values.cols());
   tbb::parallel_for(0, rows(), [&](int r) {
-    for (uint32_t k = offsets[r]; k < offsets[r + 1]; ++k) out.row(r) += S(weight[k]) * values.row(superg[k]);
+    for (uint32_t k = offsets[r]; k < offsets[r + 1]; ++k)
+      out.row(r) += S(weight[k]) * values.row(superg[k]);
   });
   return out;
 }
 template RowMatrix<float> SuperGWeights::Apply(const RowMatrix<float>&) const;
 template RowMatrix<double> SuperGWeights::Apply(const RowMatrix<double>&) const;
 
-SuperGWeights RenderSuperGWeights(const ParameterStore& stage1, const std::vector<int>& superg_of_anchor, int num_superg,
+SuperGWeights RenderSuperGWeights(const ParameterStore& stage1,
+                                  const std::vector<int>& superg_of_anchor, int num_superg,
                                   const raster::RasterCamera& camera, const cv::Mat& pixel_mask) {
   const int n = AnchorModel::Count(stage1), W = camera.width, H = camera.height;
   if (static_cast<int>(superg_of_anchor.size()) != n)
     throw Error("RenderSuperGWeights", "one SuperG per anchor expected");
-  if (!pixel_mask.empty() && (pixel_mask.type() != CV_8U || pixel_mask.rows != H || pixel_mask.cols != W))
+  if (!pixel_mask.empty() &&
+      (pixel_mask.type() != CV_8U || pixel_mask.rows != H || pixel_mask.cols != W))
     throw Error("RenderSuperGWeights", "the pixel mask must be CV_8U at the camera's size");
   const std::vector<const double*> params = Stage1Parameters(stage1);
   NeuralGaussianDecoder<float> decoder;
@@ -61,11 +65,14 @@ SuperGWeights RenderSuperGWeights(const ParameterStore& stage1, const std::vecto
     std::vector<std::pair<int32_t, float>> entries;
     for (int x = 0; x < W; ++x) {
       const size_t p = static_cast<size_t>(y) * W + x;
-      if (pc.offsets[p] == pc.offsets[p + 1] || (!pixel_mask.empty() && pixel_mask.ptr<uint8_t>(y)[x] == 0)) continue;
+      if (pc.offsets[p] == pc.offsets[p + 1] ||
+          (!pixel_mask.empty() && pixel_mask.ptr<uint8_t>(y)[x] == 0))
+        continue;
       entries.clear();
       for (uint64_t k = pc.offsets[p]; k < pc.offsets[p + 1]; ++k)
         entries.emplace_back(superg_of_anchor[g.anchor[pc.gaussian[k]]], pc.weight[k]);
-      std::sort(entries.begin(), entries.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+      std::sort(entries.begin(), entries.end(),
+                [](const auto& a, const auto& b) { return a.first < b.first; });
       row.pixels.push_back(static_cast<int32_t>(p));
       uint32_t count = 0;
       for (size_t k = 0; k < entries.size(); ++k) {

@@ -43,7 +43,9 @@ struct LanguageViewTargets {
 
 // Renders the weights of the stage-1 model at `camera`, for the pixels where `pixel_mask`
 // (CV_8U, H x W) is non-zero, or all pixels when it is empty.
-SuperGWeights RenderSuperGWeights(const ParameterStore& stage1, const std::vector<int>& superg_of_anchor, int num_superg,
-                                  const raster::RasterCamera& camera, const cv::Mat& pixel_mask = cv::Mat());
+SuperGWeights RenderSuperGWeights(const ParameterStore& stage1,
+                                  const std::vector<int>& superg_of_anchor, int num_superg,
+                                  const raster::RasterCamera& camera,
+                                  const cv::Mat& pixel_mask = cv::Mat());
 
 }  // namespace sg

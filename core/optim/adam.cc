@@ -74,10 +74,13 @@ void Adam::SetStepCount(int tensor, int64_t count) {
   step_counts_[tensor] = count;
 }
 
-double Adam::NextLearningRate(int tensor) const { return lr_scale_ * Settings(tensor).lr.At(iteration_ + 1); }
+double Adam::NextLearningRate(int tensor) const {
+  return lr_scale_ * Settings(tensor).lr.At(iteration_ + 1);
+}
 
 void Adam::ScaleLearningRates(double factor) {
-  if (!(factor > 0) || !std::isfinite(factor)) throw Error("Adam", "learning-rate factor must be finite and > 0");
+  if (!(factor > 0) || !std::isfinite(factor))
+    throw Error("Adam", "learning-rate factor must be finite and > 0");
   lr_scale_ *= factor;
 }
 
@@ -95,8 +98,9 @@ void Adam::Step(const std::vector<const double*>& gradients) {
     for (int64_t k = 0; k < x.size(); ++k) {
       if (!std::isfinite(gradients[i][k]))
         throw NonFiniteError("Adam::Step '" + store_.Name(i) + "'",
-                    "gradient not finite at row " + std::to_string(k / x.cols) + ", column " +
-                        std::to_string(k % x.cols) + " (" + std::to_string(gradients[i][k]) + ")");
+                             "gradient not finite at row " + std::to_string(k / x.cols) +
+                                 ", column " + std::to_string(k % x.cols) + " (" +
+                                 std::to_string(gradients[i][k]) + ")");
     }
   }
   if (static_cast<int>(step_counts_.size()) < n) step_counts_.resize(n, 0);

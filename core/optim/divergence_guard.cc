@@ -9,8 +9,11 @@ namespace sg {
 
 DivergenceGuard::DivergenceGuard(ParameterStore& store, Adam& adam, DivergenceGuardOptions options)
     : store_(store), adam_(adam), options_(std::move(options)) {
-  if (options_.snapshot_every < 1 || options_.max_failures < 1 || !(options_.lr_factor > 0 && options_.lr_factor < 1))
-    throw Error(options_.stage, "divergence guard: snapshot_every and max_failures must be >= 1, lr_factor in (0, 1)");
+  if (options_.snapshot_every < 1 || options_.max_failures < 1 ||
+      !(options_.lr_factor > 0 && options_.lr_factor < 1))
+    throw Error(
+        options_.stage,
+        "divergence guard: snapshot_every and max_failures must be >= 1, lr_factor in (0, 1)");
 }
 
 void DivergenceGuard::Take(int64_t iteration) {
@@ -22,7 +25,8 @@ void DivergenceGuard::Take(int64_t iteration) {
     tensors_[t].values.assign(v.data, v.data + v.size());
     for (const auto& [key, cols] : store_.Companions(t)) {
       const double* c = store_.FindCompanion(t, key);
-      tensors_[t].companions.push_back({key, cols, std::vector<double>(c, c + static_cast<int64_t>(v.rows) * cols)});
+      tensors_[t].companions.push_back(
+          {key, cols, std::vector<double>(c, c + static_cast<int64_t>(v.rows) * cols)});
     }
     step_counts_[t] = adam_.StepCount(t);
   }
@@ -43,11 +47,12 @@ int64_t DivergenceGuard::Recover(int64_t iteration, const std::string& what) {
     throw Error(options_.stage, "non-finite step at iteration " + std::to_string(iteration) +
                                     " with no snapshot to return to (" + what + ")");
   if (++failures_ > options_.max_failures)
-    throw Error(options_.stage, "diverged: " + std::to_string(options_.max_failures + 1) +
-                                    " non-finite steps since iteration " + std::to_string(snapshot_iteration_) +
-                                    ", even with the learning rates lowered to " +
-                                    std::to_string(adam_.learning_rate_scale()) + "x (last: " + what +
-                                    "); lower the learning rates or check the inputs");
+    throw Error(options_.stage,
+                "diverged: " + std::to_string(options_.max_failures + 1) +
+                    " non-finite steps since iteration " + std::to_string(snapshot_iteration_) +
+                    ", even with the learning rates lowered to " +
+                    std::to_string(adam_.learning_rate_scale()) + "x (last: " + what +
+                    "); lower the learning rates or check the inputs");
   for (int t = 0; t < store_.NumTensors(); ++t) {
     const TensorView v = store_.Get(t);
     std::copy(tensors_[t].values.begin(), tensors_[t].values.end(), v.data);

@@ -1,7 +1,5 @@
 #include "core/optim/stochastic_driver.h"
 
-#include <sstream>
-
 #include <ceres/cost_function.h>
 #include <ceres/evaluation_callback.h>
 #include <ceres/loss_function.h>
@@ -10,10 +8,10 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <sstream>
 #include <utility>
 
 #include "core/error.h"
-#include "core/progress.h"
 
 namespace sg {
 namespace {
@@ -50,7 +48,9 @@ int ViewSampler::Next(const std::vector<int>& views) {
 }
 
 std::string ViewSampler::State() const { return SaveEngineState(rng_); }
-void ViewSampler::SetState(const std::string& state) { LoadEngineState(state, "view sampler", &rng_); }
+void ViewSampler::SetState(const std::string& state) {
+  LoadEngineState(state, "view sampler", &rng_);
+}
 
 StochasticDriver::StochasticDriver(ParameterStore& store, Adam& adam, BuildFn build,
                                    StochasticDriverOptions options)
@@ -315,54 +315,6 @@ std::vector<int> StochasticDriver::Views() const {
 
 const std::vector<ceres::ResidualBlockId>& StochasticDriver::ResidualBlocks(int view) const {
   return FindView(view).blocks;
-}
-
-RunResult StochasticDriver::Run(const RunOptions& options) {
-  if (options.iterations < 0) throw Error(kWhere, "negative iteration count");
-  if (!(options.loss_ema > 0.0 && options.loss_ema <= 1.0))
-    throw Error(kWhere, "loss_ema must lie in (0, 1]");
-  ViewSampler sampler(options.seed);
-  Progress progress(options.stage);
-  std::vector<int> views = Views();
-  RunResult result;
-  DivergenceGuardOptions guard_options = options.guard;
-  guard_options.stage = options.stage;
-  DivergenceGuard guard(store_, adam_, guard_options);
-  for (int it = 1; it <= options.iterations; ++it) {
-    if (store_.layout_version() != built_layout_) {
-      Rebuild();
-      views = Views();
-    }
-    if (options.divergence_guard) guard.BeforeStep(it);
-    try {
-      result.last_loss = Step(sampler.Next(views));
-    } catch (const NonFiniteError& e) {
-      if (!options.divergence_guard) throw;
-      it = static_cast<int>(guard.Recover(it, e.what())) - 1;
-      continue;
-    }
-    result.ema_loss =
-        it == 1 ? result.last_loss
-                : options.loss_ema * result.last_loss + (1.0 - options.loss_ema) * result.ema_loss;
-    result.iterations = it;
-    const bool last = it == options.iterations;
-    if (options.show_progress &&
-        (last || (options.progress_every > 0 && it % options.progress_every == 0))) {
-      char loss[48];
-      std::snprintf(loss, sizeof(loss), "loss %.7g", result.ema_loss);
-      std::string detail = loss;
-      if (options.metric) {
-        const std::string extra = options.metric();
-        if (!extra.empty()) detail += " " + extra;
-      }
-      progress.Update(it, options.iterations, detail);
-    }
-    if (options.callback && options.callback_every > 0 && it % options.callback_every == 0) {
-      options.callback(it, result.ema_loss);
-      views = Views();  // the callback may have rebuilt the problem
-    }
-  }
-  return result;
 }
 
 }  // namespace sg

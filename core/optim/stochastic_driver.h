@@ -1,10 +1,11 @@
-// Stochastic training over a ceres::Problem (DESIGN.md, "How Ceres is used"): the Problem holds the
-// model (one parameter block per store tensor, the residual blocks, constness) so that full-batch
-// solves and gradient checks use the same costs; each step evaluates only one view's residual
-// blocks, by calling their CostFunction::Evaluate directly with the Problem's parameter pointers
-// (Problem::Evaluate rebuilds a program and copies every parameter per call: DESIGN.md measured
-// 705 ms against 3.4 ms for the cost function itself at 10M doubles), and applies an Adam step to
-// the tensors that view touches.
+// Stochastic training over a ceres::Problem: the Problem holds the model (one parameter block per
+// store tensor, the residual blocks, constness) so that full-batch solves and gradient checks use
+// the same costs; each step evaluates only one view's residual blocks, by calling their
+// CostFunction::Evaluate directly with the Problem's parameter pointers (Problem::Evaluate
+// rebuilds a program and copies every parameter per call: for one view's block over 10M doubles
+// it takes about 705 ms against 3.4 ms for the cost function itself, bench_driver), and applies
+// an Adam step to the tensors that view touches. The loop around the steps is
+// core/optim/training_loop.h.
 //
 // Per step: cost = sum over the view's blocks of 1/2 rho(|r|^2) (rho(s) = s without a loss
 // function), gradient = sum of rho'(|r|^2) J^T r, as Problem::Evaluate computes them. Jacobians
@@ -27,7 +28,6 @@
 #include <vector>
 
 #include "core/optim/adam.h"
-#include "core/optim/divergence_guard.h"
 #include "core/optim/parameter_store.h"
 
 namespace sg {
@@ -59,34 +59,6 @@ class ViewSampler {
 
  private:
   std::mt19937_64 rng_;
-};
-
-struct RunOptions {
-  int iterations = 0;
-  uint64_t seed = 0;            // of the view sampler
-  std::string stage = "train";  // label of the progress line
-  bool show_progress = true;
-  int progress_every = 10;  // 3DGS refreshes its progress bar every 10 iterations
-  // Smoothing of the reported loss, as 3DGS's ema_loss = 0.4 * loss + 0.6 * ema_loss, but
-  // starting from the first loss rather than from 0.
-  double loss_ema = 0.4;
-  // Extra detail for the progress line (e.g. "PSNR 24.13"), asked at each progress update.
-  std::function<std::string()> metric;
-  // Called after iterations k, 2k, ... (k = callback_every > 0) with the iteration count (steps
-  // done in this run) and the smoothed loss. It may prune or densify the store: Run then rebuilds
-  // the problem before the next step.
-  int callback_every = 0;
-  std::function<void(int iteration, double ema_loss)> callback;
-  // Rolls back a step whose loss or gradient is not finite (core/optim/divergence_guard.h); its
-  // stage label is `stage`.
-  bool divergence_guard = true;
-  DivergenceGuardOptions guard;
-};
-
-struct RunResult {
-  int iterations = 0;
-  double last_loss = 0.0;
-  double ema_loss = 0.0;
 };
 
 class StochasticDriver {
@@ -129,9 +101,6 @@ class StochasticDriver {
   // The gradient of a tensor from the last EvaluateView/Step (its layout), or nullptr when that
   // view does not touch the tensor or the tensor is constant.
   const double* Gradient(int tensor) const;
-
-  // Samples views uniformly (RunOptions::seed) and steps; prints progress with sg::Progress.
-  RunResult Run(const RunOptions& options);
 
   std::vector<int> Views() const;  // ascending
   const std::vector<ceres::ResidualBlockId>& ResidualBlocks(int view) const;

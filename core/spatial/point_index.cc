@@ -1,10 +1,10 @@
 #include "core/spatial/point_index.h"
 
-#include <nanoflann.hpp>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
+#include <nanoflann.hpp>
 #include <numeric>
 
 namespace sg {
@@ -16,9 +16,12 @@ struct PointIndex::Tree {
     size_t kdtree_get_point_count() const { return points->size(); }
     float kdtree_get_pt(size_t i, size_t dim) const { return (*points)[i][static_cast<int>(dim)]; }
     template <class Box>
-    bool kdtree_get_bbox(Box&) const { return false; }
+    bool kdtree_get_bbox(Box&) const {
+      return false;
+    }
   };
-  using Index = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Adaptor>, Adaptor, 3, size_t>;
+  using Index = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, Adaptor>,
+                                                    Adaptor, 3, size_t>;
   Adaptor adaptor;
   Index index;
   explicit Tree(const std::vector<Eigen::Vector3f>* points)
@@ -53,7 +56,8 @@ void PointIndex::KNearest(const Eigen::Vector3f& query, int k, std::vector<int>*
   }
 }
 
-std::vector<double> MeanSquaredNeighbourDistance(const std::vector<Eigen::Vector3f>& points, int k) {
+std::vector<double> MeanSquaredNeighbourDistance(const std::vector<Eigen::Vector3f>& points,
+                                                 int k) {
   std::vector<double> out(points.size(), 1e-7);
   if (points.size() < 2) return out;
   const PointIndex index(points);

@@ -31,7 +31,8 @@ class PointIndex {
 
 // Per point: the mean squared distance to its `k` nearest other points (3DGS / Scaffold-GS
 // distCUDA2 with k = 3), floored at 1e-7 as they do. A lone point gets the floor.
-std::vector<double> MeanSquaredNeighbourDistance(const std::vector<Eigen::Vector3f>& points, int k = 3);
+std::vector<double> MeanSquaredNeighbourDistance(const std::vector<Eigen::Vector3f>& points,
+                                                 int k = 3);
 
 // The median distance from each point to its nearest other point; 0 for fewer than two points.
 double MedianNearestNeighbourDistance(const std::vector<Eigen::Vector3f>& points);

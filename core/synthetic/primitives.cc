@@ -133,7 +133,8 @@ Eigen::Vector3f Primitive::Albedo(const Eigen::Vector3d& world_point) const {
       mix = 0.65 * ValueNoise(p) + 0.35 * ValueNoise(2.7 * p + Eigen::Vector3d(5.2, 1.3, 7.1));
       break;
     case Pattern::kChecker: {
-      const auto sum = static_cast<int64_t>(std::floor(p.x()) + std::floor(p.y()) + std::floor(p.z()));
+      const auto sum =
+          static_cast<int64_t>(std::floor(p.x()) + std::floor(p.y()) + std::floor(p.z()));
       mix = (sum & 1) ? 1.0 : 0.0;
       break;
     }

@@ -18,8 +18,8 @@ struct Primitive {
   Eigen::Vector3f color_b{0.5f, 0.5f, 0.5f};
   Pattern pattern = Pattern::kNoise;
   double pattern_frequency = 10.0;  // pattern cells per scene unit
-  int object = -1;  // index of the scene object
-  int part = -1;    // global part index
+  int object = -1;                  // index of the scene object
+  int part = -1;                    // global part index
 
   // Nearest hit in front of the ray origin (t > 0); `normal` is the world-space outward normal.
   bool Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double* t,

@@ -71,9 +71,8 @@ RenderedView RenderView(const SceneLayout& layout, const CameraView& view, int s
         out.object_ids.at<int>(y, x) = p.object;
         out.part_ids.at<int>(y, x) = p.part;
         out.depth.at<float>(y, x) = static_cast<float>(view.pose.ToCamera(hit).z());
-        out.points.at<cv::Vec3f>(y, x) = cv::Vec3f(static_cast<float>(hit.x()),
-                                                   static_cast<float>(hit.y()),
-                                                   static_cast<float>(hit.z()));
+        out.points.at<cv::Vec3f>(y, x) = cv::Vec3f(
+            static_cast<float>(hit.x()), static_cast<float>(hit.y()), static_cast<float>(hit.z()));
       }
       // Supersampled colour: a box filter over ss x ss sub-pixel rays.
       Eigen::Vector3f sum = Eigen::Vector3f::Zero();

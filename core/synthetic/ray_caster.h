@@ -10,11 +10,11 @@
 namespace sg::synthetic {
 
 struct RenderedView {
-  cv::Mat rgb;          // CV_32FC3 RGB in [0, 1], supersampled
-  cv::Mat depth;        // CV_32F camera-space z of the centre ray, 0 where nothing is hit
-  cv::Mat object_ids;   // CV_32S visible object at the pixel centre, -1 for none
-  cv::Mat part_ids;     // CV_32S visible global part, -1 for none
-  cv::Mat points;       // CV_32FC3 world hit point of the centre ray
+  cv::Mat rgb;                  // CV_32FC3 RGB in [0, 1], supersampled
+  cv::Mat depth;                // CV_32F camera-space z of the centre ray, 0 where nothing is hit
+  cv::Mat object_ids;           // CV_32S visible object at the pixel centre, -1 for none
+  cv::Mat part_ids;             // CV_32S visible global part, -1 for none
+  cv::Mat points;               // CV_32FC3 world hit point of the centre ray
   std::vector<cv::Mat> amodal;  // per object, CV_8U: the centre ray meets the object at all
 };
 

@@ -89,7 +89,8 @@ LanguageMasks SimulateSam(const SceneLayout& layout, const RenderedView& render,
   std::vector<int> object_label(num_objects);
   for (int o = 0; o < num_objects; ++o) object_label[o] = new_segment(layout.objects[o].category);
   std::vector<int> part_label(layout.parts.size());
-  for (size_t p = 0; p < layout.parts.size(); ++p) part_label[p] = new_segment(layout.parts[p].name);
+  for (size_t p = 0; p < layout.parts.size(); ++p)
+    part_label[p] = new_segment(layout.parts[p].name);
 
   cv::Mat whole(H, W, CV_32S, cv::Scalar(-1)), parts(H, W, CV_32S, cv::Scalar(-1));
   for (int y = 0; y < H; ++y)
@@ -125,16 +126,19 @@ LanguageMasks SimulateSam(const SceneLayout& layout, const RenderedView& render,
     for (int y = 0; y + 1 < H; ++y)
       for (int x = 0; x + 1 < W; ++x) {
         const int a = render.object_ids.at<int>(y, x);
-        for (const int b : {render.object_ids.at<int>(y, x + 1), render.object_ids.at<int>(y + 1, x)})
+        for (const int b :
+             {render.object_ids.at<int>(y, x + 1), render.object_ids.at<int>(y + 1, x)})
           if (a >= 0 && b >= 0 && a != b && !layout.objects[a].stuff && !layout.objects[b].stuff)
             touching.emplace_back(std::min(a, b), std::max(a, b));
       }
     std::sort(touching.begin(), touching.end());
     touching.erase(std::unique(touching.begin(), touching.end()), touching.end());
     if (!touching.empty()) {
-      const auto [a, b] = touching[std::uniform_int_distribution<size_t>(0, touching.size() - 1)(rng)];
+      const auto [a, b] =
+          touching[std::uniform_int_distribution<size_t>(0, touching.size() - 1)(rng)];
       const int merged = static_cast<int>(segments.size());
-      segments.push_back(Segment{{{layout.objects[a].category, 0.0}, {layout.objects[b].category, 0.0}}});
+      segments.push_back(
+          Segment{{{layout.objects[a].category, 0.0}, {layout.objects[b].category, 0.0}}});
       for (int k = 0; k < H * W; ++k) {
         const int o = render.object_ids.ptr<int>()[k];
         if (o == a || o == b) levels[kLevelDefault].ptr<int>()[k] = merged;
@@ -166,12 +170,16 @@ LanguageMasks SimulateSam(const SceneLayout& layout, const RenderedView& render,
       for (int k = 0; k < H * W; ++k) {
         if (labels.ptr<int>()[k] != label) continue;
         const int o = render.object_ids.ptr<int>()[k];
-        if (segments[label].names.size() == 1) weights[segments[label].names.begin()->first] += 1;
-        else if (o >= 0) weights[layout.objects[o].category] += 1;
+        if (segments[label].names.size() == 1)
+          weights[segments[label].names.begin()->first] += 1;
+        else if (o >= 0)
+          weights[layout.objects[o].category] += 1;
       }
       Eigen::VectorXf f = Eigen::VectorXf::Zero(dim);
       for (const auto& [name, w] : weights)
-        f += static_cast<float>(w) * vocabulary.embeddings.row(vocabulary.Require(name, "synthetic vocabulary")).transpose();
+        f +=
+            static_cast<float>(w) *
+            vocabulary.embeddings.row(vocabulary.Require(name, "synthetic vocabulary")).transpose();
       f.normalize();
       Eigen::VectorXf noise(dim);
       for (int k = 0; k < dim; ++k) noise[k] = normal(rng);
@@ -187,7 +195,8 @@ LanguageMasks SimulateSam(const SceneLayout& layout, const RenderedView& render,
     out.levels[level] = ids;
   }
   out.features.resize(static_cast<int>(rows.size()), dim);
-  for (size_t r = 0; r < rows.size(); ++r) out.features.row(static_cast<int>(r)) = rows[r].transpose();
+  for (size_t r = 0; r < rows.size(); ++r)
+    out.features.row(static_cast<int>(r)) = rows[r].transpose();
   return out;
 }
 

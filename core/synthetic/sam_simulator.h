@@ -14,13 +14,15 @@
 namespace sg::synthetic {
 
 struct SamFaults {
-  double boundary_jitter = 0.3;    // probability that a boundary pixel takes a neighbour's label
-  double over_segment = 0.25;      // probability that an s-level segment is split in two
-  double under_segment = 0.3;      // probability per view that two touching objects merge (default level)
-  double miss_small = 0.5;         // probability that a small segment is missed
+  double boundary_jitter = 0.3;  // probability that a boundary pixel takes a neighbour's label
+  double over_segment = 0.25;    // probability that an s-level segment is split in two
+  double under_segment =
+      0.3;                  // probability per view that two touching objects merge (default level)
+  double miss_small = 0.5;  // probability that a small segment is missed
   double small_fraction = 0.0015;  // "small": below this fraction of the image
-  double modality_gap = 3.0;       // norm of the shared offset from text features (cosine ~0.3, as CLIP image-text)
-  double feature_noise = 0.4;      // norm of the per-mask noise
+  double modality_gap =
+      3.0;  // norm of the shared offset from text features (cosine ~0.3, as CLIP image-text)
+  double feature_noise = 0.4;  // norm of the per-mask noise
 };
 
 // The direction of the modality gap: a unit vector orthogonal to every vocabulary embedding, so

@@ -12,16 +12,21 @@ using Eigen::Vector3d;
 using Eigen::Vector3f;
 constexpr double kPi = 3.14159265358979323846;
 
-Eigen::Matrix3d RotZ(double a) { return Eigen::AngleAxisd(a, Vector3d::UnitZ()).toRotationMatrix(); }
+Eigen::Matrix3d RotZ(double a) {
+  return Eigen::AngleAxisd(a, Vector3d::UnitZ()).toRotationMatrix();
+}
 
 class Builder {
  public:
   Builder(SceneLayout* layout, uint64_t seed) : s_(layout), rng_(seed) {}
 
-  double Uniform(double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng_); }
+  double Uniform(double lo, double hi) {
+    return std::uniform_real_distribution<double>(lo, hi)(rng_);
+  }
   Vector3f Jitter(const Vector3f& c, float amount = 0.06f) {
     Vector3f out = c;
-    for (int k = 0; k < 3; ++k) out[k] = std::clamp(out[k] + static_cast<float>(Uniform(-amount, amount)), 0.02f, 0.98f);
+    for (int k = 0; k < 3; ++k)
+      out[k] = std::clamp(out[k] + static_cast<float>(Uniform(-amount, amount)), 0.02f, 0.98f);
     return out;
   }
 
@@ -91,8 +96,10 @@ SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
   const int wall = b.Object("wall", true);
   const int wall_part = b.Part(wall, "wall");
   const Vector3f wall_a = b.Jitter({0.80f, 0.80f, 0.74f}), wall_b = b.Jitter({0.68f, 0.70f, 0.66f});
-  b.Add(wall_part, Shape::kBox, {-2.1, 0, 1.5}, {0.05, 4, 1.5}, I, wall_a, wall_b, Pattern::kNoise, 3.0);
-  b.Add(wall_part, Shape::kBox, {0, -2.1, 1.5}, {4, 0.05, 1.5}, I, wall_a, wall_b, Pattern::kNoise, 3.0);
+  b.Add(wall_part, Shape::kBox, {-2.1, 0, 1.5}, {0.05, 4, 1.5}, I, wall_a, wall_b, Pattern::kNoise,
+        3.0);
+  b.Add(wall_part, Shape::kBox, {0, -2.1, 1.5}, {4, 0.05, 1.5}, I, wall_a, wall_b, Pattern::kNoise,
+        3.0);
 
   // Table: top and four legs, each a part.
   const int table = b.Object("table");
@@ -103,8 +110,8 @@ SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
   for (int k = 0; k < 4; ++k) {
     const double lx = (k & 1 ? 1 : -1) * (tx - 0.08), ly = (k & 2 ? 1 : -1) * (ty - 0.08);
     const double leg_h = (top_z - 2 * top_h) / 2;
-    b.Add(b.Part(table, "table"), Shape::kCylinder, {lx, ly, leg_h}, {0.04, 0.04, leg_h}, I,
-          wood_b, wood_a, Pattern::kNoise, 12.0);
+    b.Add(b.Part(table, "table"), Shape::kCylinder, {lx, ly, leg_h}, {0.04, 0.04, leg_h}, I, wood_b,
+          wood_a, Pattern::kNoise, 12.0);
   }
 
   // Sheep on the floor, partly under the table's front edge: the table top hides its back from
@@ -114,11 +121,12 @@ SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
     s.partly_hidden_object = sheep;
     const double heading = b.Uniform(-0.5, 0.5);
     const Spot spot{{b.Uniform(-0.25, 0.35), ty - b.Uniform(0.02, 0.12), 0}, RotZ(heading)};
-    const Vector3f wool = b.Jitter({0.93f, 0.92f, 0.86f}, 0.03f), wool2 = b.Jitter({0.80f, 0.78f, 0.72f}, 0.03f);
+    const Vector3f wool = b.Jitter({0.93f, 0.92f, 0.86f}, 0.03f),
+                   wool2 = b.Jitter({0.80f, 0.78f, 0.72f}, 0.03f);
     const Vector3f dark = b.Jitter({0.15f, 0.13f, 0.12f}, 0.03f);
     const Eigen::Matrix3d R = spot.R;
-    b.Add(b.Part(sheep, "sheep"), Shape::kEllipsoid, spot.At(0, 0, 0.30), {0.24, 0.14, 0.13}, R, wool,
-          wool2, Pattern::kNoise, 25.0);
+    b.Add(b.Part(sheep, "sheep"), Shape::kEllipsoid, spot.At(0, 0, 0.30), {0.24, 0.14, 0.13}, R,
+          wool, wool2, Pattern::kNoise, 25.0);
     b.Add(b.Part(sheep, "sheep"), Shape::kEllipsoid, spot.At(0.26, 0, 0.38), {0.08, 0.06, 0.07}, R,
           dark, wool2, Pattern::kNoise, 20.0);
     const int legs = b.Part(sheep, "sheep"), hooves = b.Part(sheep, "hooves");
@@ -144,8 +152,8 @@ SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
         return Spot{c, RotZ(b.Uniform(0, 2 * kPi))};
       }
     }
-    throw Error("synthetic scene", "could not place the table-top objects (seed " +
-                                       std::to_string(seed) + ")");
+    throw Error("synthetic scene",
+                "could not place the table-top objects (seed " + std::to_string(seed) + ")");
   };
   {
     const int bear = b.Object("stuffed bear");
@@ -153,10 +161,14 @@ SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
     const Vector3f fur = b.Jitter({0.55f, 0.36f, 0.20f}), fur2 = b.Jitter({0.42f, 0.26f, 0.14f});
     const int body = b.Part(bear, "stuffed bear"), head = b.Part(bear, "stuffed bear");
     const int nose = b.Part(bear, "bear nose");
-    b.Add(body, Shape::kEllipsoid, sp.At(0, 0, 0.11), {0.10, 0.09, 0.11}, sp.R, fur, fur2, Pattern::kNoise, 30.0);
-    b.Add(head, Shape::kEllipsoid, sp.At(0, 0, 0.27), {0.075, 0.075, 0.07}, sp.R, fur, fur2, Pattern::kNoise, 30.0);
-    b.Add(head, Shape::kEllipsoid, sp.At(0, 0.06, 0.33), {0.025, 0.02, 0.025}, sp.R, fur2, fur, Pattern::kNoise, 30.0);
-    b.Add(head, Shape::kEllipsoid, sp.At(0, -0.06, 0.33), {0.025, 0.02, 0.025}, sp.R, fur2, fur, Pattern::kNoise, 30.0);
+    b.Add(body, Shape::kEllipsoid, sp.At(0, 0, 0.11), {0.10, 0.09, 0.11}, sp.R, fur, fur2,
+          Pattern::kNoise, 30.0);
+    b.Add(head, Shape::kEllipsoid, sp.At(0, 0, 0.27), {0.075, 0.075, 0.07}, sp.R, fur, fur2,
+          Pattern::kNoise, 30.0);
+    b.Add(head, Shape::kEllipsoid, sp.At(0, 0.06, 0.33), {0.025, 0.02, 0.025}, sp.R, fur2, fur,
+          Pattern::kNoise, 30.0);
+    b.Add(head, Shape::kEllipsoid, sp.At(0, -0.06, 0.33), {0.025, 0.02, 0.025}, sp.R, fur2, fur,
+          Pattern::kNoise, 30.0);
     b.Add(nose, Shape::kEllipsoid, sp.At(0.07, 0, 0.26), {0.03, 0.03, 0.025}, sp.R,
           b.Jitter({0.12f, 0.08f, 0.06f}, 0.02f), {0.2f, 0.14f, 0.1f}, Pattern::kNoise, 30.0);
   }
@@ -164,11 +176,14 @@ SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
     const int elephant = b.Object("toy elephant");
     const Spot sp = place(0.14);
     const Vector3f grey = b.Jitter({0.55f, 0.58f, 0.65f}), grey2 = b.Jitter({0.45f, 0.48f, 0.55f});
-    b.Add(b.Part(elephant, "toy elephant"), Shape::kEllipsoid, sp.At(0, 0, 0.12), {0.12, 0.08, 0.075}, sp.R, grey, grey2, Pattern::kNoise, 25.0);
+    b.Add(b.Part(elephant, "toy elephant"), Shape::kEllipsoid, sp.At(0, 0, 0.12),
+          {0.12, 0.08, 0.075}, sp.R, grey, grey2, Pattern::kNoise, 25.0);
     const int head = b.Part(elephant, "toy elephant");
-    b.Add(head, Shape::kEllipsoid, sp.At(0.12, 0, 0.17), {0.06, 0.06, 0.06}, sp.R, grey, grey2, Pattern::kNoise, 25.0);
-    b.Add(head, Shape::kCylinder, sp.At(0.18, 0, 0.10),
-          {0.018, 0.018, 0.06}, sp.R * Eigen::AngleAxisd(0.4, Vector3d::UnitY()).toRotationMatrix(), grey2, grey, Pattern::kNoise, 25.0);
+    b.Add(head, Shape::kEllipsoid, sp.At(0.12, 0, 0.17), {0.06, 0.06, 0.06}, sp.R, grey, grey2,
+          Pattern::kNoise, 25.0);
+    b.Add(head, Shape::kCylinder, sp.At(0.18, 0, 0.10), {0.018, 0.018, 0.06},
+          sp.R * Eigen::AngleAxisd(0.4, Vector3d::UnitY()).toRotationMatrix(), grey2, grey,
+          Pattern::kNoise, 25.0);
     const int legs = b.Part(elephant, "toy elephant");
     for (int k = 0; k < 4; ++k)
       b.Add(legs, Shape::kCylinder, sp.At(k & 1 ? 0.07 : -0.07, k & 2 ? 0.04 : -0.04, 0.03),
@@ -177,7 +192,8 @@ SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
   {
     const int mug = b.Object("coffee mug");
     const Spot sp = place(0.09);
-    const Vector3f glaze = b.Jitter({0.15f, 0.30f, 0.60f}), glaze2 = b.Jitter({0.90f, 0.90f, 0.88f});
+    const Vector3f glaze = b.Jitter({0.15f, 0.30f, 0.60f}),
+                   glaze2 = b.Jitter({0.90f, 0.90f, 0.88f});
     b.Add(b.Part(mug, "coffee mug"), Shape::kCylinder, sp.At(0, 0, 0.07), {0.06, 0.06, 0.07}, sp.R,
           glaze, glaze2, Pattern::kStripes, 18.0);
     b.Add(b.Part(mug, "coffee mug"), Shape::kBox, sp.At(0.075, 0, 0.075), {0.02, 0.012, 0.045},
@@ -191,9 +207,9 @@ SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
           b.Jitter({0.92f, 0.92f, 0.95f}, 0.03f), b.Jitter({0.75f, 0.78f, 0.85f}, 0.03f),
           Pattern::kNoise, 15.0);
     const int apple = b.Object("red apple");
-    b.Add(b.Part(apple, "red apple"), Shape::kEllipsoid, sp.At(0.03, 0.02, 0.07), {0.05, 0.05, 0.048},
-          sp.R, b.Jitter({0.78f, 0.10f, 0.10f}, 0.04f), b.Jitter({0.55f, 0.06f, 0.08f}, 0.04f),
-          Pattern::kNoise, 40.0);
+    b.Add(b.Part(apple, "red apple"), Shape::kEllipsoid, sp.At(0.03, 0.02, 0.07),
+          {0.05, 0.05, 0.048}, sp.R, b.Jitter({0.78f, 0.10f, 0.10f}, 0.04f),
+          b.Jitter({0.55f, 0.06f, 0.08f}, 0.04f), Pattern::kNoise, 40.0);
   }
   {
     const int apple = b.Object("green apple");
@@ -212,8 +228,8 @@ SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
   {
     const int pumpkin = b.Object("pumpkin");
     const Spot sp = place(0.11);
-    b.Add(b.Part(pumpkin, "pumpkin"), Shape::kEllipsoid, sp.At(0, 0, 0.07), {0.10, 0.10, 0.07}, sp.R,
-          b.Jitter({0.95f, 0.50f, 0.08f}, 0.03f), b.Jitter({0.75f, 0.35f, 0.05f}, 0.03f),
+    b.Add(b.Part(pumpkin, "pumpkin"), Shape::kEllipsoid, sp.At(0, 0, 0.07), {0.10, 0.10, 0.07},
+          sp.R, b.Jitter({0.95f, 0.50f, 0.08f}, 0.03f), b.Jitter({0.75f, 0.35f, 0.05f}, 0.03f),
           Pattern::kStripes, 25.0);
   }
 
@@ -233,18 +249,20 @@ SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
   for (int v = 0; v < total; ++v) {
     const double u = (v + 0.5) / total;
     const double azimuth = (-15.0 + 125.0 * u + b.Uniform(-2.0, 2.0)) * kPi / 180.0;
-    const double elevation = (18.0 + 34.0 * (0.5 + 0.5 * std::sin(7.0 * kPi * u)) + b.Uniform(-3, 3)) * kPi / 180.0;
+    const double elevation =
+        (18.0 + 34.0 * (0.5 + 0.5 * std::sin(7.0 * kPi * u)) + b.Uniform(-3, 3)) * kPi / 180.0;
     const double radius = b.Uniform(1.7, 2.1);
-    const Vector3d eye = target + radius * Vector3d(std::cos(azimuth) * std::cos(elevation),
-                                                    std::sin(azimuth) * std::cos(elevation),
-                                                    std::sin(elevation));
+    const Vector3d eye =
+        target + radius * Vector3d(std::cos(azimuth) * std::cos(elevation),
+                                   std::sin(azimuth) * std::cos(elevation), std::sin(elevation));
     CameraView view;
     char name[32];
     std::snprintf(name, sizeof(name), "frame_%05d", v + 1);
     view.name = name;
     view.camera = camera;
-    view.pose = Pose::LookAt(eye, target + Vector3d(b.Uniform(-0.05, 0.05), b.Uniform(-0.05, 0.05), 0),
-                             Vector3d::UnitZ());
+    view.pose =
+        Pose::LookAt(eye, target + Vector3d(b.Uniform(-0.05, 0.05), b.Uniform(-0.05, 0.05), 0),
+                     Vector3d::UnitZ());
     view.test = tests_made < preset.test_views && v % test_stride == test_stride / 2;
     tests_made += view.test;
     s.views.push_back(view);

@@ -15,8 +15,8 @@ namespace sg::synthetic {
 struct Preset {
   int width = 160, height = 120;
   int train_views = 40, test_views = 8;
-  int supersampling = 3;     // rays per pixel side (anti-aliased edges, like a camera)
-  int seed_points = 4000;    // COLMAP points3D
+  int supersampling = 3;   // rays per pixel side (anti-aliased edges, like a camera)
+  int seed_points = 4000;  // COLMAP points3D
 };
 using PresetRegistry = Registry<Preset>;
 const PresetRegistry& Presets();  // tiny, default, large
@@ -27,8 +27,8 @@ struct Part {
 };
 
 struct SceneObject {
-  std::string category;  // vocabulary name, also the semantic class
-  bool stuff = false;    // floor and wall: semantic classes, not queryable objects
+  std::string category;    // vocabulary name, also the semantic class
+  bool stuff = false;      // floor and wall: semantic classes, not queryable objects
   std::vector<int> parts;  // global part indices
 };
 

@@ -71,10 +71,11 @@ nlohmann::json SceneJson(const SceneLayout& layout, const SynthOptions& options,
   j["partly_hidden_object"] = layout.partly_hidden_object;
   j["objects"] = nlohmann::json::array();
   for (size_t o = 0; o < layout.objects.size(); ++o) {
-    nlohmann::json obj{{"id", o}, {"category", layout.objects[o].category},
-                       {"stuff", layout.objects[o].stuff}};
+    nlohmann::json obj{
+        {"id", o}, {"category", layout.objects[o].category}, {"stuff", layout.objects[o].stuff}};
     obj["parts"] = nlohmann::json::array();
-    for (int p : layout.objects[o].parts) obj["parts"].push_back({{"id", p}, {"name", layout.parts[p].name}});
+    for (int p : layout.objects[o].parts)
+      obj["parts"].push_back({{"id", p}, {"name", layout.parts[p].name}});
     j["objects"].push_back(obj);
   }
   j["gt_files"] = {
@@ -95,7 +96,8 @@ void AddSeedPoints(const std::vector<CameraView>& views, const std::vector<Rende
   for (size_t v = 0; v < views.size(); ++v)
     if (!views[v].test) train.push_back(static_cast<int>(v));
   int64_t next_id = 1;
-  for (int attempt = 0; attempt < 20 * count && static_cast<int>(model->points.size()) < count; ++attempt) {
+  for (int attempt = 0; attempt < 20 * count && static_cast<int>(model->points.size()) < count;
+       ++attempt) {
     const int v = train[std::uniform_int_distribution<size_t>(0, train.size() - 1)(rng)];
     const RenderedView& r = renders[v];
     const int x = std::uniform_int_distribution<int>(0, r.depth.cols - 1)(rng);
@@ -104,9 +106,11 @@ void AddSeedPoints(const std::vector<CameraView>& views, const std::vector<Rende
     const cv::Vec3f p = r.points.at<cv::Vec3f>(y, x);
     ColmapPoint3D point;
     point.id = next_id;
-    point.xyz = Eigen::Vector3d(p[0], p[1], p[2]) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    point.xyz =
+        Eigen::Vector3d(p[0], p[1], p[2]) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
     const cv::Vec3f c = r.rgb.at<cv::Vec3f>(y, x);
-    for (int k = 0; k < 3; ++k) point.rgb[k] = static_cast<uint8_t>(std::clamp(c[k], 0.0f, 1.0f) * 255.0f + 0.5f);
+    for (int k = 0; k < 3; ++k)
+      point.rgb[k] = static_cast<uint8_t>(std::clamp(c[k], 0.0f, 1.0f) * 255.0f + 0.5f);
     for (int u : train) {
       const Eigen::Vector3d xc = views[u].pose.ToCamera(point.xyz);
       if (xc.z() <= 0.2) continue;
@@ -181,15 +185,18 @@ SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const SynthOptions&
     WriteSemanticLabels(dir / "semantic" / (view.name + ".png"), semantic, classes);
 
     WriteNpy(dir / "gt" / (view.name + "_depth.npy"),
-             NpyArray::FromVector({H, W}, std::vector<float>(r.depth.begin<float>(), r.depth.end<float>())));
+             NpyArray::FromVector(
+                 {H, W}, std::vector<float>(r.depth.begin<float>(), r.depth.end<float>())));
     WritePng(dir / "gt" / (view.name + "_instance.png"), r.object_ids + 1);
     WritePng(dir / "gt" / (view.name + "_part.png"), r.part_ids + 1);
     std::vector<cv::Mat> visible(layout.objects.size());
-    for (size_t o = 0; o < visible.size(); ++o) visible[o] = (r.object_ids == static_cast<int>(o)) / 255;
+    for (size_t o = 0; o < visible.size(); ++o)
+      visible[o] = (r.object_ids == static_cast<int>(o)) / 255;
     WriteNpy(dir / "gt" / (view.name + "_visible.npy"), StackMasks(visible, H, W));
     WriteNpy(dir / "gt" / (view.name + "_amodal.npy"), StackMasks(r.amodal, H, W));
 
-    if (view.test) WriteLerfLabel(dir / "label" / (view.name + ".json"), MakeLerfLabel(layout, view, r));
+    if (view.test)
+      WriteLerfLabel(dir / "label" / (view.name + ".json"), MakeLerfLabel(layout, view, r));
     split[view.test ? "test" : "train"].push_back(view.name);
     (view.test ? summary.test_views : summary.train_views)++;
 
@@ -200,7 +207,8 @@ SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const SynthOptions&
     image.camera_id = 1;
     image.name = view.name + ".png";
     model.images[image.id] = image;
-    if (options.progress) options.progress(static_cast<int>(v) + 1, static_cast<int>(layout.views.size()));
+    if (options.progress)
+      options.progress(static_cast<int>(v) + 1, static_cast<int>(layout.views.size()));
   }
   AddSeedPoints(layout.views, renders, preset.seed_points, options.seed, &model);
   summary.points = static_cast<int>(model.points.size());

@@ -1,7 +1,7 @@
 // How stage-2 clustering time grows with the number of anchors: every method on random anchors
 // (uniform positions, normal 32-d geometry and 16-d segmentation features, as the demo's
-// plus_instance inputs), S = 1000 SuperGs. `learned` runs stage2.iterations = 50 steps on batches of
-// 2048 anchors: its steps cost the same at any N, so what grows is the initialisation (farthest
+// plus_instance inputs), S = 1000 SuperGs. `learned` runs stage2.iterations = 50 steps on batches
+// of 2048 anchors: its steps cost the same at any N, so what grows is the initialisation (farthest
 // point sampling, neighbour search) and the final assignment of every anchor. `learned_all` takes
 // 5 steps on all anchors (the demo config's stage2.anchor_batch = 0), `learned_none` none: their
 // difference / 5 is the cost of one all-anchor step.
@@ -38,22 +38,41 @@ void BM_Cluster(benchmark::State& state, const std::string& method, const char* 
   config.Set("stage2.anchor_batch", batch, "bench");
   for (auto _ : state) {
     std::unique_ptr<ClusteringMethod> m = ClusteringMethods().Require(method, "bench")(config);
-    const SuperGaussianAssignment a = m->Cluster(anchors, 1000);
+    const SuperGAssignment a = m->Cluster(anchors, 1000);
     benchmark::DoNotOptimize(a.num_superg);
   }
   state.counters["anchors"] = static_cast<double>(state.range(0));
 }
 
 BENCHMARK_CAPTURE(BM_Cluster, learned, std::string("learned"))
-    ->Arg(10000)->Arg(100000)->Arg(1000000)->Iterations(1)->Unit(benchmark::kSecond);
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Arg(1000000)
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 BENCHMARK_CAPTURE(BM_Cluster, learned_all, std::string("learned"), "5", "0")
-    ->Arg(10000)->Arg(100000)->Arg(1000000)->Iterations(1)->Unit(benchmark::kSecond);
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Arg(1000000)
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 BENCHMARK_CAPTURE(BM_Cluster, learned_none, std::string("learned"), "0", "0")
-    ->Arg(10000)->Arg(100000)->Arg(1000000)->Iterations(1)->Unit(benchmark::kSecond);
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Arg(1000000)
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 BENCHMARK_CAPTURE(BM_Cluster, kmeans, std::string("kmeans"))
-    ->Arg(10000)->Arg(100000)->Iterations(1)->Unit(benchmark::kSecond);
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 BENCHMARK_CAPTURE(BM_Cluster, vccs, std::string("vccs"))
-    ->Arg(10000)->Arg(100000)->Arg(1000000)->Iterations(1)->Unit(benchmark::kSecond);
+    ->Arg(10000)
+    ->Arg(100000)
+    ->Arg(1000000)
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 
 }  // namespace
 }  // namespace sg

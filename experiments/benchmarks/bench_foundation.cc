@@ -28,7 +28,8 @@ struct Fixture {
                                    synthetic::ModalityGapDirection(vocabulary, 0), {}, 0);
     std::vector<float> ids;
     for (const cv::Mat& level : masks.levels)
-      for (int k = 0; k < level.rows * level.cols; ++k) ids.push_back(static_cast<float>(level.ptr<int>()[k]));
+      for (int k = 0; k < level.rows * level.cols; ++k)
+        ids.push_back(static_cast<float>(level.ptr<int>()[k]));
     npy_bytes = EncodeNpy(NpyArray::FromVector({4, masks.height(), masks.width()}, ids));
   }
 };
@@ -54,15 +55,21 @@ void BM_MaskHierarchy(benchmark::State& state, const std::string& preset) {
 void BM_RayCastView(benchmark::State& state, const std::string& preset) {
   const Fixture& f = Get(preset);
   for (auto _ : state)
-    benchmark::DoNotOptimize(synthetic::RenderView(f.layout, f.layout.views[0], static_cast<int>(state.range(0))));
+    benchmark::DoNotOptimize(
+        synthetic::RenderView(f.layout, f.layout.views[0], static_cast<int>(state.range(0))));
 }
 
 BENCHMARK_CAPTURE(BM_ParseMaskNpy, default_160x120, std::string("default"));
 BENCHMARK_CAPTURE(BM_ParseMaskNpy, large_400x300, std::string("large"));
 BENCHMARK_CAPTURE(BM_MaskHierarchy, default_160x120, std::string("default"));
 BENCHMARK_CAPTURE(BM_MaskHierarchy, large_400x300, std::string("large"));
-BENCHMARK_CAPTURE(BM_RayCastView, default_160x120, std::string("default"))->Arg(1)->Arg(3)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_RayCastView, large_400x300, std::string("large"))->Arg(2)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_RayCastView, default_160x120, std::string("default"))
+    ->Arg(1)
+    ->Arg(3)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_RayCastView, large_400x300, std::string("large"))
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace sg

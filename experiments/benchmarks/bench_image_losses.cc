@@ -7,7 +7,7 @@
 #include <random>
 #include <vector>
 
-#include "losses/image_losses.h"
+#include "losses/kernels/image_losses.h"
 
 namespace sg {
 namespace {

@@ -54,10 +54,17 @@ struct ComparisonScene {
     for (float& v : target) v = unit(rng);
   }
   GaussianInputs Inputs() const {
-    return {static_cast<int>(logits.size()), channels, means.data(), log_scales.data(),
-            rotations.data(), logits.data(), values.data()};
+    return {static_cast<int>(logits.size()),
+            channels,
+            means.data(),
+            log_scales.data(),
+            rotations.data(),
+            logits.data(),
+            values.data()};
   }
-  ShInputs Sh() const { return {static_cast<int>(logits.size()), 3, 3, sh.data(), means.data(), {0, 0, 0}}; }
+  ShInputs Sh() const {
+    return {static_cast<int>(logits.size()), 3, 3, sh.data(), means.data(), {0, 0, 0}};
+  }
 };
 
 void Run(benchmark::State& state, bool backward_pass) {
@@ -68,7 +75,8 @@ void Run(benchmark::State& state, bool backward_pass) {
   Rasterizer rasterizer;
   RenderOutput out;
   GaussianGradients grads;
-  std::vector<float> grad_image(scene.target.size()), d_sh(scene.sh.size()), d_means(scene.means.size());
+  std::vector<float> grad_image(scene.target.size()), d_sh(scene.sh.size()),
+      d_means(scene.means.size());
   PhaseTimes forward, backward;  // summed over the iterations
   auto add = [](const PhaseTimes& t, PhaseTimes* sum) {
     sum->project += t.project;

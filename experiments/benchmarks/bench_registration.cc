@@ -1,15 +1,15 @@
 // How the stage-3 registration solve grows with the supervised pixel count and the SuperG count
 // S. The weights are synthetic but shaped like a scene's: SuperGs on a sqrt(S) x sqrt(S) layout
-// of the image plane, views of 200 x 100 pixels scanning it, each pixel blending the 4 x 4 nearest (16 entries, the demo has 15), views
-// of 20k pixels with 30 masks each. The counters give A's and the factor's non-zeros and the
-// solver's memory.
+// of the image plane, views of 200 x 100 pixels scanning it, each pixel blending the 4 x 4 nearest
+// (16 entries, the demo has 15), views of 20k pixels with 30 masks each. The counters give A's and
+// the factor's non-zeros and the solver's memory.
 //   build/bench/bench_registration
 #include <benchmark/benchmark.h>
 
 #include <cmath>
 #include <random>
 
-#include "core/pipeline/registration_language.h"
+#include "experiments/language/registration_language.h"
 
 namespace sg {
 namespace {
@@ -36,7 +36,8 @@ LanguageProblem SyntheticProblem(int superg, long long pixels) {
     }
     for (int r = 0; r < kPixelsPerView; ++r) {
       // A 200 x 100 image scanning the layout row by row, as a rendered view does.
-      const int x0 = (r % 200) * (grid - kSide + 1) / 200, y0 = (r / 200) * (grid - kSide + 1) / 100;
+      const int x0 = (r % 200) * (grid - kSide + 1) / 200,
+                y0 = (r / 200) * (grid - kSide + 1) / 100;
       float total = 0;
       const size_t first = v.weights.superg.size();
       for (int dy = 0; dy < kSide; ++dy)
@@ -74,9 +75,14 @@ void BM_Register(benchmark::State& state) {
 
 // S at the demo's pixel count, then the pixel count at the demo's S.
 BENCHMARK(BM_Register)
-    ->Args({250, 760000})->Args({1000, 760000})->Args({4000, 760000})
-    ->Args({1000, 190000})->Args({1000, 380000})->Args({1000, 1520000})
-    ->Iterations(3)->Unit(benchmark::kMillisecond);
+    ->Args({250, 760000})
+    ->Args({1000, 760000})
+    ->Args({4000, 760000})
+    ->Args({1000, 190000})
+    ->Args({1000, 380000})
+    ->Args({1000, 1520000})
+    ->Iterations(3)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace sg

@@ -36,15 +36,17 @@ void PrintCommandHelp(const Command& c) {
   if (!c.flags.empty()) std::cout << "flags:\n";
   for (const std::string& flag : c.flags) {
     if (flag == "set") {
-      std::cout << "  --set KEY=VALUE   override a config key (repeatable), e.g. --set stage2.num_superg=500\n";
+      std::cout << "  --set KEY=VALUE   override a config key (repeatable), e.g. --set "
+                   "stage2.num_superg=500\n";
       continue;
     }
     gflags::CommandLineFlagInfo info;
     if (!gflags::GetCommandLineFlagInfo(flag.c_str(), &info)) continue;
     std::string name = "--" + flag;
     std::replace(name.begin(), name.end(), '_', '-');
-    std::cout << "  " << name << "  " << info.description << " (default: "
-              << (info.default_value.empty() ? "none" : info.default_value) << ")\n";
+    std::cout << "  " << name << "  " << info.description
+              << " (default: " << (info.default_value.empty() ? "none" : info.default_value)
+              << ")\n";
   }
 }
 
@@ -78,44 +80,77 @@ std::vector<char*> Preprocess(int argc, char** argv, Invocation* inv,
 
 const std::vector<Command>& Commands() {
   static const std::vector<Command> commands = {
-      {"demo", "main job: synthetic scene -> readers -> summary and preview PNGs",
+      {"demo",
+       "main job: synthetic scene -> readers -> summary and preview PNGs",
        "--out RUN [--preset NAME] [--seed N] [--config FILE] [--set KEY=VALUE]... [--overwrite]",
-       {"out", "preset", "seed", "config", "overwrite", "set"}, &RunDemo},
-      {"synth", "write the synthetic benchmark scene in the real data formats",
-       "--out DIR [--seed N] [--preset NAME] [--overwrite]", {"out", "seed", "preset", "overwrite"},
+       {"out", "preset", "seed", "config", "overwrite", "set"},
+       &RunDemo},
+      {"synth",
+       "write the synthetic benchmark scene in the real data formats",
+       "--out DIR [--seed N] [--preset NAME] [--overwrite]",
+       {"out", "seed", "preset", "overwrite"},
        &RunSynth},
-      {"inspect", "load a scene through the readers and describe it",
-       "--data DIR [--config FILE] [--set scene.KEY=VALUE]...", {"data", "config", "set"},
+      {"inspect",
+       "load a scene through the readers and describe it",
+       "--data DIR [--config FILE] [--set scene.KEY=VALUE]...",
+       {"data", "config", "set"},
        &RunInspect},
-      {"plugins", "list the registered plugins (losses, clustering methods, scene presets)", "", {},
+      {"plugins",
+       "list the registered plugins (losses, clustering methods, scene presets)",
+       "",
+       {},
        &RunPlugins},
-      {"config", "print the resolved config (validates files and overrides)",
-       "[--config FILE] [--set KEY=VALUE]...", {"config", "set"}, &RunConfig},
-      {"train", "train a stage (1: Gaussians + features, 2: SuperGs, 3: language)",
-       "--stage N --out RUN [--data DIR] [--config FILE] [--set KEY=VALUE]... [--resume | --overwrite]",
-       {"stage", "data", "out", "config", "set", "resume", "overwrite"}, &RunTrain},
-      {"fit-gaussians", "vanilla 3DGS fit of a scene: PLY, test renders, PSNR",
+      {"config",
+       "print the resolved config (validates files and overrides)",
+       "[--config FILE] [--set KEY=VALUE]...",
+       {"config", "set"},
+       &RunConfig},
+      {"train",
+       "train a stage (1: Gaussians + features, 2: SuperGs, 3: language)",
+       "--stage N --out RUN [--data DIR] [--config FILE] [--set KEY=VALUE]... [--resume | "
+       "--overwrite]",
+       {"stage", "data", "out", "config", "set", "resume", "overwrite"},
+       &RunTrain},
+      {"fit-gaussians",
+       "vanilla 3DGS fit of a scene: PLY, test renders, PSNR",
        "--data DIR --out RUN [--config FILE] [--set gaussians.KEY=VALUE]... [--overwrite]",
-       {"data", "out", "config", "set", "overwrite"}, &RunFitGaussians},
-      {"render", "render a 3DGS PLY at a scene's test views (PNG + PSNR)",
+       {"data", "out", "config", "set", "overwrite"},
+       &RunFitGaussians},
+      {"render",
+       "render a 3DGS PLY at a scene's test views (PNG + PSNR)",
        "--ply FILE --data DIR --out DIR [--config FILE] [--set scene.KEY=VALUE]...",
-       {"ply", "data", "out", "config", "set", "overwrite"}, &RunRender},
-      {"click", "select an instance or part by a click and render it in every test view",
+       {"ply", "data", "out", "config", "set", "overwrite"},
+       &RunRender},
+      {"click",
+       "select an instance or part by a click and render it in every test view",
        "--run RUN --view V --pixel X,Y --level instance|part [--out DIR] [--set KEY=VALUE]...",
-       {"run", "view", "pixel", "level", "out", "set"}, &RunClick},
-      {"query", "open-vocabulary text query in 3D, overlay PNGs",
-       "--run RUN --text \"...\" [--text-features FILE] [--size WxH] [--out DIR] [--set query.KEY=VALUE]...",
-       {"run", "text", "text_features", "size", "out", "set"}, &RunQuery},
-      {"eval", "LERF-OVS or semantic-segmentation evaluation (JSON + Markdown)",
+       {"run", "view", "pixel", "level", "out", "set"},
+       &RunClick},
+      {"query",
+       "open-vocabulary text query in 3D, overlay PNGs",
+       "--run RUN --text \"...\" [--text-features FILE] [--size WxH] [--out DIR] [--set "
+       "query.KEY=VALUE]...",
+       {"run", "text", "text_features", "size", "out", "set"},
+       &RunQuery},
+      {"eval",
+       "LERF-OVS or semantic-segmentation evaluation (JSON + Markdown)",
        "--run RUN --protocol lerf-ovs|semantic [--text-features FILE] [--set KEY=VALUE]...",
-       {"run", "protocol", "text_features", "set"}, &RunEval},
-      {"report", "write RUN/report.md and a self-contained report.html (renders, SuperGs, queries, tables)",
-       "--run RUN", {"run"}, &RunReport},
-      {"table", "run an ablation table file: its variants, shared stages once, Markdown/CSV tables and plots",
-       "experiments/tables/NAME.yaml [--out DIR] [--scenes DIR,...] [--seeds N,...] [--set KEY=VALUE]... "
-       "[--resume | --overwrite] [--dry-run] [--backend local|slurm [--partition P] [--time T] [--cpus C] [--mem M]]",
-       {"out", "scenes", "seeds", "set", "resume", "overwrite", "dry_run", "backend", "partition", "time", "cpus", "mem",
-        "step", "merge"},
+       {"run", "protocol", "text_features", "set"},
+       &RunEval},
+      {"report",
+       "write RUN/report.md and a self-contained report.html (renders, SuperGs, queries, tables)",
+       "--run RUN",
+       {"run"},
+       &RunReport},
+      {"table",
+       "run an ablation table file: its variants, shared stages once, Markdown/CSV tables and "
+       "plots",
+       "experiments/tables/NAME.yaml [--out DIR] [--scenes DIR,...] [--seeds N,...] [--set "
+       "KEY=VALUE]... "
+       "[--resume | --overwrite] [--dry-run] [--backend local|slurm [--partition P] [--time T] "
+       "[--cpus C] [--mem M]]",
+       {"out", "scenes", "seeds", "set", "resume", "overwrite", "dry_run", "backend", "partition",
+        "time", "cpus", "mem", "step", "merge"},
        &RunTable},
   };
   return commands;
@@ -141,7 +176,8 @@ int Main(int argc, char** argv) {
     std::vector<std::string> storage;
     std::vector<char*> args = Preprocess(argc - 1, argv + 1, &inv, &storage);
     for (char* a : args)
-      if (std::strcmp(a, "--help") == 0 || std::strcmp(a, "-h") == 0 || std::strcmp(a, "--helpfull") == 0) {
+      if (std::strcmp(a, "--help") == 0 || std::strcmp(a, "-h") == 0 ||
+          std::strcmp(a, "--helpfull") == 0) {
         PrintCommandHelp(*command);
         return 0;
       }
@@ -161,7 +197,8 @@ int Main(int argc, char** argv) {
     if (!inv.overrides.empty() && !allowed.count("set"))
       throw Error("--set", "not an option of `supergseg " + command->name + "`");
     if (!inv.positional.empty() && command->name != "table")
-      throw Error(inv.positional.front(), "unexpected argument to `supergseg " + command->name + "`");
+      throw Error(inv.positional.front(),
+                  "unexpected argument to `supergseg " + command->name + "`");
     return command->run(inv);
   } catch (const Error& e) {
     std::cerr << "error: " << e.what() << "\n";

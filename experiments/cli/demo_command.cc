@@ -16,30 +16,30 @@
 #include "core/io/npy.h"
 #include "core/io/ply.h"
 #include "core/mask_hierarchy.h"
-#include "core/pipeline/stage1.h"
-#include "core/pipeline/evaluate.h"
-#include "core/pipeline/query.h"
-#include "core/pipeline/run_report.h"
-#include "core/pipeline/stage2.h"
-#include "core/pipeline/stage3.h"
+#include "core/progress.h"
 #include "core/synthetic/scene_writer.h"
 #include "core/visualize.h"
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
-#include "core/progress.h"
 #include "experiments/cli/run_config.h"
+#include "experiments/pipeline/evaluate.h"
+#include "experiments/pipeline/query.h"
+#include "experiments/pipeline/run_report.h"
+#include "experiments/pipeline/stage1.h"
+#include "experiments/pipeline/stage2.h"
+#include "experiments/pipeline/stage3.h"
 
 namespace fs = std::filesystem;
 
 namespace sg::cli {
 namespace {
 
-bool FlagGiven(const char* name) {
-  return !gflags::GetCommandLineFlagInfoOrDie(name).is_default;
-}
+bool FlagGiven(const char* name) { return !gflags::GetCommandLineFlagInfoOrDie(name).is_default; }
 
 // One mask level as an id image (level ids are global rows; colours only need them distinct).
-cv::Mat LevelImage(const LanguageMasks& masks, int level) { return ColorizeIds(masks.levels[level]); }
+cv::Mat LevelImage(const LanguageMasks& masks, int level) {
+  return ColorizeIds(masks.levels[level]);
+}
 
 struct HierarchyStats {
   double instances = 0, patches = 0, max_depth = 0, seconds = 0;
@@ -52,7 +52,8 @@ HierarchyStats MeasureHierarchy(const Dataset& d, const MaskHierarchyOptions& op
     const MaskHierarchy h = BuildMaskHierarchy(MasksFromLevels(d.LanguageFor(v)), options);
     s.instances += h.num_instances;
     s.patches += h.num_patches;
-    if (h.num_patches > 0) s.max_depth = std::max<double>(s.max_depth, h.correlation.diagonal().maxCoeff());
+    if (h.num_patches > 0)
+      s.max_depth = std::max<double>(s.max_depth, h.correlation.diagonal().maxCoeff());
   }
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   s.instances /= d.train.size();
@@ -81,8 +82,8 @@ cv::Mat ViewSheet(const Dataset& d, int v, int hidden_object, const MaskHierarch
     const size_t offset = static_cast<size_t>(hidden_object) * H * W;
     cv::Mat vis(H, W, CV_8U, const_cast<uint8_t*>(visible.bytes.data() + offset));
     cv::Mat amo(H, W, CV_8U, const_cast<uint8_t*>(amodal.bytes.data() + offset));
-    panels.push_back(OverlayMask(OverlayMask(view.rgb * 0.6, amo, {1.0f, 0.2f, 0.2f}), vis,
-                                 {0.2f, 1.0f, 0.3f}));
+    panels.push_back(
+        OverlayMask(OverlayMask(view.rgb * 0.6, amo, {1.0f, 0.2f, 0.2f}), vis, {0.2f, 1.0f, 0.3f}));
   }
   return TileImages(panels, static_cast<int>(panels.size()));
 }
@@ -136,9 +137,9 @@ int RunDemo(const Invocation& invocation) {
   const HierarchyStats hs = MeasureHierarchy(d, hierarchy);
   std::ostringstream hierarchy_line;
   hierarchy_line << std::fixed << std::setprecision(1) << "mask hierarchy: " << hs.instances
-                 << " instance masks and " << hs.patches << " part patches per training view, up to "
-                 << hs.max_depth << " nested masks (" << std::setprecision(3)
-                 << hs.seconds / d.train.size() << " s per view)";
+                 << " instance masks and " << hs.patches
+                 << " part patches per training view, up to " << hs.max_depth << " nested masks ("
+                 << std::setprecision(3) << hs.seconds / d.train.size() << " s per view)";
   std::cout << "  " << hierarchy_line.str() << "\n";
 
   std::cout << "[demo 3/7] previews\n";
@@ -147,7 +148,8 @@ int RunDemo(const Invocation& invocation) {
   const fs::path previews = run.path() / "previews";
   std::vector<std::string> sheets;
   std::vector<int> shown(d.test.begin(), d.test.begin() + std::min<size_t>(4, d.test.size()));
-  for (size_t i = 0; i < std::min<size_t>(2, d.train.size()); ++i) shown.push_back(d.train[i * d.train.size() / 2]);
+  for (size_t i = 0; i < std::min<size_t>(2, d.train.size()); ++i)
+    shown.push_back(d.train[i * d.train.size() / 2]);
   for (int v : shown) {
     const std::string file = d.views[v].name + "_sheet.png";
     WritePng(previews / file, ViewSheet(d, v, hidden, hierarchy));
@@ -160,7 +162,8 @@ int RunDemo(const Invocation& invocation) {
   md << "# Demo run\n\n"
      << "Synthetic scene, preset `" << config.GetString("synth.preset") << "`, seed "
      << config.GetInt("synth.seed") << ", read back through the dataset readers.\n\n```\n"
-     << description << "```\n\n" << hierarchy_line.str() << ".\n\n"
+     << description << "```\n\n"
+     << hierarchy_line.str() << ".\n\n"
      << "Each sheet, left to right: RGB, ground-truth instances, SAM masks at level l, SAM masks "
         "at level s, the part patches of the mask hierarchy, ground-truth semantic classes, and "
         "the partly hidden object (green: visible, red: hidden part of its amodal mask).\n\n";
@@ -170,68 +173,85 @@ int RunDemo(const Invocation& invocation) {
   std::cout << "[demo 4/7] stage 1: " << config.GetInt("stage1.iterations") << " iterations\n";
   const Stage1Result s1 = TrainStage1(d, config, run.path());
   std::ostringstream s1_line;
-  s1_line << std::fixed << std::setprecision(2) << "stage 1: " << s1.anchors << " anchors after " << s1.iterations
-          << " iterations in " << std::setprecision(0) << s1.seconds << " s; test PSNR " << std::setprecision(2)
-          << s1.mean_psnr << " dB, instance ARI " << std::setprecision(3) << s1.mean_instance_ari << ", part ARI "
-          << s1.mean_part_ari;
+  s1_line << std::fixed << std::setprecision(2) << "stage 1: " << s1.anchors << " anchors after "
+          << s1.iterations << " iterations in " << std::setprecision(0) << s1.seconds
+          << " s; test PSNR " << std::setprecision(2) << s1.mean_psnr << " dB, instance ARI "
+          << std::setprecision(3) << s1.mean_instance_ari << ", part ARI " << s1.mean_part_ari;
   std::cout << "  " << s1_line.str() << "\n";
-  md << "## Stage 1\n\n" << s1_line.str() << " (`stage1/summary.md`; checkpoint `checkpoints/stage1.ckpt`).\n\n";
+  md << "## Stage 1\n\n"
+     << s1_line.str() << " (`stage1/summary.md`; checkpoint `checkpoints/stage1.ckpt`).\n\n";
   for (size_t i = 0; i < std::min<size_t>(2, s1.views.size()); ++i)
     md << "![" << s1.views[i].view << "](stage1/previews/" << s1.views[i].view << ".png)\n\n";
-  md << "Each stage-1 preview: render, image, instance features, hierarchical features (PCA colours).\n\n";
+  md << "Each stage-1 preview: render, image, instance features, hierarchical features (PCA "
+        "colours).\n\n";
 
-  std::cout << "[demo 5/7] stage 2: " << config.GetString("stage2.clustering") << " clustering into "
-            << config.GetInt("stage2.num_superg") << " SuperGs\n";
+  std::cout << "[demo 5/7] stage 2: " << config.GetString("stage2.clustering")
+            << " clustering into " << config.GetInt("stage2.num_superg") << " SuperGs\n";
   const Stage2Result s2 = TrainStage2(d, config, run.path());
   std::ostringstream s2_line;
-  s2_line << std::fixed << std::setprecision(0) << "stage 2: " << s2.anchors << " anchors -> " << s2.superg
-          << " SuperGs -> " << s2.instances << " instances, " << s2.parts << " parts in " << s2.seconds
-          << " s; purity " << std::setprecision(3) << s2.purity << ", instance ARI " << s2.instance_ari;
+  s2_line << std::fixed << std::setprecision(0) << "stage 2: " << s2.anchors << " anchors -> "
+          << s2.superg << " SuperGs -> " << s2.instances << " instances, " << s2.parts
+          << " parts in " << s2.seconds << " s; purity " << std::setprecision(3) << s2.purity
+          << ", instance ARI " << s2.instance_ari;
   std::cout << "  " << s2_line.str() << "\n";
-  md << "## Stage 2\n\n" << s2_line.str() << " (`stage2/summary.md`; checkpoint `checkpoints/stage2.ckpt`).\n\n";
+  md << "## Stage 2\n\n"
+     << s2_line.str() << " (`stage2/summary.md`; checkpoint `checkpoints/stage2.ckpt`).\n\n";
   for (size_t i = 0; i < std::min<size_t>(2, s1.views.size()); ++i)
     md << "![" << s1.views[i].view << "](stage2/previews/" << s1.views[i].view << ".png)\n\n";
-  md << "Each stage-2 preview: image, SuperGs, instances, parts. `stage2/superg.ply`, `instances.ply`, "
+  md << "Each stage-2 preview: image, SuperGs, instances, parts. `stage2/superg.ply`, "
+        "`instances.ply`, "
         "`parts.ply` open in 3DGS viewers.\n\n";
 
   std::cout << "[demo 6/7] stage 3: " << config.GetString("stage3.method") << " language field, "
             << config.GetInt("stage3.iterations") << " iterations\n";
   const Stage3Result s3 = TrainStage3(d, config, run.path());
   std::ostringstream s3_line;
-  s3_line << std::fixed << std::setprecision(1) << "stage 3: " << s3.superg << " SuperG language features from "
-          << s3.views << " views in " << s3.seconds << " s (weights " << s3.weights_seconds << " s, fit "
-          << s3.fit_seconds << " s); mean 1 - cos " << std::setprecision(4) << s3.loss;
+  s3_line << std::fixed << std::setprecision(1) << "stage 3: " << s3.superg
+          << " SuperG language features from " << s3.views << " views in " << s3.seconds
+          << " s (weights " << s3.weights_seconds << " s, fit " << s3.fit_seconds
+          << " s); mean 1 - cos " << std::setprecision(4) << s3.loss;
   std::cout << "  " << s3_line.str() << "\n";
-  md << "## Stage 3\n\n" << s3_line.str() << " (`stage3/summary.md`; checkpoint `checkpoints/stage3.ckpt`).\n\n";
+  md << "## Stage 3\n\n"
+     << s3_line.str() << " (`stage3/summary.md`; checkpoint `checkpoints/stage3.ckpt`).\n\n";
 
   std::cout << "[demo 7/7] evaluation on the test views\n";
   LanguageScene language;
   LoadLanguageScene(run.path(), &language);
   const TextFeatures texts = QueryTextFeatures(d, "");
   std::ostringstream table;
-  table << std::fixed << std::setprecision(2) << "| protocol | mIoU | mAcc | ms per query |\n|---|---|---|---|\n";
+  table << std::fixed << std::setprecision(2)
+        << "| protocol | mIoU | mAcc | ms per query |\n|---|---|---|---|\n";
   std::string amodal_line;
   for (const std::string protocol : {"lerf-ovs", "semantic"}) {
-    const EvalResult e = Evaluate(d, language, config, protocol, texts, run.path() / "eval" / protocol);
-    table << "| " << (protocol == "lerf-ovs" ? "3D selection (LERF-OVS, mAcc@0.25)" : "2D semantic (ScanNet protocol)")
+    const EvalResult e =
+        Evaluate(d, language, config, protocol, texts, run.path() / "eval" / protocol);
+    table << "| "
+          << (protocol == "lerf-ovs" ? "3D selection (LERF-OVS, mAcc@0.25)"
+                                     : "2D semantic (ScanNet protocol)")
           << " | " << 100 * e.miou << " | " << 100 * e.macc << " | " << std::setprecision(1)
           << 1000 * e.seconds_per_query << std::setprecision(2) << " |\n";
     for (const AmodalScore& a : e.amodal) {
       std::ostringstream line;
-      line << std::fixed << std::setprecision(2) << "partly hidden " << a.category << ": amodal IoU "
-           << 100 * a.amodal_iou << " against its amodal mask, visible-only " << 100 * a.visible_only_iou;
+      line << std::fixed << std::setprecision(2) << "partly hidden " << a.category
+           << ": amodal IoU " << 100 * a.amodal_iou << " against its amodal mask, visible-only "
+           << 100 * a.visible_only_iou;
       amodal_line = line.str();
     }
   }
   std::cout << "\n" << table.str() << (amodal_line.empty() ? "" : "\n" + amodal_line + "\n");
-  md << "## Evaluation\n\n" << table.str() << "\n" << (amodal_line.empty() ? "" : amodal_line + ".\n\n")
-     << "Per query and class: `eval/lerf-ovs/results.md`, `eval/semantic/results.md`, with overlays.\n";
+  md << "## Evaluation\n\n"
+     << table.str() << "\n"
+     << (amodal_line.empty() ? "" : amodal_line + ".\n\n")
+     << "Per query and class: `eval/lerf-ovs/results.md`, `eval/semantic/results.md`, with "
+        "overlays.\n";
   WriteFileAtomic(run.path() / "summary.md", md.str());
   WriteRunReport(run.path());
   run.Commit();
-  std::cout << "  wrote " << sheets.size() << " preview sheets to " << (run.final_path() / "previews").string()
+  std::cout << "  wrote " << sheets.size() << " preview sheets to "
+            << (run.final_path() / "previews").string()
             << "\n  summary: " << (run.final_path() / "summary.md").string()
-            << "\n  report: " << (run.final_path() / "report.html").string() << " (and report.md)\n";
+            << "\n  report: " << (run.final_path() / "report.html").string()
+            << " (and report.md)\n";
   return 0;
 }
 

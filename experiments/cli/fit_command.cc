@@ -1,4 +1,5 @@
-// `supergseg fit-gaussians` (vanilla 3DGS) and `supergseg render` (a 3DGS PLY from a scene's views).
+// `supergseg fit-gaussians` (vanilla 3DGS) and `supergseg render` (a 3DGS PLY from a scene's
+// views).
 #include <iomanip>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -9,10 +10,10 @@
 #include "core/io/image.h"
 #include "core/io/ply.h"
 #include "core/model/gaussian_model.h"
-#include "core/pipeline/fit_gaussians.h"
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
 #include "experiments/cli/run_config.h"
+#include "experiments/pipeline/fit_gaussians.h"
 
 namespace sg::cli {
 namespace {
@@ -58,7 +59,8 @@ int RunRender(const Invocation& invocation) {
   double mean = 0;
   for (int v : views) {
     const View& view = d.views[v];
-    const cv::Mat image = RenderGaussianModel(store, cloud.sh_degree, cloud.sh_degree, view.camera, view.pose, background);
+    const cv::Mat image = RenderGaussianModel(store, cloud.sh_degree, cloud.sh_degree, view.camera,
+                                              view.pose, background);
     std::string file = view.name;
     std::replace(file.begin(), file.end(), '/', '_');
     WritePng(out.path() / (file + ".png"), image);
@@ -66,7 +68,8 @@ int RunRender(const Invocation& invocation) {
     psnr[view.name] = p;
     mean += p / views.size();
   }
-  WriteFileAtomic(out.path() / "psnr.json", nlohmann::json{{"mean", mean}, {"views", psnr}}.dump(2) + "\n");
+  WriteFileAtomic(out.path() / "psnr.json",
+                  nlohmann::json{{"mean", mean}, {"views", psnr}}.dump(2) + "\n");
   out.Commit();
   std::cout << std::fixed << std::setprecision(2) << "rendered " << views.size() << " views of "
             << cloud.size() << " Gaussians: mean PSNR " << mean << " dB -> " << FLAGS_out << "\n";

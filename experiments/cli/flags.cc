@@ -16,15 +16,20 @@ DEFINE_string(pixel, "", "pixel as X,Y");
 DEFINE_string(level, "instance", "click level: instance or part");
 DEFINE_string(protocol, "lerf-ovs", "evaluation protocol: lerf-ovs or semantic");
 DEFINE_string(ply, "", "3DGS PLY file");
-DEFINE_bool(resume, false, "continue interrupted work (train: from the latest checkpoint; table: skipping finished steps)");
+DEFINE_bool(resume, false,
+            "continue interrupted work (train: from the latest checkpoint; table: skipping "
+            "finished steps)");
 DEFINE_string(scenes, "", "real scene folders, comma-separated (default: the config's scene)");
 DEFINE_string(seeds, "", "seeds, comma-separated (default: the table's)");
-DEFINE_bool(dry_run, false, "print the steps and their commands (or the sbatch scripts) without running them");
-DEFINE_string(backend, "local", "where a table's steps run: local (this machine, in order) or slurm (sbatch job arrays)");
+DEFINE_bool(dry_run, false,
+            "print the steps and their commands (or the sbatch scripts) without running them");
+DEFINE_string(
+    backend, "local",
+    "where a table's steps run: local (this machine, in order) or slurm (sbatch job arrays)");
 DEFINE_string(partition, "", "slurm: partition of the jobs (default: the cluster's)");
 DEFINE_string(time, "", "slurm: time limit per task, e.g. 4:00:00 (default: the partition's)");
 DEFINE_int32(cpus, 0, "slurm: CPUs per task (default: the cluster's)");
 DEFINE_string(mem, "", "slurm: memory per task, e.g. 16G (default: the cluster's)");
 DEFINE_string(step, "", "run one step of the table's plan (what a slurm task does)");
-DEFINE_bool(merge, false, "only write the table from the steps that have finished (the slurm merge job)");
-
+DEFINE_bool(merge, false,
+            "only write the table from the steps that have finished (the slurm merge job)");

@@ -31,4 +31,3 @@ DECLARE_int32(cpus);
 DECLARE_string(mem);
 DECLARE_string(step);
 DECLARE_bool(merge);
-

@@ -1,10 +1,10 @@
 #include <iostream>
 
 #include "clustering/clustering_method.h"
-#include "core/pipeline/language_method.h"
 #include "core/synthetic/scene_layout.h"
 #include "experiments/cli/command.h"
-#include "losses/loss_registry.h"
+#include "experiments/language/language_method.h"
+#include "losses/plugins/loss_registry.h"
 
 namespace sg::cli {
 namespace {
@@ -15,8 +15,7 @@ void List(const R& registry, const std::string& title, const std::string& config
   for (const auto& e : registry.entries()) {
     std::string name = e.name;
     name.resize(26, ' ');
-    std::cout << "  " << name << e.description
-              << (e.built() ? "" : "  [not built yet: " + e.planned_in + " issue]") << "\n";
+    std::cout << "  " << name << e.description << "\n";
   }
 }
 

@@ -11,13 +11,13 @@
 #include "core/error.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
-#include "core/pipeline/evaluate.h"
-#include "core/pipeline/query.h"
 #include "core/raster_camera.h"
 #include "core/visualize.h"
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
 #include "experiments/cli/run_config.h"
+#include "experiments/pipeline/evaluate.h"
+#include "experiments/pipeline/query.h"
 
 namespace fs = std::filesystem;
 
@@ -46,26 +46,33 @@ int RunQuery(const Invocation& invocation) {
   const double threshold = rs.config.GetDouble("query.alpha_threshold");
 
   const auto start = std::chrono::steady_clock::now();
-  const std::vector<float> relevance = Relevance(scene.language, query, negatives,
-                                                 static_cast<float>(rs.config.GetDouble("query.relevance_temperature")));
+  const std::vector<float> relevance =
+      Relevance(scene.language, query, negatives,
+                static_cast<float>(rs.config.GetDouble("query.relevance_temperature")));
   const TextSelection s = SelectByRelevance(scene, relevance, SelectionOptionsFrom(rs.config));
-  const double select_ms = 1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double select_ms =
+      1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   // --size WxH renders the masks at another resolution (the intrinsics scaled with it).
   int width = 0, height = 0;
   if (!FLAGS_size.empty()) {
     char x = 0;
     std::istringstream in(FLAGS_size);
-    if (!(in >> width >> x >> height) || x != 'x' || !in.eof() || width <= 0 || height <= 0 || width > 16384 ||
-        height > 16384)
+    if (!(in >> width >> x >> height) || x != 'x' || !in.eof() || width <= 0 || height <= 0 ||
+        width > 16384 || height > 16384)
       throw Error("--size", "expects WxH with sides in [1, 16384], got '" + FLAGS_size + "'");
   }
   const fs::path out = FLAGS_out.empty() ? run / "queries" / Slug(FLAGS_text) : fs::path(FLAGS_out);
   StagedDirectory staged(out, true);
   const Dataset& d = rs.dataset;
   const std::vector<int>& views = d.test.empty() ? d.train : d.test;
-  nlohmann::json j{{"text", FLAGS_text}, {"superg", s.superg}, {"instance", s.instance}, {"relevance", s.relevance}, {"support", scene.support[s.superg]},
-                   {"selected_superg", s.superg_count}, {"views", nlohmann::json::array()}};
+  nlohmann::json j{{"text", FLAGS_text},
+                   {"superg", s.superg},
+                   {"instance", s.instance},
+                   {"relevance", s.relevance},
+                   {"support", scene.support[s.superg]},
+                   {"selected_superg", s.superg_count},
+                   {"views", nlohmann::json::array()}};
   double mask_ms = 0;
   for (int v : views) {
     const View& view = d.views[v];
@@ -84,8 +91,11 @@ int RunQuery(const Invocation& invocation) {
     // Red: visible pixels of the selection; orange: what the rest of the scene hides.
     const cv::Mat hidden = amodal & ~visible;
     WritePng(staged.path() / (Slug(view.name) + ".png"),
-             OverlayMask(OverlayMask(image * 0.7, hidden, {1.0f, 0.6f, 0.1f}, 0.45f), visible, {0.95f, 0.1f, 0.1f}));
-    j["views"].push_back({{"view", view.name}, {"pixels", cv::countNonZero(amodal)}, {"visible_pixels", cv::countNonZero(visible)}});
+             OverlayMask(OverlayMask(image * 0.7, hidden, {1.0f, 0.6f, 0.1f}, 0.45f), visible,
+                         {0.95f, 0.1f, 0.1f}));
+    j["views"].push_back({{"view", view.name},
+                          {"pixels", cv::countNonZero(amodal)},
+                          {"visible_pixels", cv::countNonZero(visible)}});
   }
   mask_ms /= views.size();
   j["select_ms"] = select_ms;
@@ -97,13 +107,14 @@ int RunQuery(const Invocation& invocation) {
   j["peak_rss_mb"] = PeakResidentMb();
   WriteFileAtomic(staged.path() / "query.json", j.dump(2) + "\n");
   staged.Commit();
-  std::cout << std::fixed << std::setprecision(3) << "query \"" << FLAGS_text << "\": SuperG " << s.superg
-            << " (relevance " << s.relevance << "), instance " << s.instance << " of " << s.superg_count
-            << " SuperGs\n" << std::setprecision(1) << "  text to mask " << select_ms + mask_ms << " ms per view ("
-            << select_ms << " ms selection, " << mask_ms << " ms mask at " << j["mask_size"][0] << "x"
-            << j["mask_size"][1] << "); scene state " << scene.bytes() / 1e6 << " MB, peak memory "
-            << PeakResidentMb() << " MB\n  wrote " << out.string() << "/ (a PNG per "
-            << (d.test.empty() ? "training" : "test") << " view, query.json)\n";
+  std::cout << std::fixed << std::setprecision(3) << "query \"" << FLAGS_text << "\": SuperG "
+            << s.superg << " (relevance " << s.relevance << "), instance " << s.instance << " of "
+            << s.superg_count << " SuperGs\n"
+            << std::setprecision(1) << "  text to mask " << select_ms + mask_ms << " ms per view ("
+            << select_ms << " ms selection, " << mask_ms << " ms mask at " << j["mask_size"][0]
+            << "x" << j["mask_size"][1] << "); scene state " << scene.bytes() / 1e6
+            << " MB, peak memory " << PeakResidentMb() << " MB\n  wrote " << out.string()
+            << "/ (a PNG per " << (d.test.empty() ? "training" : "test") << " view, query.json)\n";
   return 0;
 }
 
@@ -118,14 +129,17 @@ int RunEval(const Invocation& invocation) {
   const TextFeatures texts = QueryTextFeatures(rs.dataset, FLAGS_text_features);
   const fs::path out = run / "eval" / FLAGS_protocol;
   const EvalResult r = Evaluate(rs.dataset, scene, rs.config, FLAGS_protocol, texts, out);
-  std::cout << std::fixed << std::setprecision(2) << "eval " << r.protocol << ": mIoU " << 100 * r.miou << ", mAcc"
-            << (r.protocol == "lerf-ovs" ? "@0.25 " : " ") << 100 * r.macc << " over "
-            << (r.protocol == "lerf-ovs" ? std::to_string(r.pairs) + " (frame, query) pairs" : std::to_string(r.classes.size()) + " classes")
-            << std::setprecision(1) << "; " << 1000 * r.seconds_per_query << " ms per query, peak memory "
-            << r.peak_rss_mb << " MB\n";
+  std::cout << std::fixed << std::setprecision(2) << "eval " << r.protocol << ": mIoU "
+            << 100 * r.miou << ", mAcc" << (r.protocol == "lerf-ovs" ? "@0.25 " : " ")
+            << 100 * r.macc << " over "
+            << (r.protocol == "lerf-ovs" ? std::to_string(r.pairs) + " (frame, query) pairs"
+                                         : std::to_string(r.classes.size()) + " classes")
+            << std::setprecision(1) << "; " << 1000 * r.seconds_per_query
+            << " ms per query, peak memory " << r.peak_rss_mb << " MB\n";
   for (const AmodalScore& a : r.amodal)
-    std::cout << std::setprecision(2) << "  partly hidden " << a.category << ": amodal IoU " << 100 * a.amodal_iou
-              << " vs visible-only " << 100 * a.visible_only_iou << " (against its amodal mask)\n";
+    std::cout << std::setprecision(2) << "  partly hidden " << a.category << ": amodal IoU "
+              << 100 * a.amodal_iou << " vs visible-only " << 100 * a.visible_only_iou
+              << " (against its amodal mask)\n";
   std::cout << "  wrote " << out.string() << "/ (metrics.json, results.md, overlays/)\n";
   return 0;
 }

@@ -4,9 +4,9 @@
 
 #include "clustering/clustering_method.h"
 #include "core/error.h"
-#include "core/pipeline/language_method.h"
 #include "experiments/cli/flags.h"
-#include "losses/loss_registry.h"
+#include "experiments/language/language_method.h"
+#include "losses/plugins/loss_registry.h"
 
 namespace sg::cli {
 
@@ -35,7 +35,8 @@ RunScene LoadRunScene(const std::filesystem::path& run, const Invocation& invoca
   r.config.ApplyOverrides(invocation.overrides);
   ValidatePluginNames(r.config);
   const std::string path = r.config.GetString("scene.path");
-  r.dataset = LoadDataset(path.empty() ? run / "scene" : std::filesystem::path(path), DatasetOptions::FromConfig(r.config));
+  r.dataset = LoadDataset(path.empty() ? run / "scene" : std::filesystem::path(path),
+                          DatasetOptions::FromConfig(r.config));
   return r;
 }
 

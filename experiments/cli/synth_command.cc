@@ -1,11 +1,10 @@
 #include <iostream>
 
 #include "core/error.h"
-
+#include "core/progress.h"
 #include "core/synthetic/scene_writer.h"
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
-#include "core/progress.h"
 
 namespace sg::cli {
 
@@ -21,8 +20,8 @@ int RunSynth(const Invocation&) {
   const synthetic::SynthSummary s = synthetic::GenerateSyntheticScene(FLAGS_out, options);
   std::cout << "wrote " << FLAGS_out << ": " << s.train_views << " train + " << s.test_views
             << " test views at " << s.width << "x" << s.height << ", " << s.objects
-            << " objects and " << s.stuff << " stuff classes (" << s.parts << " parts), " << s.masks << " SAM masks, " << s.points
-            << " seed points\n";
+            << " objects and " << s.stuff << " stuff classes (" << s.parts << " parts), " << s.masks
+            << " SAM masks, " << s.points << " seed points\n";
   return 0;
 }
 

@@ -9,15 +9,15 @@
 #include "core/dataset.h"
 #include "core/error.h"
 #include "core/io/checkpoint.h"
-#include "core/pipeline/stage1.h"
-#include "core/pipeline/stage2.h"
-#include "core/pipeline/language_method.h"
-#include "core/pipeline/stage3.h"
 #include "core/synthetic/scene_writer.h"
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
 #include "experiments/cli/run_config.h"
-#include "losses/loss_registry.h"
+#include "experiments/language/language_method.h"
+#include "experiments/pipeline/stage1.h"
+#include "experiments/pipeline/stage2.h"
+#include "experiments/pipeline/stage3.h"
+#include "losses/plugins/loss_registry.h"
 
 namespace fs = std::filesystem;
 
@@ -30,8 +30,8 @@ fs::path SceneFor(const Config& config, const fs::path& run) {
   const fs::path scene = run / "scene";
   if (!fs::exists(scene / "split.json")) {
     std::cout << "train: no --data or scene.path; generating the synthetic scene (preset "
-              << config.GetString("synth.preset") << ", seed " << config.GetInt("synth.seed") << ") into "
-              << scene.string() << "\n";
+              << config.GetString("synth.preset") << ", seed " << config.GetInt("synth.seed")
+              << ") into " << scene.string() << "\n";
     synthetic::SynthOptions synth;
     synth.preset = config.GetString("synth.preset");
     synth.seed = static_cast<uint64_t>(config.GetInt("synth.seed"));
@@ -47,7 +47,8 @@ int TrainStage1Command(const Invocation& invocation) {
   Stage1Options options;
   if (FLAGS_resume) {
     options.resume = LatestStage1Checkpoint(run);
-    if (options.resume.empty()) throw Error("--resume", "no stage-1 checkpoint in " + (run / "checkpoints").string());
+    if (options.resume.empty())
+      throw Error("--resume", "no stage-1 checkpoint in " + (run / "checkpoints").string());
     ParameterStore unused;
     const CheckpointInfo info = ReadCheckpoint(options.resume, &unused);
     const auto it = info.metadata.find("config");
@@ -55,11 +56,14 @@ int TrainStage1Command(const Invocation& invocation) {
     config = Config::FromYamlText(it->second, options.resume.string());
     config.ApplyOverrides(invocation.overrides);  // e.g. more iterations
     ValidatePluginNames(config);
-    std::cout << "train: resuming stage 1 from " << options.resume.string() << " (iteration " << info.iteration << ")\n";
+    std::cout << "train: resuming stage 1 from " << options.resume.string() << " (iteration "
+              << info.iteration << ")\n";
   } else {
     config = LoadRunConfig(invocation);
     if (!LatestStage1Checkpoint(run).empty() && !FLAGS_overwrite)
-      throw Error(run, "already holds a stage-1 run; pass --resume to continue it or --overwrite to start again");
+      throw Error(run,
+                  "already holds a stage-1 run; pass --resume to continue it or --overwrite to "
+                  "start again");
   }
   MakeStage1Losses(config);  // a bad loss list fails before anything is written
   const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
@@ -69,17 +73,21 @@ int TrainStage1Command(const Invocation& invocation) {
   }
   fs::create_directories(run);
   // The later stages, queries and evaluations read the scene from the saved config.
-  if (!FLAGS_data.empty()) config.Set("scene.path", nlohmann::json(fs::absolute(FLAGS_data).string()).dump(), "--data");
+  if (!FLAGS_data.empty())
+    config.Set("scene.path", nlohmann::json(fs::absolute(FLAGS_data).string()).dump(), "--data");
   config.Save(run / "config.yaml");
-  std::cout << "train: stage 1 on " << d.root.string() << ": " << d.train.size() << " training views, "
-            << d.test.size() << " test views, " << config.GetInt("stage1.iterations") << " iterations\n";
+  std::cout << "train: stage 1 on " << d.root.string() << ": " << d.train.size()
+            << " training views, " << d.test.size() << " test views, "
+            << config.GetInt("stage1.iterations") << " iterations\n";
   const Stage1Result r = TrainStage1(d, config, run, options);
-  std::cout << std::fixed << std::setprecision(2) << "  " << r.anchors << " anchors after " << r.iterations
-            << " iterations in " << r.seconds << " s; test PSNR " << r.mean_psnr << " dB";
-  if (r.mean_instance_ari >= 0) std::cout << std::setprecision(3) << ", instance ARI " << r.mean_instance_ari;
+  std::cout << std::fixed << std::setprecision(2) << "  " << r.anchors << " anchors after "
+            << r.iterations << " iterations in " << r.seconds << " s; test PSNR " << r.mean_psnr
+            << " dB";
+  if (r.mean_instance_ari >= 0)
+    std::cout << std::setprecision(3) << ", instance ARI " << r.mean_instance_ari;
   if (r.mean_part_ari >= 0) std::cout << ", part ARI " << r.mean_part_ari;
-  std::cout << "\n  wrote " << Stage1CheckpointPath(run).string() << " and " << (run / "stage1").string()
-            << "/ (metrics.json, summary.md, previews/)\n";
+  std::cout << "\n  wrote " << Stage1CheckpointPath(run).string() << " and "
+            << (run / "stage1").string() << "/ (metrics.json, summary.md, previews/)\n";
   return 0;
 }
 
@@ -100,16 +108,20 @@ int TrainStage2Command(const Invocation& invocation) {
   const fs::path run = FLAGS_out;
   const Config config = LaterStageConfig(invocation, run);
   if (!fs::exists(Stage1CheckpointPath(run)))
-    throw Error(Stage1CheckpointPath(run), "missing: run `supergseg train --stage 1 --out " + run.string() + "` first");
+    throw Error(Stage1CheckpointPath(run),
+                "missing: run `supergseg train --stage 1 --out " + run.string() + "` first");
   const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
-  std::cout << "train: stage 2 (" << config.GetString("stage2.clustering") << ", S = "
-            << config.GetInt("stage2.num_superg") << ") on " << run.string() << "\n";
+  std::cout << "train: stage 2 (" << config.GetString("stage2.clustering")
+            << ", S = " << config.GetInt("stage2.num_superg") << ") on " << run.string() << "\n";
   const Stage2Result r = TrainStage2(d, config, run);
-  std::cout << std::fixed << std::setprecision(1) << "  " << r.anchors << " anchors -> " << r.superg << " SuperGs -> "
-            << r.instances << " instances, " << r.parts << " parts in " << r.seconds << " s";
-  if (r.purity >= 0) std::cout << std::setprecision(3) << "; purity " << r.purity << ", instance ARI " << r.instance_ari;
-  std::cout << "\n  wrote " << Stage2CheckpointPath(run).string() << " and " << (run / "stage2").string()
-            << "/ (metrics.json, summary.md, previews/, superg.ply)\n";
+  std::cout << std::fixed << std::setprecision(1) << "  " << r.anchors << " anchors -> " << r.superg
+            << " SuperGs -> " << r.instances << " instances, " << r.parts << " parts in "
+            << r.seconds << " s";
+  if (r.purity >= 0)
+    std::cout << std::setprecision(3) << "; purity " << r.purity << ", instance ARI "
+              << r.instance_ari;
+  std::cout << "\n  wrote " << Stage2CheckpointPath(run).string() << " and "
+            << (run / "stage2").string() << "/ (metrics.json, summary.md, previews/, superg.ply)\n";
   return 0;
 }
 
@@ -117,19 +129,22 @@ int TrainStage2Command(const Invocation& invocation) {
 int TrainStage3Command(const Invocation& invocation) {
   const fs::path run = FLAGS_out;
   const Config config = LaterStageConfig(invocation, run);
-  LanguageMethods().Require(config.GetString("stage3.method"), "stage3.method")(config);  // bad settings fail here
+  LanguageMethods().Require(config.GetString("stage3.method"),
+                            "stage3.method")(config);  // bad settings fail here
   if (!fs::exists(Stage2CheckpointPath(run)))
-    throw Error(Stage2CheckpointPath(run), "missing: run `supergseg train --stage 2 --out " + run.string() + "` first");
+    throw Error(Stage2CheckpointPath(run),
+                "missing: run `supergseg train --stage 2 --out " + run.string() + "` first");
   const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
-  std::cout << "train: stage 3 (" << config.GetString("stage3.method") << ", " << config.GetInt("stage3.iterations")
-            << " iterations) on " << run.string() << "\n";
+  std::cout << "train: stage 3 (" << config.GetString("stage3.method") << ", "
+            << config.GetInt("stage3.iterations") << " iterations) on " << run.string() << "\n";
   const Stage3Result r = TrainStage3(d, config, run);
-  std::cout << std::fixed << std::setprecision(1) << "  " << r.superg << " SuperG features from " << r.views
-            << " views (" << r.supervised_pixels << " pixels, " << std::setprecision(2) << r.entries_per_pixel
-            << " SuperGs per pixel, weights " << std::setprecision(1) << r.weights_bytes / 1e6 << " MB in "
-            << r.weights_seconds << " s); fit " << r.fit_seconds << " s, total " << r.seconds << " s; mean 1 - cos "
-            << std::setprecision(4) << r.loss << "\n  wrote " << Stage3CheckpointPath(run).string() << " and "
-            << (run / "stage3").string() << "/ (metrics.json, summary.md, previews/)\n";
+  std::cout << std::fixed << std::setprecision(1) << "  " << r.superg << " SuperG features from "
+            << r.views << " views (" << r.supervised_pixels << " pixels, " << std::setprecision(2)
+            << r.entries_per_pixel << " SuperGs per pixel, weights " << std::setprecision(1)
+            << r.weights_bytes / 1e6 << " MB in " << r.weights_seconds << " s); fit "
+            << r.fit_seconds << " s, total " << r.seconds << " s; mean 1 - cos "
+            << std::setprecision(4) << r.loss << "\n  wrote " << Stage3CheckpointPath(run).string()
+            << " and " << (run / "stage3").string() << "/ (metrics.json, summary.md, previews/)\n";
   return 0;
 }
 

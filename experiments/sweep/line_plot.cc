@@ -33,8 +33,9 @@ std::vector<double> NiceTicks(double lo, double hi) {
 
 }  // namespace
 
-cv::Mat DrawLinePlot(const std::string& title, const std::string& x_label, const std::string& y_label,
-                     const std::vector<PlotSeries>& series, bool log_x) {
+cv::Mat DrawLinePlot(const std::string& title, const std::string& x_label,
+                     const std::string& y_label, const std::vector<PlotSeries>& series,
+                     bool log_x) {
   const int W = 720, H = 460, left = 80, right = 30, top = 50, bottom = 70;
   cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
   const int font = cv::FONT_HERSHEY_SIMPLEX;
@@ -62,8 +63,12 @@ cv::Mat DrawLinePlot(const std::string& title, const std::string& x_label, const
   const double pad = std::max((y1 - y0) * 0.1, 1e-6);
   y0 -= pad;
   y1 += pad;
-  auto px = [&](double x) { return left + static_cast<int>((fx(x) - x0) / (x1 - x0) * (W - left - right)); };
-  auto py = [&](double y) { return H - bottom - static_cast<int>((y - y0) / (y1 - y0) * (H - top - bottom)); };
+  auto px = [&](double x) {
+    return left + static_cast<int>((fx(x) - x0) / (x1 - x0) * (W - left - right));
+  };
+  auto py = [&](double y) {
+    return H - bottom - static_cast<int>((y - y0) / (y1 - y0) * (H - top - bottom));
+  };
   const cv::Scalar axis(60, 60, 60), grid(225, 225, 225);
   for (double t : NiceTicks(y0, y1)) {
     cv::line(img, {left, py(t)}, {W - right, py(t)}, grid, 1);
@@ -86,13 +91,17 @@ cv::Mat DrawLinePlot(const std::string& title, const std::string& x_label, const
     for (size_t k = 0; k < order.size(); ++k) {
       const size_t i = order[k];
       const cv::Point p(px(s.x[i]), py(s.y[i]));
-      if (k > 0) cv::line(img, {px(s.x[order[k - 1]]), py(s.y[order[k - 1]])}, p, s.color, 2, cv::LINE_AA);
+      if (k > 0)
+        cv::line(img, {px(s.x[order[k - 1]]), py(s.y[order[k - 1]])}, p, s.color, 2, cv::LINE_AA);
       cv::circle(img, p, 4, s.color, cv::FILLED, cv::LINE_AA);
       if (i < s.error.size() && s.error[i] > 0)
-        cv::line(img, {p.x, py(s.y[i] - s.error[i])}, {p.x, py(s.y[i] + s.error[i])}, s.color, 1, cv::LINE_AA);
+        cv::line(img, {p.x, py(s.y[i] - s.error[i])}, {p.x, py(s.y[i] + s.error[i])}, s.color, 1,
+                 cv::LINE_AA);
     }
-    cv::line(img, {W - right - 170, legend_y - 4}, {W - right - 145, legend_y - 4}, s.color, 2, cv::LINE_AA);
-    cv::putText(img, s.name, {W - right - 138, legend_y}, font, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::line(img, {W - right - 170, legend_y - 4}, {W - right - 145, legend_y - 4}, s.color, 2,
+             cv::LINE_AA);
+    cv::putText(img, s.name, {W - right - 138, legend_y}, font, 0.45, cv::Scalar(0, 0, 0), 1,
+                cv::LINE_AA);
     legend_y += 20;
   }
   return img;

@@ -3,10 +3,9 @@
 #pragma once
 
 #include <filesystem>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 namespace sg::sweep {
 
@@ -16,7 +15,7 @@ struct PlotSeries {
   cv::Scalar color;                 // RGB, 0-255 (the image is RGB, as WritePng takes it)
 };
 
-cv::Mat DrawLinePlot(const std::string& title, const std::string& x_label, const std::string& y_label,
-                     const std::vector<PlotSeries>& series, bool log_x);
+cv::Mat DrawLinePlot(const std::string& title, const std::string& x_label,
+                     const std::string& y_label, const std::vector<PlotSeries>& series, bool log_x);
 
 }  // namespace sg::sweep

@@ -51,7 +51,8 @@ struct ChildResult {
   double max_rss_mb = 0;
 };
 
-ChildResult RunChild(const fs::path& executable, const std::vector<std::string>& args, const fs::path& log) {
+ChildResult RunChild(const fs::path& executable, const std::vector<std::string>& args,
+                     const fs::path& log) {
   std::vector<std::string> argv{executable.string()};
   argv.insert(argv.end(), args.begin(), args.end());
   std::vector<char*> cargv;
@@ -81,7 +82,8 @@ ChildResult RunChild(const fs::path& executable, const std::vector<std::string>&
   while (wait4(pid, &status, 0, &usage) < 0 && errno == EINTR) {
   }
   ChildResult r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+  r.exit_code =
+      WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
   r.max_rss_mb = static_cast<double>(usage.ru_maxrss) / 1024.0;  // Linux reports kilobytes
   return r;
 }
@@ -99,9 +101,14 @@ std::string LastErrorLine(const fs::path& log) {
 
 std::string FormatSeconds(double s) {
   std::ostringstream o;
-  if (s < 120) o << static_cast<int>(s) << "s";
-  else if (s < 7200) o << static_cast<int>(s / 60) << "m" << std::setw(2) << std::setfill('0') << static_cast<int>(s) % 60 << "s";
-  else o << static_cast<int>(s / 3600) << "h" << std::setw(2) << std::setfill('0') << static_cast<int>(s / 60) % 60 << "m";
+  if (s < 120)
+    o << static_cast<int>(s) << "s";
+  else if (s < 7200)
+    o << static_cast<int>(s / 60) << "m" << std::setw(2) << std::setfill('0')
+      << static_cast<int>(s) % 60 << "s";
+  else
+    o << static_cast<int>(s / 3600) << "h" << std::setw(2) << std::setfill('0')
+      << static_cast<int>(s / 60) % 60 << "m";
   return o.str();
 }
 
@@ -147,8 +154,8 @@ void RunStep(const TablePlan& plan, int index, const fs::path& executable) {
   for (const std::vector<std::string>& args : step.commands) {
     const ChildResult r = RunChild(executable, args, log);
     if (r.exit_code != 0)
-      throw Error(step.id, "failed (exit " + std::to_string(r.exit_code) + "): " + LastErrorLine(log) +
-                               " (log: " + log.string() + ")");
+      throw Error(step.id, "failed (exit " + std::to_string(r.exit_code) +
+                               "): " + LastErrorLine(log) + " (log: " + log.string() + ")");
     max_rss_mb = std::max(max_rss_mb, r.max_rss_mb);
     commands.push_back(args);
   }
@@ -176,20 +183,24 @@ void RunTableLocally(const TablePlan& plan, const fs::path& executable) {
   for (size_t i = 0; i < plan.steps.size(); ++i)
     if (!StepDone(plan.steps[i])) todo.push_back(static_cast<int>(i));
   const size_t total = plan.steps.size(), done_before = total - todo.size();
-  if (done_before > 0) std::cout << "table: " << done_before << " of " << total << " steps already done\n";
+  if (done_before > 0)
+    std::cout << "table: " << done_before << " of " << total << " steps already done\n";
   const auto start = std::chrono::steady_clock::now();
   for (size_t k = 0; k < todo.size(); ++k) {
     const TableStep& step = plan.steps[todo[k]];
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::cout << "[table " << done_before + k + 1 << "/" << total;
-    if (k > 0) std::cout << ", ETA " << FormatSeconds(elapsed / double(k) * double(todo.size() - k));
+    if (k > 0)
+      std::cout << ", ETA " << FormatSeconds(elapsed / double(k) * double(todo.size() - k));
     std::cout << "] " << step.id << " (" << step.label << ")" << std::endl;
     if (!RunStepOnce(plan, todo[k], executable)) {
       std::cout << "  done meanwhile by another run" << std::endl;
       continue;
     }
     const nlohmann::json record = nlohmann::json::parse(ReadFileBytes(step.dir / "step.json"));
-    std::cout << std::fixed << std::setprecision(1) << "  done in " << record["seconds"].get<double>() << " s, peak "
+    std::cout << std::fixed << std::setprecision(1) << "  done in "
+              << record["seconds"].get<double>() << " s, peak "
               << record["max_rss_mb"].get<double>() << " MB" << std::endl;
   }
 }

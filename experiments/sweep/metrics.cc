@@ -17,15 +17,19 @@ const char* TableStageName(TableStage stage) {
 const std::vector<MetricDef>& BuiltinMetrics() {
   static const std::vector<MetricDef> metrics = {
       {"selection_miou", "3D selection mIoU", "eval/lerf-ovs/metrics.json", "miou", 100, 2, true},
-      {"selection_macc", "3D selection mAcc@0.25", "eval/lerf-ovs/metrics.json", "macc", 100, 2, true},
+      {"selection_macc", "3D selection mAcc@0.25", "eval/lerf-ovs/metrics.json", "macc", 100, 2,
+       true},
       {"semantic_miou", "semantic mIoU", "eval/semantic/metrics.json", "miou", 100, 2, true},
       {"semantic_macc", "semantic mAcc", "eval/semantic/metrics.json", "macc", 100, 2, true},
-      {"amodal_iou", "partly hidden object amodal IoU", "eval/lerf-ovs/metrics.json", "amodal.0.amodal_iou", 100, 2,
-       true},
-      {"query_ms", "text to mask (ms)", "eval/lerf-ovs/metrics.json", "seconds_per_query", 1000, 1, false},
-      {"scene_state_mb", "query-time scene state (MB)", "eval/lerf-ovs/metrics.json", "scene_state_mb", 1, 1, false},
+      {"amodal_iou", "partly hidden object amodal IoU", "eval/lerf-ovs/metrics.json",
+       "amodal.0.amodal_iou", 100, 2, true},
+      {"query_ms", "text to mask (ms)", "eval/lerf-ovs/metrics.json", "seconds_per_query", 1000, 1,
+       false},
+      {"scene_state_mb", "query-time scene state (MB)", "eval/lerf-ovs/metrics.json",
+       "scene_state_mb", 1, 1, false},
       {"stage1_psnr", "test PSNR (dB)", "stage1/metrics.json", "mean_psnr", 1, 2, true},
-      {"instance_ari", "instance-feature ARI", "stage1/metrics.json", "mean_instance_ari", 1, 3, true},
+      {"instance_ari", "instance-feature ARI", "stage1/metrics.json", "mean_instance_ari", 1, 3,
+       true},
       {"part_ari", "part-feature ARI", "stage1/metrics.json", "mean_part_ari", 1, 3, true},
       {"anchors", "anchors", "stage1/metrics.json", "anchors", 1, 0, true},
       {"superg", "SuperGs", "stage2/metrics.json", "superg", 1, 0, true},
@@ -59,14 +63,16 @@ MetricDef ResolveMetric(const std::string& name, const std::string& where) {
   }
   std::string names;
   for (const MetricDef& m : BuiltinMetrics()) names += (names.empty() ? "" : ", ") + m.name;
-  throw Error(where, "unknown metric '" + name + "' (built in: " + names + "; or FILE:KEY of a run's metrics JSON)");
+  throw Error(where, "unknown metric '" + name + "' (built in: " + names +
+                         "; or FILE:KEY of a run's metrics JSON)");
 }
 
 std::optional<double> ReadMetric(const MetricDef& metric, const RunFolders& folders) {
   fs::path file;
   if (metric.file.rfind("step:", 0) == 0) {
     for (int s = 0; s < kTableStages; ++s)
-      if (metric.file.substr(5) == TableStageName(static_cast<TableStage>(s))) file = folders.steps[s] / "step.json";
+      if (metric.file.substr(5) == TableStageName(static_cast<TableStage>(s)))
+        file = folders.steps[s] / "step.json";
   } else {
     file = folders.run / metric.file;
   }
@@ -79,7 +85,8 @@ std::optional<double> ReadMetric(const MetricDef& metric, const RunFolders& fold
     const std::string part = metric.key.substr(start, dot - start);
     if (node->is_object() && node->contains(part)) {
       node = &(*node)[part];
-    } else if (node->is_array() && !part.empty() && part.find_first_not_of("0123456789") == std::string::npos &&
+    } else if (node->is_array() && !part.empty() &&
+               part.find_first_not_of("0123456789") == std::string::npos &&
                std::stoul(part) < node->size()) {
       node = &(*node)[std::stoul(part)];
     } else {

@@ -21,7 +21,8 @@ std::string Quote(const std::string& s) {
   return q + "'";
 }
 
-std::string Header(const TablePlan& plan, const std::string& name, const SlurmOptions& o, const fs::path& logs) {
+std::string Header(const TablePlan& plan, const std::string& name, const SlurmOptions& o,
+                   const fs::path& logs) {
   std::ostringstream s;
   s << "#!/bin/bash\n#SBATCH --job-name=sg-" << plan.spec.name << "-" << name << "\n";
   if (!o.partition.empty()) s << "#SBATCH --partition=" << o.partition << "\n";
@@ -29,8 +30,10 @@ std::string Header(const TablePlan& plan, const std::string& name, const SlurmOp
   if (o.cpus > 0) s << "#SBATCH --cpus-per-task=" << o.cpus << "\n";
   if (!o.mem.empty()) s << "#SBATCH --mem=" << o.mem << "\n";
   s << "#SBATCH --kill-on-invalid-dep=yes\n";
-  if (name == "merge") s << "#SBATCH --output=" << (logs / "merge_%j.out").string() << "\n";
-  else s << "#SBATCH --output=" << (logs / (name + "_%A_%a.out")).string() << "\n";
+  if (name == "merge")
+    s << "#SBATCH --output=" << (logs / "merge_%j.out").string() << "\n";
+  else
+    s << "#SBATCH --output=" << (logs / (name + "_%A_%a.out")).string() << "\n";
   s << "set -euo pipefail\n";
   return s.str();
 }
@@ -54,13 +57,15 @@ std::string Sbatch(const fs::path& script, const std::string& dependency) {
   const int status = pclose(pipe);
   while (!out.empty() && (out.back() == '\n' || out.back() == '\r')) out.pop_back();
   if (status != 0 || out.empty() || out.find_first_not_of("0123456789;") != std::string::npos)
-    throw Error("sbatch", "failed for " + script.string() + ": " + (out.empty() ? "no output" : out));
+    throw Error("sbatch",
+                "failed for " + script.string() + ": " + (out.empty() ? "no output" : out));
   return out.substr(0, out.find(';'));  // "id;cluster" on multi-cluster setups
 }
 
 }  // namespace
 
-SlurmSubmission SubmitTableToSlurm(const TablePlan& plan, const std::vector<std::string>& table_args,
+SlurmSubmission SubmitTableToSlurm(const TablePlan& plan,
+                                   const std::vector<std::string>& table_args,
                                    const fs::path& executable, const SlurmOptions& options) {
   const fs::path dir = plan.options.out / "slurm", logs = dir / "logs";
   if (!options.dry_run) fs::create_directories(logs);
@@ -81,13 +86,14 @@ SlurmSubmission SubmitTableToSlurm(const TablePlan& plan, const std::vector<std:
     std::vector<std::string> args = table_args;
     args.insert(args.end(), {"--step", "$id"});
     std::string body = Header(plan, name, options, logs);
-    body.insert(body.find("#SBATCH --kill"), "#SBATCH --array=0-" + std::to_string(count - 1) + "\n");
+    body.insert(body.find("#SBATCH --kill"),
+                "#SBATCH --array=0-" + std::to_string(count - 1) + "\n");
     body += "id=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" " + Quote(steps_file.string()) + ")\n";
     std::string command = Command(executable, args);
     command.replace(command.find("'$id'"), 5, "\"$id\"");
     body += command + "\n";
-    submission.scripts += "# " + script.string() + " (" + std::to_string(count) + " tasks: " + steps_file.string() +
-                          ")\n" + body + "\n";
+    submission.scripts += "# " + script.string() + " (" + std::to_string(count) +
+                          " tasks: " + steps_file.string() + ")\n" + body + "\n";
     if (options.dry_run) continue;
     WriteFileAtomic(steps_file, ids);
     WriteFileAtomic(script, body);

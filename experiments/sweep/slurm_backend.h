@@ -22,14 +22,17 @@ struct SlurmOptions {
 };
 
 struct SlurmSubmission {
-  std::vector<std::pair<std::string, std::string>> arrays;  // (stage, job id) of the submitted arrays
+  std::vector<std::pair<std::string, std::string>>
+      arrays;  // (stage, job id) of the submitted arrays
   std::string merge_job;
   std::string scripts;  // every script, as written (or as it would be)
 };
 
 // `table_args`: the `supergseg table` arguments that rebuild this plan (file, --out, --seeds,
 // --scenes, --set ...); each task appends --step ID and the merge job --merge.
-SlurmSubmission SubmitTableToSlurm(const TablePlan& plan, const std::vector<std::string>& table_args,
-                                   const std::filesystem::path& executable, const SlurmOptions& options);
+SlurmSubmission SubmitTableToSlurm(const TablePlan& plan,
+                                   const std::vector<std::string>& table_args,
+                                   const std::filesystem::path& executable,
+                                   const SlurmOptions& options);
 
 }  // namespace sg::sweep

@@ -29,7 +29,8 @@ std::string Hex8(uint64_t h) {
 
 std::string Slug(const std::string& s) {
   std::string out;
-  for (char c : s) out += std::isalnum(static_cast<unsigned char>(c)) ? static_cast<char>(std::tolower(c)) : '-';
+  for (char c : s)
+    out += std::isalnum(static_cast<unsigned char>(c)) ? static_cast<char>(std::tolower(c)) : '-';
   return out;
 }
 
@@ -106,7 +107,8 @@ TablePlan MakeTablePlan(const TableSpec& spec, const TableOptions& options) {
           for (const std::string& section : StageSections(stage))
             for (const std::string& key : config.schema().KeysUnder(section)) {
               identity += key + ": " + config.GetYaml(key) + "\n";
-              if (config.GetYaml(key) != base.GetYaml(key)) sets.push_back(key + "=" + config.GetYaml(key));
+              if (config.GetYaml(key) != base.GetYaml(key))
+                sets.push_back(key + "=" + config.GetYaml(key));
             }
           if (stage == TableStage::kEval)
             for (const std::string& p : spec.protocols) identity += "protocol " + p + "\n";
@@ -132,8 +134,9 @@ TablePlan MakeTablePlan(const TableSpec& spec, const TableOptions& options) {
           const std::string dir = step.dir.string();
           switch (stage) {
             case TableStage::kStage1: {
-              std::vector<std::string> args{"train", "--stage", "1", "--out", dir, "--config", spec.base.string(),
-                                            "--overwrite"};
+              std::vector<std::string> args{
+                  "train",    "--stage",          "1",          "--out", dir,
+                  "--config", spec.base.string(), "--overwrite"};
               if (!scene_dir.empty()) {
                 args.push_back("--data");
                 args.push_back(scene_dir.string());
@@ -143,7 +146,8 @@ TablePlan MakeTablePlan(const TableSpec& spec, const TableOptions& options) {
             }
             case TableStage::kStage2:
             case TableStage::kStage3:
-              step.commands.push_back(with_sets({"train", "--stage", std::to_string(s + 1), "--out", dir}));
+              step.commands.push_back(
+                  with_sets({"train", "--stage", std::to_string(s + 1), "--out", dir}));
               break;
             case TableStage::kEval:
               for (const std::string& p : spec.protocols)

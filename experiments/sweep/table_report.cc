@@ -52,7 +52,8 @@ Config VariantConfig(const TablePlan& plan, int v) {
 }
 
 // "A > B > C" in the metric's better-first order.
-std::string Ranking(const std::vector<std::pair<std::string, double>>& rows, bool higher_is_better) {
+std::string Ranking(const std::vector<std::pair<std::string, double>>& rows,
+                    bool higher_is_better) {
   std::vector<std::pair<std::string, double>> sorted = rows;
   std::stable_sort(sorted.begin(), sorted.end(), [&](const auto& a, const auto& b) {
     return higher_is_better ? a.second > b.second : a.second < b.second;
@@ -80,8 +81,8 @@ TableResults WriteTableResults(const TablePlan& plan) {
       const std::optional<double> value = ReadMetric(metrics[m], folders);
       if (!value) continue;
       values[run.variant][m].push_back(*value);
-      runs_csv << Csv(run.scene) << "," << run.seed << "," << Csv(spec.variants[run.variant].name) << ","
-               << metrics[m].name << "," << std::setprecision(10) << *value << ","
+      runs_csv << Csv(run.scene) << "," << run.seed << "," << Csv(spec.variants[run.variant].name)
+               << "," << metrics[m].name << "," << std::setprecision(10) << *value << ","
                << Csv(fs::relative(folders.run, plan.options.out).string()) << "\n";
     }
   }
@@ -107,10 +108,12 @@ TableResults WriteTableResults(const TablePlan& plan) {
         paper.emplace_back(spec.variants[v].name, *results.summary[v][m].paper);
       }
     if (ours.size() < 2) continue;
-    const std::string a = Ranking(ours, metrics[m].higher_is_better), b = Ranking(paper, metrics[m].higher_is_better);
-    results.ordering_notes.push_back(a == b ? metrics[m].label + ": same ordering as the paper's (" + a + ")."
-                                            : metrics[m].label + ": ordering differs from the paper's: here " + a +
-                                                  "; paper " + b + ".");
+    const std::string a = Ranking(ours, metrics[m].higher_is_better),
+                      b = Ranking(paper, metrics[m].higher_is_better);
+    results.ordering_notes.push_back(
+        a == b ? metrics[m].label + ": same ordering as the paper's (" + a + ")."
+               : metrics[m].label + ": ordering differs from the paper's: here " + a + "; paper " +
+                     b + ".");
   }
 
   // table.md and table.csv.
@@ -123,14 +126,16 @@ TableResults WriteTableResults(const TablePlan& plan) {
   if (!spec.description.empty()) md << spec.description << "\n\n";
   const size_t runs_per_variant = plan.scene_names.size() * plan.options.seeds.size();
   md << "Scenes: " << scenes << "; seeds: " << seeds << ". "
-     << (runs_per_variant > 1 ? "Mean ± standard deviation over " + std::to_string(runs_per_variant) + " runs."
-                              : "One run.")
-     << (spec.paper_source.empty() ? "" : " Paper numbers: " + spec.paper_source + ".") << "\n\n| variant |";
+     << (runs_per_variant > 1
+             ? "Mean ± standard deviation over " + std::to_string(runs_per_variant) + " runs."
+             : "One run.")
+     << (spec.paper_source.empty() ? "" : " Paper numbers: " + spec.paper_source + ".")
+     << "\n\n| variant |";
   csv << "variant";
   for (size_t m = 0; m < M; ++m) {
     md << " " << metrics[m].label << " |" << (has_paper[m] ? " paper |" : "");
-    csv << "," << metrics[m].name << "_mean," << metrics[m].name << "_std," << metrics[m].name << "_n,"
-        << metrics[m].name << "_paper";
+    csv << "," << metrics[m].name << "_mean," << metrics[m].name << "_std," << metrics[m].name
+        << "_n," << metrics[m].name << "_paper";
   }
   md << "\n|---|";
   for (size_t m = 0; m < M; ++m) md << "---|" << (has_paper[m] ? "---|" : "");
@@ -142,11 +147,13 @@ TableResults WriteTableResults(const TablePlan& plan) {
     for (size_t m = 0; m < M; ++m) {
       const MetricSummary& s = results.summary[v][m];
       const int d = metrics[m].decimals;
-      md << " " << (s.n == 0 ? std::string("–") : Fixed(s.mean, d) + (s.n > 1 ? " ± " + Fixed(s.stddev, d) : ""))
+      md << " "
+         << (s.n == 0 ? std::string("–")
+                      : Fixed(s.mean, d) + (s.n > 1 ? " ± " + Fixed(s.stddev, d) : ""))
          << " |";
       if (has_paper[m]) md << " " << (s.paper ? Fixed(*s.paper, 2) : std::string("")) << " |";
-      csv << "," << (s.n ? Fixed(s.mean, 6) : "") << "," << (s.n ? Fixed(s.stddev, 6) : "") << "," << s.n << ","
-          << (s.paper ? Fixed(*s.paper, 6) : "");
+      csv << "," << (s.n ? Fixed(s.mean, 6) : "") << "," << (s.n ? Fixed(s.stddev, 6) : "") << ","
+          << s.n << "," << (s.paper ? Fixed(*s.paper, 6) : "");
     }
     md << "\n";
     csv << "\n";
@@ -154,9 +161,11 @@ TableResults WriteTableResults(const TablePlan& plan) {
   std::vector<std::string> missing;
   for (const TableRun& run : plan.runs)
     if (!fs::exists(FoldersOf(plan, run).run / "step.json"))
-      missing.push_back(run.scene + " seed " + std::to_string(run.seed) + " " + spec.variants[run.variant].name);
+      missing.push_back(run.scene + " seed " + std::to_string(run.seed) + " " +
+                        spec.variants[run.variant].name);
   if (!missing.empty()) {
-    md << "\n**" << missing.size() << " of " << plan.runs.size() << " runs have not finished** (rerun the table with "
+    md << "\n**" << missing.size() << " of " << plan.runs.size()
+       << " runs have not finished** (rerun the table with "
        << "`--resume`):";
     for (const std::string& m : missing) md << " " << m << ";";
     md << "\n";
@@ -184,14 +193,17 @@ TableResults WriteTableResults(const TablePlan& plan) {
 
   // Plots.
   for (const TablePlot& p : spec.plots) {
-    const size_t m = std::find(spec.metrics.begin(), spec.metrics.end(), p.y) - spec.metrics.begin();
-    PlotSeries ours{"ours", {}, {}, {}, cv::Scalar(31, 119, 180)}, paper{"paper", {}, {}, {}, cv::Scalar(255, 127, 14)};
+    const size_t m =
+        std::find(spec.metrics.begin(), spec.metrics.end(), p.y) - spec.metrics.begin();
+    PlotSeries ours{"ours", {}, {}, {}, cv::Scalar(31, 119, 180)},
+        paper{"paper", {}, {}, {}, cv::Scalar(255, 127, 14)};
     for (size_t v = 0; v < V; ++v) {
       const TableVariant& variant = spec.variants[v];
-      const bool listed = p.variants.empty()
-                              ? std::any_of(variant.overrides.begin(), variant.overrides.end(),
-                                            [&](const std::string& kv) { return kv.rfind(p.x + "=", 0) == 0; })
-                              : std::find(p.variants.begin(), p.variants.end(), variant.name) != p.variants.end();
+      const bool listed =
+          p.variants.empty()
+              ? std::any_of(variant.overrides.begin(), variant.overrides.end(),
+                            [&](const std::string& kv) { return kv.rfind(p.x + "=", 0) == 0; })
+              : std::find(p.variants.begin(), p.variants.end(), variant.name) != p.variants.end();
       if (!listed) continue;
       const double x = VariantConfig(plan, static_cast<int>(v)).GetDouble(p.x);
       const MetricSummary& s = results.summary[v][m];
@@ -207,8 +219,8 @@ TableResults WriteTableResults(const TablePlan& plan) {
     }
     std::vector<PlotSeries> series{ours};
     if (!paper.x.empty()) series.push_back(paper);
-    WritePng(plan.options.out / p.file, DrawLinePlot(metrics[m].label + " against " + p.x, p.x, metrics[m].label,
-                                                     series, p.log_x));
+    WritePng(plan.options.out / p.file, DrawLinePlot(metrics[m].label + " against " + p.x, p.x,
+                                                     metrics[m].label, series, p.log_x));
     md << "\n![" << metrics[m].label << " against " << p.x << "](" << p.file << ")\n";
   }
   results.markdown = md.str();

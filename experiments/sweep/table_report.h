@@ -19,7 +19,7 @@ struct MetricSummary {
 
 struct TableResults {
   std::vector<std::vector<MetricSummary>> summary;  // [variant][metric]
-  std::vector<std::string> ordering_notes;          // one line per metric whose ordering was compared
+  std::vector<std::string> ordering_notes;  // one line per metric whose ordering was compared
   std::string markdown;
 };
 

@@ -20,9 +20,12 @@ class Reader {
   std::string At(const YAML::Node& n) const {
     return n.Mark().line >= 0 ? file_ + ":" + std::to_string(n.Mark().line + 1) : file_;
   }
-  [[noreturn]] void Fail(const YAML::Node& n, const std::string& what) const { throw Error(At(n), what); }
+  [[noreturn]] void Fail(const YAML::Node& n, const std::string& what) const {
+    throw Error(At(n), what);
+  }
 
-  void CheckKeys(const YAML::Node& map, const std::set<std::string>& allowed, const std::string& what) const {
+  void CheckKeys(const YAML::Node& map, const std::set<std::string>& allowed,
+                 const std::string& what) const {
     if (!map.IsMap()) Fail(map, what + " must be a map");
     for (const auto& kv : map) {
       const std::string key = kv.first.as<std::string>();
@@ -78,8 +81,9 @@ TableSpec ReadTableSpec(const fs::path& file, const fs::path& config_dir) {
   }
   const Reader r(file);
   if (!root.IsMap()) throw Error(file, "a table file is a map (title, base, variants, ...)");
-  r.CheckKeys(root, {"title", "description", "paper_source", "base", "set", "seeds", "protocols", "metrics",
-                     "variants", "plots"},
+  r.CheckKeys(root,
+              {"title", "description", "paper_source", "base", "set", "seeds", "protocols",
+               "metrics", "variants", "plots"},
               "the table");
   TableSpec spec;
   spec.file = file;
@@ -96,17 +100,20 @@ TableSpec ReadTableSpec(const fs::path& file, const fs::path& config_dir) {
   if (root["set"]) spec.overrides = r.Overrides(root["set"], "set");
   if (root["seeds"]) {
     spec.seeds.clear();
-    if (!root["seeds"].IsSequence() || root["seeds"].size() == 0) r.Fail(root["seeds"], "seeds must be a non-empty list");
+    if (!root["seeds"].IsSequence() || root["seeds"].size() == 0)
+      r.Fail(root["seeds"], "seeds must be a non-empty list");
     for (const YAML::Node& s : root["seeds"]) {
       const double v = r.Number(s, "seeds");
-      if (v < 0 || v != static_cast<double>(static_cast<int64_t>(v))) r.Fail(s, "seeds must be non-negative integers");
+      if (v < 0 || v != static_cast<double>(static_cast<int64_t>(v)))
+        r.Fail(s, "seeds must be non-negative integers");
       spec.seeds.push_back(static_cast<int64_t>(v));
     }
   }
   if (root["protocols"]) {
     spec.protocols = r.Strings(root["protocols"], "protocols");
     for (const std::string& p : spec.protocols)
-      if (p != "lerf-ovs" && p != "semantic") r.Fail(root["protocols"], "unknown protocol '" + p + "' (valid: lerf-ovs, semantic)");
+      if (p != "lerf-ovs" && p != "semantic")
+        r.Fail(root["protocols"], "unknown protocol '" + p + "' (valid: lerf-ovs, semantic)");
   }
   if (!root["metrics"]) throw Error(file, "metrics: missing (the columns of the table)");
   spec.metrics = r.Strings(root["metrics"], "metrics");
@@ -121,14 +128,16 @@ TableSpec ReadTableSpec(const fs::path& file, const fs::path& config_dir) {
     TableVariant variant;
     if (!v["name"]) r.Fail(v, "a variant needs a name");
     variant.name = r.Scalar(v["name"], "name");
-    if (!names.insert(variant.name).second) r.Fail(v["name"], "variant '" + variant.name + "' appears twice");
+    if (!names.insert(variant.name).second)
+      r.Fail(v["name"], "variant '" + variant.name + "' appears twice");
     if (v["set"]) variant.overrides = r.Overrides(v["set"], "set");
     if (v["paper"]) {
       if (!v["paper"].IsMap()) r.Fail(v["paper"], "paper must map metrics to the paper's numbers");
       for (const auto& kv : v["paper"]) {
         const std::string metric = kv.first.as<std::string>();
         if (std::find(spec.metrics.begin(), spec.metrics.end(), metric) == spec.metrics.end())
-          r.Fail(kv.first, "paper number for '" + metric + "', which is not among the table's metrics");
+          r.Fail(kv.first,
+                 "paper number for '" + metric + "', which is not among the table's metrics");
         variant.paper[metric] = r.Number(kv.second, "paper." + metric);
       }
     }
@@ -150,14 +159,16 @@ TableSpec ReadTableSpec(const fs::path& file, const fs::path& config_dir) {
       if (!p["x"] || !p["y"]) r.Fail(p, "a plot needs x (a config key) and y (a metric)");
       plot.x = r.Scalar(p["x"], "x");
       plot.y = r.Scalar(p["y"], "y");
-      if (!base_config.schema().Find(plot.x)) r.Fail(p["x"], "x: unknown config key '" + plot.x + "'");
+      if (!base_config.schema().Find(plot.x))
+        r.Fail(p["x"], "x: unknown config key '" + plot.x + "'");
       if (std::find(spec.metrics.begin(), spec.metrics.end(), plot.y) == spec.metrics.end())
         r.Fail(p["y"], "y: '" + plot.y + "' is not among the table's metrics");
       plot.file = p["file"] ? r.Scalar(p["file"], "file") : plot.y + "_vs_" + plot.x + ".png";
       if (p["log_x"]) plot.log_x = p["log_x"].as<bool>();
       if (p["variants"]) plot.variants = r.Strings(p["variants"], "variants");
       for (const std::string& v : plot.variants)
-        if (!names.count(v)) r.Fail(p["variants"], "plot variant '" + v + "' is not a variant of the table");
+        if (!names.count(v))
+          r.Fail(p["variants"], "plot variant '" + v + "' is not a variant of the table");
       spec.plots.push_back(plot);
     }
   }

@@ -3,12 +3,10 @@
 // metrics shown and the plots drawn. `supergseg table` runs it; see README "Ablation tables".
 //
 //   title: Clustering approaches (paper appendix table, teatime)
-//   base: default                     # experiments/configs/default.yaml, or a path beside this file
-//   set: {stage3.method: learned}     # every variant
-//   seeds: [0]                        # default of --seeds
-//   protocols: [lerf-ovs, semantic]   # evaluations run on each variant
-//   metrics: [selection_miou, selection_macc]
-//   variants:
+//   base: default                     # experiments/configs/default.yaml, or a path beside this
+//   file set: {stage3.method: learned}     # every variant seeds: [0]                        #
+//   default of --seeds protocols: [lerf-ovs, semantic]   # evaluations run on each variant metrics:
+//   [selection_miou, selection_macc] variants:
 //     - name: K-means
 //       set: {stage2.clustering: kmeans}
 //       paper: {selection_miou: 53.77, selection_macc: 67.80}

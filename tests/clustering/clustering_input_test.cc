@@ -18,7 +18,7 @@ namespace {
 using sg::testing::ExpectError;
 using sg::testing::RandomAnchors;
 
-void ExpectValid(const SuperGaussianAssignment& a, int n) {
+void ExpectValid(const SuperGAssignment& a, int n) {
   ASSERT_EQ(a.superg_of_anchor.size(), static_cast<size_t>(n));
   ASSERT_GE(a.num_superg, 1);
   std::vector<bool> used(static_cast<size_t>(a.num_superg), false);
@@ -40,7 +40,7 @@ class BuiltClustering : public ::testing::TestWithParam<const char*> {
 
 TEST_P(BuiltClustering, ClampsTheTargetToTheNumberOfAnchors) {
   const AnchorFeatures anchors = RandomAnchors(12, 4, 4);
-  const SuperGaussianAssignment a = Make()->Cluster(anchors, 1000);
+  const SuperGAssignment a = Make()->Cluster(anchors, 1000);
   ExpectValid(a, 12);
   EXPECT_LE(a.num_superg, 12);
 }
@@ -53,7 +53,7 @@ TEST_P(BuiltClustering, WorksWithoutSegmentationFeatures) {
 }
 
 TEST_P(BuiltClustering, SingleAnchor) {
-  const SuperGaussianAssignment a = Make()->Cluster(RandomAnchors(1, 4, 4), 5);
+  const SuperGAssignment a = Make()->Cluster(RandomAnchors(1, 4, 4), 5);
   EXPECT_EQ(a.num_superg, 1);
   EXPECT_EQ(a.superg_of_anchor, std::vector<int>{0});
 }
@@ -72,15 +72,18 @@ TEST_P(BuiltClustering, RejectsBadInput) {
               "segmentation features has NaN or infinite values");
 }
 
-INSTANTIATE_TEST_SUITE_P(Clustering, BuiltClustering, ::testing::Values("learned", "kmeans", "vccs"));
+INSTANTIATE_TEST_SUITE_P(Clustering, BuiltClustering,
+                         ::testing::Values("learned", "kmeans", "vccs"));
 
-TEST(ClusteringRegistry, KMeansAndVccsAreBuilt) {
-  for (const char* name : {"kmeans", "vccs", "per_anchor"})
-    EXPECT_TRUE(ClusteringMethods().Get(name, "test").built()) << name;
+TEST(ClusteringRegistry, HoldsEveryMethodAndSuggestsTheNearestForATypo) {
+  for (const char* name : {"learned", "kmeans", "vccs", "per_anchor"})
+    EXPECT_TRUE(ClusteringMethods().Contains(name)) << name;
+  ExpectError([] { ClusteringMethods().Get("kmean", "stage2.clustering"); }, "stage2.clustering",
+              "did you mean 'kmeans'?");
 }
 
 TEST(CompactAssignment, RenumbersInOrderOfFirstAppearance) {
-  const SuperGaussianAssignment a = CompactAssignment({7, 3, 7, -1, 3});
+  const SuperGAssignment a = CompactAssignment({7, 3, 7, -1, 3});
   EXPECT_EQ(a.num_superg, 3);
   EXPECT_EQ(a.superg_of_anchor, (std::vector<int>{0, 1, 0, 2, 1}));
 }

@@ -25,12 +25,14 @@ AnchorFeatures Blobs(int per_blob, int geometry_dim, int segmentation_dim, unsig
     const int blob = i % 3;
     for (int c = 0; c < 3; ++c) a.positions(i, c) = (c == blob ? 2.0f : 0.0f) + 0.3f * n(rng);
     for (int c = 0; c < geometry_dim; ++c) a.geometry(i, c) = n(rng);
-    for (int c = 0; c < segmentation_dim; ++c) a.segmentation(i, c) = (c == blob ? 1.0f : 0.0f) + 0.1f * n(rng);
+    for (int c = 0; c < segmentation_dim; ++c)
+      a.segmentation(i, c) = (c == blob ? 1.0f : 0.0f) + 0.1f * n(rng);
   }
   return a;
 }
 
-void ExpectGradientsMatch(const ClusteringNetworkOptions& options, int segmentation_dim, unsigned seed = 1) {
+void ExpectGradientsMatch(const ClusteringNetworkOptions& options, int segmentation_dim,
+                          unsigned seed = 1) {
   const AnchorFeatures anchors = Blobs(12, 4, segmentation_dim, 3);
   const ClusteringData data = PrepareClusteringData(anchors, 6, options.k);
   const ClusteringNetwork network(options, 4, segmentation_dim);

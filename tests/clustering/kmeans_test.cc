@@ -13,7 +13,7 @@ using sg::testing::MakeBlobs;
 
 TEST(KMeansClustering, RecoversSeparatedBlobs) {
   const auto blobs = MakeBlobs(5, 200, 8, 16, 0.05f);
-  const SuperGaussianAssignment a = KMeansClustering(0).Cluster(blobs.anchors, 5);
+  const SuperGAssignment a = KMeansClustering(0).Cluster(blobs.anchors, 5);
   ASSERT_EQ(a.superg_of_anchor.size(), blobs.blob_of_anchor.size());
   EXPECT_EQ(a.num_superg, 5);
   EXPECT_DOUBLE_EQ(SuperGPurity(a, blobs.blob_of_anchor), 1.0);
@@ -21,7 +21,7 @@ TEST(KMeansClustering, RecoversSeparatedBlobs) {
 
 TEST(KMeansClustering, ManySuperGsAreNonEmptyAndPure) {
   const auto blobs = MakeBlobs(5, 200, 8, 16, 0.05f);
-  const SuperGaussianAssignment a = KMeansClustering(0).Cluster(blobs.anchors, 50);
+  const SuperGAssignment a = KMeansClustering(0).Cluster(blobs.anchors, 50);
   EXPECT_EQ(a.num_superg, 50);
   std::vector<int> size(static_cast<size_t>(a.num_superg), 0);
   for (const int s : a.superg_of_anchor) ++size[static_cast<size_t>(s)];
@@ -44,7 +44,7 @@ TEST(KMeansClustering, DuplicatePointsYieldOnlyDistinctClusters) {
   // Four distinct points, each repeated: at most four non-empty SuperGs, whatever k.
   AnchorFeatures anchors = MakeBlobs(4, 10, 2, 0, 0.0f).anchors;
   anchors.geometry.setZero();
-  const SuperGaussianAssignment a = KMeansClustering(0).Cluster(anchors, 10);
+  const SuperGAssignment a = KMeansClustering(0).Cluster(anchors, 10);
   EXPECT_EQ(a.num_superg, 4);
 }
 

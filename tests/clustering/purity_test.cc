@@ -9,7 +9,7 @@ namespace {
 
 TEST(SuperGPurity, FractionOfAnchorsInTheirSuperGsMajority) {
   // SuperG 0 holds instances {1, 1, 2}: two agree; SuperG 1 holds {3} and an unlabelled anchor.
-  const SuperGaussianAssignment a{{0, 0, 0, 1, 1}, 2};
+  const SuperGAssignment a{{0, 0, 0, 1, 1}, 2};
   EXPECT_DOUBLE_EQ(SuperGPurity(a, {1, 1, 2, 3, -1}), 3.0 / 4.0);
   EXPECT_DOUBLE_EQ(SuperGPurity(a, {4, 4, 4, 5, 5}), 1.0);
   // One SuperG over two instances of equal size: half the anchors agree whichever wins.

@@ -94,7 +94,8 @@ TEST_F(DatasetOnTinyScene, SplitFallbacks) {
 TEST_F(DatasetOnTinyScene, BadScenesNameTheProblem) {
   {
     const fs::path scene = Copy("bad_split");
-    WriteFileAtomic(scene / "split.json", R"({"train": ["frame_00001", "frame_99999"], "test": []})");
+    WriteFileAtomic(scene / "split.json",
+                    R"({"train": ["frame_00001", "frame_99999"], "test": []})");
     ExpectError([&] { LoadDataset(scene); }, "frame_99999");
   }
   {
@@ -110,7 +111,8 @@ TEST_F(DatasetOnTinyScene, BadScenesNameTheProblem) {
   {
     const fs::path scene = Copy("wrong_size");
     const fs::path image = scene / "images" / "frame_00001.png";
-    fs::copy_file(testing::FixtureDir() / "rgba_3x2.png", image, fs::copy_options::overwrite_existing);
+    fs::copy_file(testing::FixtureDir() / "rgba_3x2.png", image,
+                  fs::copy_options::overwrite_existing);
     ExpectError([&] { LoadDataset(scene); }, "frame_00001.png");
   }
   DatasetOptions blender;

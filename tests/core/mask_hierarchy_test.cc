@@ -58,7 +58,7 @@ TEST_F(HandMadeMasks, PatchesAndCorrelation) {
   EXPECT_EQ(h.patch_pixels[c_only], 2);
   EXPECT_EQ(h.correlation(ab, ab), 2);
   EXPECT_EQ(h.correlation(c_only, c_only), 1);
-  EXPECT_EQ(h.correlation(ab, ae), 1);  // share A
+  EXPECT_EQ(h.correlation(ab, ae), 1);      // share A
   EXPECT_EQ(h.correlation(cd, c_only), 1);  // share C
   EXPECT_EQ(h.correlation(ab, cd), 0);
   EXPECT_EQ(h.patch_instance[ab], h.instance_ids.at<int>(0, 0));
@@ -84,7 +84,8 @@ TEST_F(HandMadeMasks, BelowContainmentStaysSeparate) {
 
 TEST(MaskHierarchy, RejectsBadInput) {
   EXPECT_THROW(BuildMaskHierarchy({}), Error);
-  EXPECT_THROW(BuildMaskHierarchy({cv::Mat::zeros(4, 4, CV_8U), cv::Mat::zeros(5, 4, CV_8U)}), Error);
+  EXPECT_THROW(BuildMaskHierarchy({cv::Mat::zeros(4, 4, CV_8U), cv::Mat::zeros(5, 4, CV_8U)}),
+               Error);
   EXPECT_THROW(BuildMaskHierarchy({cv::Mat::zeros(4, 4, CV_32S)}), Error);
 }
 

@@ -6,7 +6,9 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::string saved;
   try {
-    saved = sg::Config::FromYamlText(std::string(reinterpret_cast<const char*>(data), size), "fuzz.yaml").ToYaml();
+    saved = sg::Config::FromYamlText(std::string(reinterpret_cast<const char*>(data), size),
+                                     "fuzz.yaml")
+                .ToYaml();
   } catch (const sg::Error&) {
     return 0;
   }

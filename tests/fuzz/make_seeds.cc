@@ -17,7 +17,8 @@ namespace {
 
 std::string Joined(const fs::path& dir, const std::vector<std::string>& names) {
   std::string out;
-  for (size_t i = 0; i < names.size(); ++i) out += (i ? "\n@@@\n" : "") + sg::ReadFileBytes(dir / names[i]);
+  for (size_t i = 0; i < names.size(); ++i)
+    out += (i ? "\n@@@\n" : "") + sg::ReadFileBytes(dir / names[i]);
   return out;
 }
 
@@ -33,10 +34,12 @@ int main(int argc, char** argv) {
     const sg::ColmapModel model = sg::ReadColmapText(scene / "sparse" / "0");
     const fs::path bin = out / "tmp_binary";
     sg::WriteColmapBinary(model, bin);
-    sg::WriteFileAtomic(out / "colmap_binary" / "synthetic", Joined(bin, {"cameras.bin", "images.bin", "points3D.bin"}));
+    sg::WriteFileAtomic(out / "colmap_binary" / "synthetic",
+                        Joined(bin, {"cameras.bin", "images.bin", "points3D.bin"}));
     fs::remove_all(bin);
-    sg::WriteFileAtomic(out / "colmap_text" / "synthetic",
-                        Joined(scene / "sparse" / "0", {"cameras.txt", "images.txt", "points3D.txt"}));
+    sg::WriteFileAtomic(
+        out / "colmap_text" / "synthetic",
+        Joined(scene / "sparse" / "0", {"cameras.txt", "images.txt", "points3D.txt"}));
 
     sg::GaussianCloud cloud;
     cloud.sh_degree = 1;

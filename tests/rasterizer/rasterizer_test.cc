@@ -23,7 +23,8 @@ struct Scene {
   std::vector<float> means, log_scales, rotations, opacity_logits, values;
   int count() const { return static_cast<int>(opacity_logits.size()); }
   GaussianInputs Inputs() const {
-    return {count(), channels, means.data(), log_scales.data(), rotations.data(), opacity_logits.data(),
+    return {count(),           channels,         means.data(),
+            log_scales.data(), rotations.data(), opacity_logits.data(),
             values.data()};
   }
   void Add(float x, float y, float z, float log_scale, float logit, std::mt19937& rng,
@@ -78,7 +79,8 @@ Scene RandomScene(unsigned seed) {
     const auto w = WorldAt(s.camera, x, y, z);
     s.Add(w[0], w[1], w[2], ls, lg, rng, aniso);
   };
-  for (int i = 0; i < 14; ++i) add(1.2f * u(rng), 1.0f * u(rng), depth(rng), std::log(0.12f), logit(rng));
+  for (int i = 0; i < 14; ++i)
+    add(1.2f * u(rng), 1.0f * u(rng), depth(rng), std::log(0.12f), logit(rng));
   add(0.0f, 0.0f, -1.0f, std::log(0.3f), 2.0f);         // behind the camera
   add(0.1f, 0.0f, 0.1f, std::log(0.3f), 2.0f);          // in front, but before the near plane
   add(0.35f, 0.2f, 3.0f, std::log(1e-4f), 3.0f, 0.0f);  // nearly degenerate: a point
@@ -127,20 +129,25 @@ TEST(Rasterizer, ForwardMatchesTheReference) {
     r.Forward(s.camera, s.Inputs(), {kBackground, true}, &out);
     std::vector<RefGaussian<double>> ref(s.count());
     for (int i = 0; i < s.count(); ++i) {
-      for (int k = 0; k < 3; ++k) ref[i].mean[k] = s.means[3 * i + k], ref[i].log_scale[k] = s.log_scales[3 * i + k];
+      for (int k = 0; k < 3; ++k)
+        ref[i].mean[k] = s.means[3 * i + k], ref[i].log_scale[k] = s.log_scales[3 * i + k];
       for (int k = 0; k < 4; ++k) ref[i].rotation[k] = s.rotations[4 * i + k];
       ref[i].opacity_logit = s.opacity_logits[i];
-      ref[i].values.assign(s.values.begin() + i * s.channels, s.values.begin() + (i + 1) * s.channels);
+      ref[i].values.assign(s.values.begin() + i * s.channels,
+                           s.values.begin() + (i + 1) * s.channels);
     }
     std::vector<double> image, alpha, depth;
     testing::RefRender(s.camera, ref, s.channels, kBackground, &image, &alpha, &depth);
     ASSERT_EQ(out.image.size(), image.size());
     double worst = 0;
-    for (size_t k = 0; k < image.size(); ++k) worst = std::max(worst, std::abs(out.image[k] - image[k]));
-    for (size_t k = 0; k < alpha.size(); ++k) worst = std::max(worst, std::abs(out.alpha[k] - alpha[k]));
+    for (size_t k = 0; k < image.size(); ++k)
+      worst = std::max(worst, std::abs(out.image[k] - image[k]));
+    for (size_t k = 0; k < alpha.size(); ++k)
+      worst = std::max(worst, std::abs(out.alpha[k] - alpha[k]));
     double worst_depth = 0;
     for (size_t k = 0; k < depth.size(); ++k)
-      worst_depth = std::max(worst_depth, std::abs(out.depth[k] - depth[k]) / std::max(1.0, std::abs(depth[k])));
+      worst_depth = std::max(worst_depth,
+                             std::abs(out.depth[k] - depth[k]) / std::max(1.0, std::abs(depth[k])));
     EXPECT_LT(worst, 1e-5) << "seed " << seed;
     EXPECT_LT(worst_depth, 1e-5) << "seed " << seed;
     EXPECT_GT(r.stats().tile_pairs, 0);
@@ -176,19 +183,23 @@ std::vector<double> ReferenceGradient(const Scene& s, const Upstream& up) {
       for (int k = 0; k < 3; ++k) gs[i].log_scale[k] = make(s.log_scales[3 * i + k]);
       for (int k = 0; k < 4; ++k) gs[i].rotation[k] = make(s.rotations[4 * i + k]);
       gs[i].opacity_logit = make(s.opacity_logits[i]);
-      for (int c = 0; c < s.channels; ++c) gs[i].values.push_back(make(s.values[i * s.channels + c]));
+      for (int c = 0; c < s.channels; ++c)
+        gs[i].values.push_back(make(s.values[i * s.channels + c]));
     }
     std::vector<Jet> image, alpha, depth;
-    testing::RefRender(s.camera, gs, s.channels, Background(s.channels).data(), &image, &alpha, &depth);
+    testing::RefRender(s.camera, gs, s.channels, Background(s.channels).data(), &image, &alpha,
+                       &depth);
     Jet loss(0);
     for (size_t k = 0; k < image.size(); ++k) loss += Jet(up.image[k]) * image[k];
-    for (size_t k = 0; k < alpha.size(); ++k) loss += Jet(up.alpha[k]) * alpha[k] + Jet(up.depth[k]) * depth[k];
+    for (size_t k = 0; k < alpha.size(); ++k)
+      loss += Jet(up.alpha[k]) * alpha[k] + Jet(up.depth[k]) * depth[k];
     for (int k = 0; k < kChunk && start + k < total; ++k) grad[start + k] = loss.v[k];
   }
   return grad;
 }
 
-std::vector<double> FastGradient(const Scene& s, const Upstream& up, GaussianGradients* g = nullptr) {
+std::vector<double> FastGradient(const Scene& s, const Upstream& up,
+                                 GaussianGradients* g = nullptr) {
   Rasterizer r;
   RenderOutput out;
   const std::vector<float> background = Background(s.channels);
@@ -208,8 +219,8 @@ std::vector<double> FastGradient(const Scene& s, const Upstream& up, GaussianGra
 }
 
 TEST(Rasterizer, BackwardMatchesTheReferenceDerivatives) {
-  const char* names[] = {"mean.x", "mean.y", "mean.z", "log_scale.0", "log_scale.1", "log_scale.2",
-                         "rot.w", "rot.x", "rot.y", "rot.z", "opacity_logit"};
+  const char* names[] = {"mean.x", "mean.y", "mean.z", "log_scale.0", "log_scale.1",  "log_scale.2",
+                         "rot.w",  "rot.x",  "rot.y",  "rot.z",       "opacity_logit"};
   for (unsigned seed : {1u, 2u, 3u}) {
     const Scene s = RandomScene(seed);
     const Upstream up = RandomUpstream(s, seed + 100);
@@ -244,7 +255,9 @@ TEST(Rasterizer, DoublePrecisionMatchesTheReferenceClosely) {
   const std::vector<double> bg(kBackground, kBackground + 4);
   BasicRasterizer<double> r;
   BasicRenderOutput<double> out;
-  r.Forward(s.camera, {s.count(), s.channels, means.data(), scales.data(), rots.data(), logits.data(), values.data()},
+  r.Forward(s.camera,
+            {s.count(), s.channels, means.data(), scales.data(), rots.data(), logits.data(),
+             values.data()},
             {bg.data(), true}, &out);
   BasicGaussianGradients<double> g;
   const std::vector<double> ui = d(up.image), ua = d(up.alpha), ud = d(up.depth);
@@ -308,11 +321,13 @@ TEST(Rasterizer, ContributionsReproduceTheForward) {
       ASSERT_LT(pc.gaussian[k], static_cast<uint32_t>(s.count()));
       ASSERT_GT(pc.weight[k], 0.0f);
       alpha += pc.weight[k];
-      for (int c = 0; c < s.channels; ++c) value[c] += pc.weight[k] * s.values[pc.gaussian[k] * s.channels + c];
+      for (int c = 0; c < s.channels; ++c)
+        value[c] += pc.weight[k] * s.values[pc.gaussian[k] * s.channels + c];
     }
     ASSERT_NEAR(alpha, out.alpha[p], 1e-5) << p;
     for (int c = 0; c < s.channels; ++c)
-      ASSERT_NEAR(value[c] + (1 - out.alpha[p]) * kBackground[c], out.image[c * W * H + p], 1e-5) << p << " " << c;
+      ASSERT_NEAR(value[c] + (1 - out.alpha[p]) * kBackground[c], out.image[c * W * H + p], 1e-5)
+          << p << " " << c;
   }
   EXPECT_GT(entries, W * H);  // the scene overlaps: most pixels blend several Gaussians
 }

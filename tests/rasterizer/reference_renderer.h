@@ -27,7 +27,9 @@ struct RefProjection {
 
 inline double Value(double x) { return x; }
 template <typename J>
-double Value(const J& x) { return x.a; }
+double Value(const J& x) {
+  return x.a;
+}
 
 template <typename S>
 RefProjection<S> RefProject(const RasterCamera& cam, const RefGaussian<S>& g) {
@@ -42,15 +44,18 @@ RefProjection<S> RefProject(const RasterCamera& cam, const RefGaussian<S>& g) {
   if (!(Value(z) > cam.near_plane)) return p;
   const S n = sqrt(g.rotation[0] * g.rotation[0] + g.rotation[1] * g.rotation[1] +
                    g.rotation[2] * g.rotation[2] + g.rotation[3] * g.rotation[3]);
-  const S r = g.rotation[0] / n, x = g.rotation[1] / n, y = g.rotation[2] / n, w = g.rotation[3] / n;
-  const S R[3][3] = {{S(1) - S(2) * (y * y + w * w), S(2) * (x * y - r * w), S(2) * (x * w + r * y)},
-                     {S(2) * (x * y + r * w), S(1) - S(2) * (x * x + w * w), S(2) * (y * w - r * x)},
-                     {S(2) * (x * w - r * y), S(2) * (y * w + r * x), S(1) - S(2) * (x * x + y * y)}};
+  const S r = g.rotation[0] / n, x = g.rotation[1] / n, y = g.rotation[2] / n,
+          w = g.rotation[3] / n;
+  const S R[3][3] = {
+      {S(1) - S(2) * (y * y + w * w), S(2) * (x * y - r * w), S(2) * (x * w + r * y)},
+      {S(2) * (x * y + r * w), S(1) - S(2) * (x * x + w * w), S(2) * (y * w - r * x)},
+      {S(2) * (x * w - r * y), S(2) * (y * w + r * x), S(1) - S(2) * (x * x + y * y)}};
   S M[3][3], Sigma[3][3];
   for (int a = 0; a < 3; ++a)
     for (int b = 0; b < 3; ++b) M[a][b] = R[a][b] * exp(g.log_scale[b]);
   for (int a = 0; a < 3; ++a)
-    for (int b = 0; b < 3; ++b) Sigma[a][b] = M[a][0] * M[b][0] + M[a][1] * M[b][1] + M[a][2] * M[b][2];
+    for (int b = 0; b < 3; ++b)
+      Sigma[a][b] = M[a][0] * M[b][0] + M[a][1] * M[b][1] + M[a][2] * M[b][2];
   const double lim_x = kFrustumSlack * 0.5 * cam.width / cam.fx;
   const double lim_y = kFrustumSlack * 0.5 * cam.height / cam.fy;
   S tx = pc[0], ty = pc[1];

@@ -72,7 +72,8 @@ TEST(SphericalHarmonics, ForwardAndBackwardMatchJetDerivatives) {
       for (int k = 0; k < 48; ++k) {
         const int c = k % 3;
         const double expected = out[c].a >= 0 ? out[c].v[3 + k] * up[3 * i + c] : 0.0;
-        EXPECT_NEAR(d_sh[i * K * 3 + k], expected, 1e-5) << "degree " << degree << " coefficient " << k;
+        EXPECT_NEAR(d_sh[i * K * 3 + k], expected, 1e-5)
+            << "degree " << degree << " coefficient " << k;
       }
     }
   }

@@ -76,9 +76,9 @@ TEST(ConfigSchema, EveryDefaultKeyIsDocumentedAndPluginKeysHaveNoChoices) {
     ASSERT_NE(s.Find(key), nullptr) << key;
     EXPECT_TRUE(s.Find(key)->choices.empty()) << key;
   }
-  EXPECT_EQ(
-      s.Find("stage2.features")->choices,
-      (std::vector<std::string>{"xyz_geometry", "plus_instance", "plus_hierarchical", "instance_hierarchical", "all"}));
+  EXPECT_EQ(s.Find("stage2.features")->choices,
+            (std::vector<std::string>{"xyz_geometry", "plus_instance", "plus_hierarchical",
+                                      "instance_hierarchical", "all"}));
 }
 
 TEST(ConfigSchema, RejectsBadKeys) {
@@ -256,7 +256,8 @@ TEST(ConfigErrors, ChoicesAreListed) {
                       {"eval.protocol", "'lerf'", "lerf-ovs, semantic"});
   ExpectErrorContains(
       [] { FromText("stage2:\n  features: xyz\n"); },
-      {"test.yaml:2", "stage2.features", "xyz_geometry, plus_instance, plus_hierarchical, instance_hierarchical, all"});
+      {"test.yaml:2", "stage2.features",
+       "xyz_geometry, plus_instance, plus_hierarchical, instance_hierarchical, all"});
   // Plugin names are not checked here (the CLI checks them against the registries).
   Config c;
   c.Set("stage2.clustering", "my_new_method", "--set");

@@ -8,7 +8,8 @@ namespace sg {
 namespace {
 
 TEST(AdjustedRandIndex, KnownValues) {
-  EXPECT_DOUBLE_EQ(AdjustedRandIndex({0, 0, 1, 1}, {5, 5, 2, 2}), 1.0);  // same partition, other names
+  EXPECT_DOUBLE_EQ(AdjustedRandIndex({0, 0, 1, 1}, {5, 5, 2, 2}),
+                   1.0);  // same partition, other names
   EXPECT_DOUBLE_EQ(AdjustedRandIndex({0, 0, 0}, {1, 1, 1}), 1.0);
   // sklearn.metrics.adjusted_rand_score([0, 0, 1, 1], [0, 0, 1, 2]) = 0.5714285714285715
   EXPECT_NEAR(AdjustedRandIndex({0, 0, 1, 1}, {0, 0, 1, 2}), 0.5714285714285715, 1e-12);
@@ -24,7 +25,8 @@ TEST(GroupByCosine, SeparatesDirectionsAndMergesNoisyCopies) {
   std::vector<float> f(size_t(dim) * plane);
   std::vector<int> pixels, truth;
   for (int p = 0; p < plane; ++p) {
-    for (int c = 0; c < dim; ++c) f[size_t(c) * plane + p] = (c == p % 3 ? 2.0f : 0.0f) + noise(rng);
+    for (int c = 0; c < dim; ++c)
+      f[size_t(c) * plane + p] = (c == p % 3 ? 2.0f : 0.0f) + noise(rng);
     pixels.push_back(p);
     truth.push_back(p % 3);
   }

@@ -63,7 +63,8 @@ class BlenderTest : public ::testing::Test {
     json j;
     j["camera_angle_x"] = 1.0;
     j["frames"] = json::array();
-    j["frames"].push_back({{"file_path", "./train/r_0"}, {"rotation", 0.1},
+    j["frames"].push_back({{"file_path", "./train/r_0"},
+                           {"rotation", 0.1},
                            {"transform_matrix", Matrix(Translation(0, 0, 4))}});
     j["frames"].push_back(
         {{"file_path", "train/r_1.png"}, {"transform_matrix", Matrix(OnXAxis())}});

@@ -199,10 +199,10 @@ TEST_F(ColmapTest, ToPinholeCamera) {
   EXPECT_EQ(s.fy, 0.1 + 0.2);
   EXPECT_EQ(s.cx, 50);
   EXPECT_EQ(s.cy, 40);
-  ExpectError([&] { ToPinholeCamera(m.cameras.at(7), "sparse/cameras.bin"); },
-              "sparse/cameras.bin", "undistort");
-  ExpectError([&] { ToPinholeCamera(m.cameras.at(7), "sparse/cameras.bin"); },
-              "sparse/cameras.bin", "OPENCV");
+  ExpectError([&] { ToPinholeCamera(m.cameras.at(7), "sparse/cameras.bin"); }, "sparse/cameras.bin",
+              "undistort");
+  ExpectError([&] { ToPinholeCamera(m.cameras.at(7), "sparse/cameras.bin"); }, "sparse/cameras.bin",
+              "OPENCV");
   ColmapCamera bad = m.cameras.at(1);
   bad.params.pop_back();
   ExpectError([&] { ToPinholeCamera(bad, "x.txt"); }, "x.txt", "parameters");

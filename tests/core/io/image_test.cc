@@ -15,12 +15,12 @@ TEST(Image, CompositesRgbaOnTheBackground) {
   ASSERT_EQ(white.rgb.cols, 3);
   ASSERT_EQ(white.rgb.rows, 2);
   ASSERT_FALSE(white.alpha.empty());
-  EXPECT_EQ(white.rgb.at<cv::Vec3f>(0, 0), cv::Vec3f(1, 0, 0));   // opaque red
-  EXPECT_EQ(white.rgb.at<cv::Vec3f>(0, 2), cv::Vec3f(1, 1, 1));   // transparent: background
+  EXPECT_EQ(white.rgb.at<cv::Vec3f>(0, 0), cv::Vec3f(1, 0, 0));  // opaque red
+  EXPECT_EQ(white.rgb.at<cv::Vec3f>(0, 2), cv::Vec3f(1, 1, 1));  // transparent: background
   EXPECT_EQ(black.rgb.at<cv::Vec3f>(0, 2), cv::Vec3f(0, 0, 0));
   const float a = 128.0f / 255.0f;
-  EXPECT_NEAR(black.rgb.at<cv::Vec3f>(0, 1)[1], a, 1e-6);          // half green on black
-  EXPECT_NEAR(white.rgb.at<cv::Vec3f>(0, 1)[0], 1 - a, 1e-6);      // white shows through
+  EXPECT_NEAR(black.rgb.at<cv::Vec3f>(0, 1)[1], a, 1e-6);      // half green on black
+  EXPECT_NEAR(white.rgb.at<cv::Vec3f>(0, 1)[0], 1 - a, 1e-6);  // white shows through
   EXPECT_NEAR(white.rgb.at<cv::Vec3f>(1, 2)[2], 90.0f / 255.0f, 1e-6);
 }
 

@@ -17,9 +17,8 @@ TEST(Npy, RoundTripsEveryDtype) {
   const std::vector<int32_t> i32 = {1, -2, 3, 4, 5, 6};
   const std::vector<int64_t> i64 = {int64_t{1} << 40, -2, 3, 4, 5, 6};
   const std::vector<uint8_t> u8 = {0, 1, 2, 3, 254, 255};
-  for (const NpyArray& a :
-       {NpyArray::FromVector({2, 3}, f), NpyArray::FromVector({2, 3}, i32),
-        NpyArray::FromVector({3, 2}, i64), NpyArray::FromVector({6}, u8)}) {
+  for (const NpyArray& a : {NpyArray::FromVector({2, 3}, f), NpyArray::FromVector({2, 3}, i32),
+                            NpyArray::FromVector({3, 2}, i64), NpyArray::FromVector({6}, u8)}) {
     const NpyArray b = ParseNpy(EncodeNpy(a), "mem");
     EXPECT_EQ(b.dtype, a.dtype);
     EXPECT_EQ(b.shape, a.shape);
@@ -55,9 +54,8 @@ TEST(Npy, ReadsVersion2AndFloat16) {
   // float16 1.0 = 0x3c00, -2.0 = 0xc000, 65504 = 0x7bff, smallest subnormal 0x0001.
   const uint16_t halves[4] = {0x3c00, 0xc000, 0x7bff, 0x0001};
   const std::string payload(reinterpret_cast<const char*>(halves), sizeof(halves));
-  const NpyArray a =
-      ParseNpy(HandMade(2, "{'descr': '<f2', 'fortran_order': False, 'shape': (2, 2), }", payload),
-               "v2");
+  const NpyArray a = ParseNpy(
+      HandMade(2, "{'descr': '<f2', 'fortran_order': False, 'shape': (2, 2), }", payload), "v2");
   EXPECT_EQ(a.dtype, NpyDType::kFloat16);
   const std::vector<float> v = a.ToFloat();
   EXPECT_EQ(v[0], 1.0f);
@@ -100,8 +98,10 @@ TEST(Npy, RejectsMalformedInput) {
                "Fortran");
   expect_error(HandMade(1, "{'descr': '<f4', 'fortran_order': False, 'shape': (-1,), }", ""),
                "non-negative");
-  expect_error(HandMade(1, "{'descr': '<f4', 'fortran_order': False, 'shape': (99999999999, 99999999999), }", ""),
-               "too large");
+  expect_error(
+      HandMade(1, "{'descr': '<f4', 'fortran_order': False, 'shape': (99999999999, 99999999999), }",
+               ""),
+      "too large");
   expect_error(HandMade(1, "{'descr': '<f4', 'shape': (1,), }", "abcd"), "lacks");
   std::string bad_version = good;
   bad_version[6] = 9;

@@ -85,8 +85,7 @@ std::vector<std::string> Names(const GaussianCloud& c, bool normals = true) {
 // A PLY written independently of the writer under test, with properties in the given order.
 std::string HandMadePly(const GaussianCloud& c, const std::vector<std::string>& names,
                         const std::string& format = "binary_little_endian 1.0") {
-  std::string out =
-      "ply\nformat " + format + "\nelement vertex " + std::to_string(c.size()) + "\n";
+  std::string out = "ply\nformat " + format + "\nelement vertex " + std::to_string(c.size()) + "\n";
   for (const std::string& name : names) out += "property float " + name + "\n";
   out += "end_header\n";
   for (size_t v = 0; v < c.size(); ++v)

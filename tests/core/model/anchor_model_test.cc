@@ -18,7 +18,8 @@ TEST(AnchorModel, VoxelisesSeedPointsWithTheAutomaticVoxelSize) {
       for (int z = 0; z < 4; ++z) lattice.emplace_back(0.1f * x, 0.1f * y, 0.1f * z);
   EXPECT_NEAR(MedianNearestNeighbourDistance(lattice), 0.1, 1e-6);
   std::vector<Eigen::Vector3f> points = lattice;
-  for (const auto& p : lattice) points.push_back(p + Eigen::Vector3f(0.01f, 0, 0));  // jittered copies
+  for (const auto& p : lattice)
+    points.push_back(p + Eigen::Vector3f(0.01f, 0, 0));  // jittered copies
   EXPECT_NEAR(MedianNearestNeighbourDistance(points), 0.01, 1e-6);
 
   ParameterStore store;
@@ -30,7 +31,7 @@ TEST(AnchorModel, VoxelisesSeedPointsWithTheAutomaticVoxelSize) {
   const AnchorModelOptions back = AnchorModel::ReadOptions(store);
   EXPECT_EQ(back.num_offsets, 10);
   EXPECT_EQ(back.instance_dim, 16);
-  EXPECT_EQ(store.Get("mlp_opacity.w1").rows, 36);  // [f^g (32), direction (3), distance (1)]
+  EXPECT_EQ(store.Get("mlp_opacity.w1").rows, 36);        // [f^g (32), direction (3), distance (1)]
   EXPECT_EQ(store.Get("decoder_instance.w2").cols, 160);  // 16 per neural Gaussian
   // Scaffold-GS's initial log-scaling: log of the RMS distance to the 3 nearest anchors (0.1).
   EXPECT_NEAR(store.Get(AnchorModel::kScaling).at(21, 4), std::log(0.1), 1e-6);
@@ -43,7 +44,8 @@ TEST(AnchorGrowing, GrowsIntoEmptyVoxelsAndPrunesTransparentAnchors) {
   o.num_offsets = 2;
   o.voxel_size = 0.1;
   AnchorModel::Initialize(&store, {{0, 0, 0}, {5, 0, 0}}, o, rng);
-  const int positions = store.Index(AnchorModel::kPosition), offsets = store.Index(AnchorModel::kOffsets);
+  const int positions = store.Index(AnchorModel::kPosition),
+            offsets = store.Index(AnchorModel::kOffsets);
   // Anchor 0's slot 1 points 2 units away (offset x exp(scaling)) with a large gradient.
   TensorView off = store.Get(offsets), scaling = store.Get(AnchorModel::kScaling);
   for (int d = 0; d < 6; ++d) scaling.at(0, d) = 0.0;

@@ -16,7 +16,8 @@ namespace {
 // r = x - target on one 3-vector, with a NaN residual (and gradient) on chosen evaluations.
 class FlakyPull final : public ceres::CostFunction {
  public:
-  FlakyPull(std::set<int> nan_calls, int nan_from, int* calls) : nan_calls_(std::move(nan_calls)), nan_from_(nan_from), calls_(calls) {
+  FlakyPull(std::set<int> nan_calls, int nan_from, int* calls)
+      : nan_calls_(std::move(nan_calls)), nan_from_(nan_from), calls_(calls) {
     set_num_residuals(3);
     mutable_parameter_block_sizes()->push_back(3);
   }
@@ -44,9 +45,10 @@ struct Fit {
   std::unique_ptr<StochasticDriver> driver;
   Fit(std::set<int> nan_calls, int nan_from) : adam(store, Settings()) {
     store.AddFilled("x", 1, 3, 0.0);
-    driver = std::make_unique<StochasticDriver>(store, adam, [=, this](ceres::Problem&, StochasticDriver& d) {
-      d.AddResidualBlock(0, new FlakyPull(nan_calls, nan_from, &calls), nullptr, {"x"});
-    });
+    driver = std::make_unique<StochasticDriver>(
+        store, adam, [=, this](ceres::Problem&, StochasticDriver& d) {
+          d.AddResidualBlock(0, new FlakyPull(nan_calls, nan_from, &calls), nullptr, {"x"});
+        });
   }
   static AdamSettings Settings() {
     AdamSettings s;
@@ -102,7 +104,8 @@ TEST(DivergenceGuard, RestoresTheSnapshotExactly) {
 TEST(DivergenceGuard, StopsWithAClearMessageAfterRepeatedFailure) {
   Fit fit({}, 30);  // every evaluation from the 30th on is NaN
   ::testing::internal::CaptureStdout();
-  testing::ExpectError([&] { fit.driver->Run(fit.Options(200)); }, "test stage", "diverged", "lower the learning rates");
+  testing::ExpectError([&] { fit.driver->Run(fit.Options(200)); }, "test stage", "diverged",
+                       "lower the learning rates");
   const std::string log = ::testing::internal::GetCapturedStdout();
   EXPECT_NE(log.find("rolled back to iteration 21"), std::string::npos) << log;
   EXPECT_NEAR(fit.adam.learning_rate_scale(), std::pow(0.5, 5), 1e-15);

@@ -118,7 +118,8 @@ TEST_F(SyntheticScene, MaskFeaturesAreNearestToTheirOwnName) {
         const int id = m.levels[level].ptr<int>()[k];
         if (id < 0) continue;
         const int o = objects.ptr<int>()[k];
-        const int gt = part_level && o >= 0 && parts_of_object[o] > 1 ? 1000 + parts.ptr<int>()[k] : o;
+        const int gt =
+            part_level && o >= 0 && parts_of_object[o] > 1 ? 1000 + parts.ptr<int>()[k] : o;
         ++votes[id][gt];
       }
       for (const auto& [id, counts] : votes) {
@@ -127,7 +128,8 @@ TEST_F(SyntheticScene, MaskFeaturesAreNearestToTheirOwnName) {
           total += c;
           if (c > best_count) best = gt, best_count = c;
         }
-        // Masks of a few pixels are boundary jitter more than object; the hierarchy ignores them too.
+        // Masks of a few pixels are boundary jitter more than object; the hierarchy ignores them
+        // too.
         if (best < 0 || best_count < 0.8 * total || total < 20) continue;
         const std::string& expected = best >= 1000 ? part_name[best - 1000] : category[best];
         Eigen::VectorXf sims = d.text_features->embeddings * m.features.row(id).transpose();
@@ -137,8 +139,8 @@ TEST_F(SyntheticScene, MaskFeaturesAreNearestToTheirOwnName) {
         own_cosine += sims[d.text_features->Find(expected)];
         if (d.text_features->names[nearest] != expected) {
           ++wrong;
-          ADD_FAILURE() << name << " level " << level << " mask " << id << ": expected '" << expected
-                        << "', nearest '" << d.text_features->names[nearest] << "'";
+          ADD_FAILURE() << name << " level " << level << " mask " << id << ": expected '"
+                        << expected << "', nearest '" << d.text_features->names[nearest] << "'";
         }
       }
     }
@@ -208,8 +210,8 @@ TEST(SyntheticSceneSeeds, SameSeedSameBytesOtherSeedOtherLayout) {
   synthetic::GenerateSyntheticScene(root / "b", options);
   options.seed = 12;
   synthetic::GenerateSyntheticScene(root / "c", options);
-  for (const char* file : {"images/frame_00001.png", "language_features/frame_00001_f.npy",
-                           "sparse/0/points3D.txt"})
+  for (const char* file :
+       {"images/frame_00001.png", "language_features/frame_00001_f.npy", "sparse/0/points3D.txt"})
     EXPECT_EQ(ReadFileBytes(root / "a" / file), ReadFileBytes(root / "b" / file)) << file;
   EXPECT_NE(ReadFileBytes(root / "a" / "images/frame_00001.png"),
             ReadFileBytes(root / "c" / "images/frame_00001.png"));

@@ -1,0 +1,149 @@
+#include "experiments/pipeline/click.h"
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/io/file.h"
+#include "core/io/image.h"
+#include "core/model/anchor_model.h"
+#include "core/model/stage1_renderer.h"
+#include "core/raster_camera.h"
+#include "core/visualize.h"
+
+namespace fs = std::filesystem;
+
+namespace sg {
+namespace {
+
+// Sum over each SuperG's Gaussians of their blend weight at pixel (x, y).
+std::vector<double> SuperGWeightsAt(const SuperGRun& run, const raster::RasterCamera& camera, int x,
+                                    int y) {
+  const ParameterStore& store = run.stage1;
+  const std::vector<const double*> params = Stage1Parameters(store);
+  Stage1Render<float> r;
+  const float black[3] = {0, 0, 0};
+  RenderStage1(AnchorModel::ReadOptions(store), AnchorModel::Count(store), params.data(), camera,
+               black, false, &r);
+  std::vector<float> upstream(r.output.image.size(), 0.0f);
+  upstream[size_t(y) * camera.width + x] =
+      1.0f;  // d pixel(x, y) red / d value_q = weight of q there
+  raster::GaussianGradients g;
+  r.rasterizer.Backward(upstream.data(), nullptr, nullptr, &g);
+  std::vector<double> weight(static_cast<size_t>(run.superg.num_superg), 0.0);
+  for (int q = 0; q < r.gaussians.count; ++q)
+    weight[run.superg.superg_of_anchor[r.gaussians.anchor[q]]] +=
+        g.values[size_t(q) * r.gaussians.channels];
+  return weight;
+}
+
+cv::Mat TrueIds(const Dataset& d, const View& view, const std::string& kind) {
+  const fs::path file = d.root / "gt" / (view.name + "_" + kind + ".png");
+  if (!fs::exists(file)) return {};
+  cv::Mat ids = ReadLabelImage(file) - 1;
+  if (ids.cols != view.camera.width || ids.rows != view.camera.height)
+    cv::resize(ids, ids, cv::Size(view.camera.width, view.camera.height), 0, 0, cv::INTER_NEAREST);
+  return ids;
+}
+
+}  // namespace
+
+ClickResult Click(const Dataset& d, const SuperGRun& run, const Config& config, int view_index,
+                  int x, int y, const std::string& level, const fs::path& out_dir) {
+  if (level != "instance" && level != "part")
+    throw Error("--level", "must be instance or part, got '" + level + "'");
+  if (view_index < 0 || view_index >= static_cast<int>(d.views.size()))
+    throw Error("--view", "must be in 0.." + std::to_string(d.views.size() - 1) + ", got " +
+                              std::to_string(view_index));
+  const View& clicked = d.views[view_index];
+  if (x < 0 || y < 0 || x >= clicked.camera.width || y >= clicked.camera.height)
+    throw Error("--pixel", "(" + std::to_string(x) + ", " + std::to_string(y) +
+                               ") is outside the " + std::to_string(clicked.camera.width) + "x" +
+                               std::to_string(clicked.camera.height) + " view");
+  const SuperGSet& s = run.superg;
+  ClickResult result;
+  result.view = clicked.name;
+  result.level = level;
+  result.x = x;
+  result.y = y;
+  const std::vector<double> weight =
+      SuperGWeightsAt(run, ToRasterCamera(clicked.camera, clicked.pose), x, y);
+  int best = -1;
+  for (int j = 0; j < s.num_superg; ++j)
+    if (weight[j] > 0 && (best < 0 || weight[j] > weight[best])) best = j;
+  if (best < 0)
+    throw Error("--pixel",
+                "no Gaussian is drawn at (" + std::to_string(x) + ", " + std::to_string(y) + ")");
+  result.superg = best;
+  result.instance = s.instance_of_superg[best];
+  result.part = s.part_of_superg[best];
+  std::vector<uint8_t> keep(s.superg_of_anchor.size(), 0), parent(s.superg_of_anchor.size(), 0);
+  for (size_t i = 0; i < keep.size(); ++i) {
+    const int j = s.superg_of_anchor[i];
+    parent[i] = s.instance_of_superg[j] == result.instance;
+    keep[i] = level == "instance" ? parent[i] : s.part_of_superg[j] == result.part;
+  }
+  for (int j = 0; j < s.num_superg; ++j)
+    if (s.instance_of_superg[j] == result.instance &&
+        (level == "instance" || s.part_of_superg[j] == result.part) &&
+        std::find(result.parts.begin(), result.parts.end(), s.part_of_superg[j]) ==
+            result.parts.end())
+      result.parts.push_back(s.part_of_superg[j]);
+  const std::string kind = level == "instance" ? "instance" : "part";
+  if (const cv::Mat ids = TrueIds(d, clicked, kind); !ids.empty()) result.truth = ids.at<int>(y, x);
+
+  const std::vector<double> bg = config.GetDoubleList("scene.background");
+  const float background[3] = {float(bg[0]), float(bg[1]), float(bg[2])};
+  const double threshold = config.GetDouble("query.alpha_threshold");
+  std::vector<cv::Vec3f> by_part(s.superg_of_anchor.size());
+  for (size_t i = 0; i < by_part.size(); ++i)
+    by_part[i] = IdColor(s.part_of_superg[s.superg_of_anchor[i]]);
+  double iou_sum = 0;
+  int scored = 0;
+  for (int v : d.test.empty() ? d.train : d.test) {
+    const View& view = d.views[v];
+    const raster::RasterCamera camera = ToRasterCamera(view.camera, view.pose);
+    cv::Mat alpha, parent_alpha;
+    const cv::Mat colours =
+        RenderAnchorColours(run.stage1, camera, by_part, background, &keep, &alpha);
+    RenderAnchorColours(run.stage1, camera, by_part, background, &parent, &parent_alpha);
+    const cv::Mat mask = alpha > threshold, parent_mask = parent_alpha > threshold;
+    cv::Mat shown = view.rgb * 0.5;
+    if (level == "part") shown = OverlayMask(shown, parent_mask, {0.3f, 0.3f, 1.0f}, 0.35f);
+    colours.copyTo(shown, mask);
+    ClickResult::ViewMask m;
+    m.view = view.name;
+    m.pixels = cv::countNonZero(mask);
+    if (result.truth >= 0) {
+      const cv::Mat truth = TrueIds(d, view, kind) == result.truth;
+      const int both = cv::countNonZero(truth & mask), either = cv::countNonZero(truth | mask);
+      if (either > 0) {
+        m.iou = double(both) / either;
+        iou_sum += m.iou;
+        ++scored;
+      }
+    }
+    result.views.push_back(m);
+    std::string file = view.name;
+    std::replace(file.begin(), file.end(), '/', '_');
+    WritePng(out_dir / (file + ".png"), TileImages({view.rgb, shown}, 2));
+  }
+  if (scored) result.mean_iou = iou_sum / scored;
+  nlohmann::json views = nlohmann::json::array();
+  for (const auto& m : result.views)
+    views.push_back({{"view", m.view}, {"pixels", m.pixels}, {"iou", m.iou}});
+  const nlohmann::json j{{"view", result.view},
+                         {"pixel", {x, y}},
+                         {"level", level},
+                         {"superg", result.superg},
+                         {"instance", result.instance},
+                         {"part", result.part},
+                         {"parts", result.parts},
+                         {"truth", result.truth},
+                         {"mean_iou", result.mean_iou},
+                         {"views", views}};
+  WriteFileAtomic(out_dir / "click.json", j.dump(2) + "\n");
+  return result;
+}
+
+}  // namespace sg

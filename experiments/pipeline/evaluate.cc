@@ -1,0 +1,292 @@
+#include "experiments/pipeline/evaluate.h"
+
+#include <sys/resource.h>
+
+#include <chrono>
+#include <iomanip>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/io/file.h"
+#include "core/io/image.h"
+#include "core/io/json_file.h"
+#include "core/io/npy.h"
+#include "core/progress.h"
+#include "core/raster_camera.h"
+#include "core/visualize.h"
+#include "experiments/pipeline/run_outputs.h"
+
+namespace fs = std::filesystem;
+
+namespace sg {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+cv::Mat AtSize(const cv::Mat& mask, int height, int width) {
+  if (mask.rows == height && mask.cols == width) return mask;
+  cv::Mat out;
+  cv::resize(mask, out, cv::Size(width, height), 0, 0, cv::INTER_NEAREST);
+  return out;
+}
+
+std::string FileName(std::string s) {
+  for (char& c : s)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') c = '_';
+  return s;
+}
+
+// One object's mask of a synthetic-scene ground-truth stack (objects x H x W, uint8).
+cv::Mat ObjectMask(const fs::path& path, int object, int height, int width) {
+  const NpyArray a = ReadNpy(path);
+  if (a.shape.size() != 3 || a.shape[1] != height || a.shape[2] != width || object >= a.shape[0])
+    throw Error(path, "expected (objects, " + std::to_string(height) + ", " +
+                          std::to_string(width) + ") masks");
+  const size_t plane = static_cast<size_t>(height) * width;
+  cv::Mat m(height, width, CV_8U);
+  std::memcpy(m.data, a.bytes.data() + object * plane, plane);
+  return m != 0;
+}
+
+std::string Table(const EvalResult& r) {
+  std::ostringstream md;
+  md << std::fixed << std::setprecision(2);
+  if (r.protocol == "lerf-ovs") {
+    md << "| query | frames | mIoU | mAcc |\n|---|---|---|---|\n";
+    for (const ClassScore& c : r.classes)
+      md << "| " << c.name << " | " << c.frames << " | " << 100 * c.iou << " | " << 100 * c.accuracy
+         << " |\n";
+    md << "| **mean over " << r.pairs << " pairs** | | **" << 100 * r.miou << "** | **"
+       << 100 * r.macc << "** |\n";
+  } else {
+    md << "| class | views | IoU | recall |\n|---|---|---|---|\n";
+    for (const ClassScore& c : r.classes)
+      md << "| " << c.name << " | " << c.frames << " | " << 100 * c.iou << " | " << 100 * c.accuracy
+         << " |\n";
+    md << "| **mean over " << r.classes.size() << " classes** | | **" << 100 * r.miou << "** | **"
+       << 100 * r.macc << "** |\n";
+  }
+  return md.str();
+}
+
+void EvaluateLerfOvs(const Dataset& d, const LanguageScene& scene, const Config& config,
+                     const TextFeatures& texts, const fs::path& out, EvalResult* r) {
+  const double threshold = config.GetDouble("query.alpha_threshold"),
+               acc = config.GetDouble("eval.acc_iou_threshold");
+  const RowMatrix<float> negatives = RelevanceNegatives(texts, config);
+  const float temperature = static_cast<float>(config.GetDouble("query.relevance_temperature"));
+  const SelectionOptions selection_options = SelectionOptionsFrom(config);
+  // The partly hidden object, when the scene describes one with amodal ground truth.
+  std::string hidden_category;
+  int hidden_object = -1;
+  if (fs::exists(d.root / "scene.json")) {
+    const nlohmann::json s = ReadJsonFile(d.root / "scene.json");
+    hidden_object = s.value("partly_hidden_object", -1);
+    if (hidden_object >= 0 && s.contains("objects") &&
+        hidden_object < static_cast<int>(s["objects"].size()))
+      hidden_category = s["objects"][hidden_object].value("category", "");
+  }
+  std::map<std::string, ClassScore> per_query;
+  AmodalScore amodal;
+  amodal.category = hidden_category;
+  double query_seconds = 0;
+  int done = 0, total = 0;
+  for (int v : d.test) total += d.labels.count(d.views[v].name);
+  if (total == 0)
+    throw Error(d.root / "label", "no LERF label JSON for any test view: nothing to evaluate");
+  Progress progress("eval lerf-ovs");
+  for (int v : d.test) {
+    const View& view = d.views[v];
+    const auto label = d.labels.find(view.name);
+    if (label == d.labels.end()) continue;
+    const raster::RasterCamera camera = ToRasterCamera(view.camera, view.pose);
+    const int H = camera.height, W = camera.width;
+    std::vector<cv::Mat> overlays;
+    for (const auto& [category, gt_mask] : label->second.CategoryMasks()) {
+      const auto start = Clock::now();
+      const int row = texts.Require(category, "LERF label of " + view.name);
+      const Eigen::VectorXf query = texts.embeddings.row(row).transpose().cast<float>();
+      const TextSelection selection = SelectByRelevance(
+          scene, Relevance(scene.language, query, negatives, temperature), selection_options);
+      const bool hidden = category == hidden_category;
+      const cv::Mat mask = SelectionMask(scene, selection.keep_anchor, camera, threshold);
+      query_seconds += Since(start);
+      const cv::Mat gt = AtSize(gt_mask, H, W);
+      const double iou = MaskIoU(mask, gt);
+      ClassScore& c = per_query[category];
+      c.name = category;
+      c.iou += iou;
+      c.accuracy += iou > acc;
+      ++c.frames;
+      r->miou += iou;
+      r->macc += iou > acc;
+      ++r->pairs;
+      if (hidden && fs::exists(d.root / "gt" / (view.name + "_amodal.npy"))) {
+        const cv::Mat full =
+            ObjectMask(d.root / "gt" / (view.name + "_amodal.npy"), hidden_object, H, W);
+        const cv::Mat seen =
+            ObjectMask(d.root / "gt" / (view.name + "_visible.npy"), hidden_object, H, W);
+        const cv::Mat visible =
+            VisibleSelectionMask(scene, selection.keep_anchor, camera, threshold);
+        amodal.amodal_iou += MaskIoU(mask, full);
+        amodal.visible_only_iou += MaskIoU(visible, full);
+        amodal.visible_iou += MaskIoU(visible, seen);
+        amodal.protocol_iou += iou;
+        ++amodal.frames;
+      }
+      cv::Mat panel = OverlayMask(OverlayMask(view.rgb * 0.7, gt, {0.1f, 0.9f, 0.1f}, 0.35f), mask,
+                                  {0.9f, 0.1f, 0.1f}, 0.45f);
+      overlays.push_back(panel);
+      WritePng(out / "overlays" / (FileName(view.name) + "_" + FileName(category) + ".png"), panel);
+    }
+    progress.Update(++done, total);
+  }
+  for (auto& [name, c] : per_query) {
+    c.iou /= c.frames;
+    c.accuracy /= c.frames;
+    r->classes.push_back(c);
+  }
+  r->miou /= r->pairs;
+  r->macc /= r->pairs;
+  r->seconds_per_query = query_seconds / r->pairs;
+  if (amodal.frames > 0) {
+    for (double* x :
+         {&amodal.amodal_iou, &amodal.visible_only_iou, &amodal.visible_iou, &amodal.protocol_iou})
+      *x /= amodal.frames;
+    r->amodal.push_back(amodal);
+  }
+}
+
+void EvaluateSemantic(const Dataset& d, const LanguageScene& scene, const TextFeatures& texts,
+                      const fs::path& out, EvalResult* r) {
+  if (!d.class_map)
+    throw Error(d.root / "semantic" / "classes.json",
+                "missing: the semantic protocol needs label images");
+  const std::vector<std::string>& names = d.class_map->classes;
+  RowMatrix<float> classes(names.size(), texts.embeddings.cols());
+  for (size_t c = 0; c < names.size(); ++c)
+    classes.row(c) =
+        texts.embeddings.row(texts.Require(names[c], "semantic class map")).cast<float>();
+  const int C = static_cast<int>(names.size());
+  std::vector<double> intersection(C, 0), gt_pixels(C, 0), predicted(C, 0);
+  std::vector<int> views_present(C, 0);
+  double seconds = 0;
+  int done = 0;
+  Progress progress("eval semantic");
+  for (int v : d.test) {
+    const View& view = d.views[v];
+    const raster::RasterCamera camera = ToRasterCamera(view.camera, view.pose);
+    const auto start = Clock::now();
+    const cv::Mat labels = SemanticMap(scene, camera, classes);
+    seconds += Since(start);
+    const cv::Mat gt = AtSize(d.SemanticFor(v), camera.height, camera.width);
+    std::vector<uint8_t> present(C, 0);
+    for (int k = 0; k < camera.height * camera.width; ++k) {
+      const int g = gt.ptr<int>()[k], p = labels.ptr<int>()[k];
+      if (g < 0 || g >= C) continue;  // ignore label
+      present[g] = 1;
+      ++gt_pixels[g];
+      if (p >= 0) ++predicted[p];
+      if (p == g) ++intersection[g];
+    }
+    for (int c = 0; c < C; ++c) views_present[c] += present[c];
+    cv::Mat shown_gt = gt.clone(), shown = labels.clone();
+    shown_gt.setTo(-1, gt >= C);
+    WritePng(out / "overlays" / (FileName(view.name) + ".png"),
+             TileImages({view.rgb, ColorizeIds(shown_gt), ColorizeIds(shown)}, 3));
+    ++r->pairs;
+    progress.Update(++done, static_cast<int>(d.test.size()));
+  }
+  if (r->pairs == 0) throw Error(d.root, "no test views to evaluate");
+  for (int c = 0; c < C; ++c) {
+    if (gt_pixels[c] == 0) continue;
+    ClassScore s;
+    s.name = names[c];
+    s.frames = views_present[c];
+    s.iou = intersection[c] / (gt_pixels[c] + predicted[c] - intersection[c]);
+    s.accuracy = intersection[c] / gt_pixels[c];
+    r->classes.push_back(s);
+    r->miou += s.iou;
+    r->macc += s.accuracy;
+  }
+  r->miou /= std::max<size_t>(1, r->classes.size());
+  r->macc /= std::max<size_t>(1, r->classes.size());
+  r->seconds_per_query = seconds / r->pairs;
+}
+
+}  // namespace
+
+double MaskIoU(const cv::Mat& a, const cv::Mat& b) {
+  if (a.size() != b.size()) throw Error("MaskIoU", "masks of different sizes");
+  const double inter = cv::countNonZero(a & b), uni = cv::countNonZero(a | b);
+  return uni > 0 ? inter / uni : 0.0;
+}
+
+double PeakResidentMb() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_maxrss / 1024.0;  // kilobytes on Linux
+}
+
+EvalResult Evaluate(const Dataset& d, const LanguageScene& scene, const Config& config,
+                    const std::string& protocol, const TextFeatures& texts,
+                    const fs::path& out_dir) {
+  if (d.test.empty()) throw Error(d.root, "has no test views: nothing to evaluate");
+  EvalResult r;
+  r.protocol = protocol;
+  StagedDirectory out(out_dir, true);
+  if (protocol == "lerf-ovs")
+    EvaluateLerfOvs(d, scene, config, texts, out.path(), &r);
+  else if (protocol == "semantic")
+    EvaluateSemantic(d, scene, texts, out.path(), &r);
+  else
+    throw Error("--protocol", "unknown protocol '" + protocol + "' (valid: lerf-ovs, semantic)");
+  r.scene_state_mb = scene.bytes() / 1e6;
+  r.peak_rss_mb = PeakResidentMb();
+
+  nlohmann::json j{{"protocol", r.protocol},
+                   {"miou", r.miou},
+                   {"macc", r.macc},
+                   {"pairs", r.pairs},
+                   {"seconds_per_query", r.seconds_per_query},
+                   {"scene_state_mb", r.scene_state_mb},
+                   {"peak_rss_mb", r.peak_rss_mb},
+                   {"classes", nlohmann::json::array()}};
+  for (const ClassScore& c : r.classes)
+    j["classes"].push_back(
+        {{"name", c.name}, {"iou", c.iou}, {"accuracy", c.accuracy}, {"frames", c.frames}});
+  for (const AmodalScore& a : r.amodal)
+    j["amodal"].push_back({{"category", a.category},
+                           {"frames", a.frames},
+                           {"amodal_iou", a.amodal_iou},
+                           {"visible_only_iou", a.visible_only_iou},
+                           {"visible_iou", a.visible_iou},
+                           {"protocol_iou", a.protocol_iou}});
+  std::ostringstream md;
+  md << "# Evaluation: " << protocol << "\n\n"
+     << Table(r) << std::fixed << std::setprecision(1) << "\nTime per query (text to "
+     << (protocol == "lerf-ovs" ? "mask" : "label map") << ", one "
+     << d.views[d.test[0]].camera.width << "x" << d.views[d.test[0]].camera.height
+     << " view): " << 1000 * r.seconds_per_query << " ms. Query-time scene state "
+     << r.scene_state_mb << " MB; peak resident memory " << r.peak_rss_mb << " MB.\n";
+  for (const AmodalScore& a : r.amodal)
+    md << std::setprecision(2) << "\nPartly hidden object `" << a.category << "` over " << a.frames
+       << " frames (IoU x 100): selection alone vs amodal ground truth " << 100 * a.amodal_iou
+       << "; visible pixels of the selection vs amodal ground truth " << 100 * a.visible_only_iou
+       << "; visible vs visible " << 100 * a.visible_iou
+       << "; protocol mask vs visible ground truth " << 100 * a.protocol_iou << ".\n";
+  md << "\n`overlays/`: "
+     << (protocol == "lerf-ovs" ? "per frame and query, green: ground truth, red: selection"
+                                : "per view, image, ground-truth classes, predicted classes")
+     << ".\n";
+  CommitRunFolder(&out, j, "results.md", md.str(), config);
+  return r;
+}
+
+}  // namespace sg

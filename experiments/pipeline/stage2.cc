@@ -1,0 +1,208 @@
+#include "experiments/pipeline/stage2.h"
+
+#include <chrono>
+#include <iomanip>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "clustering/purity.h"
+#include "core/error.h"
+#include "core/eval/anchor_labels.h"
+#include "core/eval/feature_grouping.h"
+#include "core/io/checkpoint.h"
+#include "core/io/file.h"
+#include "core/io/image.h"
+#include "core/io/ply.h"
+#include "core/model/anchor_model.h"
+#include "core/model/stage1_renderer.h"
+#include "core/visualize.h"
+#include "experiments/pipeline/fit_gaussians.h"
+#include "experiments/pipeline/run_outputs.h"
+#include "experiments/pipeline/stage1.h"
+
+namespace fs = std::filesystem;
+
+namespace sg {
+namespace {
+
+std::vector<cv::Vec3f> ColoursOf(const std::vector<int>& labels) {
+  std::vector<cv::Vec3f> c;
+  for (int l : labels) c.push_back(IdColor(l));
+  return c;
+}
+
+}  // namespace
+
+fs::path Stage2CheckpointPath(const fs::path& run) { return run / "checkpoints" / "stage2.ckpt"; }
+
+AnchorFeatures ClusteringInputs(const ParameterStore& stage1, const std::string& features,
+                                const AnchorSegmentation& segmentation) {
+  AnchorFeatures a;
+  a.positions = TensorAsFloat(stage1.Get(AnchorModel::kPosition));
+  a.geometry = TensorAsFloat(stage1.Get(AnchorModel::kFeature));
+  if (features == "xyz_geometry") {
+    a.segmentation.resize(a.positions.rows(), 0);
+  } else if (features == "all") {
+    a.segmentation = TensorAsFloat(stage1.Get(AnchorModel::kSegmentation));
+  } else {
+    if (features == "plus_instance")
+      a.segmentation = segmentation.instance;
+    else if (features == "plus_hierarchical")
+      a.segmentation = segmentation.hierarchical;
+    else if (features == "instance_hierarchical") {
+      a.segmentation.resize(a.positions.rows(),
+                            segmentation.instance.cols() + segmentation.hierarchical.cols());
+      a.segmentation << segmentation.instance, segmentation.hierarchical;
+    } else
+      throw Error("stage2.features", "unknown choice '" + features + "'");
+  }
+  return a;
+}
+
+void LoadSuperGRun(const fs::path& run, SuperGRun* out) {
+  for (const fs::path& p : {Stage1CheckpointPath(run), Stage2CheckpointPath(run)})
+    if (!fs::exists(p)) throw Error(p, "missing: train the earlier stages first");
+  const CheckpointInfo one = ReadCheckpoint(Stage1CheckpointPath(run), &out->stage1);
+  const CheckpointInfo two = ReadCheckpoint(Stage2CheckpointPath(run), &out->stage2);
+  if (one.stage != 1) throw Error(Stage1CheckpointPath(run), "is not a stage-1 checkpoint");
+  if (two.stage != 2) throw Error(Stage2CheckpointPath(run), "is not a stage-2 checkpoint");
+  out->superg = ReadSuperGSet(out->stage2, out->stage1);
+}
+
+Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path& run) {
+  const auto start = std::chrono::steady_clock::now();
+  const fs::path checkpoint1 = Stage1CheckpointPath(run);
+  if (!fs::exists(checkpoint1))
+    throw Error(checkpoint1, "missing: run `supergseg train --stage 1` first");
+  ParameterStore stage1;
+  if (ReadCheckpoint(checkpoint1, &stage1).stage != 1)
+    throw Error(checkpoint1, "is not a stage-1 checkpoint");
+
+  Stage2Result result;
+  result.clustering = config.GetString("stage2.clustering");
+  std::vector<raster::RasterCamera> cameras;
+  for (int v : d.train) cameras.push_back(ToRasterCamera(d.views[v].camera, d.views[v].pose));
+  const AnchorSegmentation features = LiftAnchorSegmentation(stage1, cameras);
+  const AnchorFeatures inputs =
+      ClusteringInputs(stage1, config.GetString("stage2.features"), features);
+  result.anchors = inputs.size();
+  std::unique_ptr<ClusteringMethod> method =
+      ClusteringMethods().Require(result.clustering, "stage2.clustering")(config);
+  const auto cluster_start = std::chrono::steady_clock::now();
+  const SuperGAssignment assignment =
+      method->Cluster(inputs, static_cast<int>(config.GetInt("stage2.num_superg")));
+  result.clustering_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - cluster_start).count();
+
+  SuperGSet superg =
+      MakeSuperGSet(assignment.superg_of_anchor, assignment.num_superg, inputs.positions, features);
+  GroupingOptions grouping;
+  grouping.graph_k = static_cast<int>(config.GetInt("query.graph_k"));
+  grouping.tau_ins = config.GetDouble("query.tau_ins");
+  grouping.tau_hier = config.GetDouble("query.tau_hier");
+  grouping.linkage = config.GetString("query.grouping_linkage");
+  GroupSuperGs(&superg, grouping);
+  result.superg = superg.num_superg;
+  result.instances = superg.num_instances;
+  result.parts = superg.num_parts;
+
+  // Checkpoint 2: the assignment and groups, and the network when the method learned one.
+  ParameterStore stage2;
+  AddSuperGTensors(superg, features, &stage2);
+  if (const ParameterStore* learned = method->parameters())
+    for (int t = 0; t < learned->NumTensors(); ++t) {
+      const TensorView v = learned->Get(t);
+      stage2.Add(learned->Name(t), v.rows, v.cols, std::vector<double>(v.data, v.data + v.size()));
+    }
+  CheckpointInfo info;
+  info.stage = 2;
+  info.iteration = config.GetInt("stage2.iterations");
+  info.metadata["config"] = config.ToYaml();
+  info.metadata["clustering"] = result.clustering;
+  WriteCheckpoint(Stage2CheckpointPath(run), info, stage2);
+
+  // Scores against the ground truth, pictures and PLYs.
+  const std::vector<int> truth = AnchorGroundTruth(d, stage1, "instance");
+  if (!truth.empty()) {
+    std::vector<int> a, b;
+    const std::vector<int> predicted = superg.InstanceOfAnchor();
+    for (size_t i = 0; i < truth.size(); ++i)
+      if (truth[i] >= 0) a.push_back(truth[i]), b.push_back(predicted[i]);
+    result.labelled_anchors = static_cast<int>(a.size());
+    if (!a.empty()) {
+      result.purity = SuperGPurity(assignment, truth);
+      result.instance_ari = AdjustedRandIndex(a, b);
+    }
+  }
+  StagedDirectory out(run / "stage2", true);
+  const std::vector<double> bg = config.GetDoubleList("scene.background");
+  const float background[3] = {float(bg[0]), float(bg[1]), float(bg[2])};
+  const std::vector<int> instance_of_anchor = superg.InstanceOfAnchor(),
+                         part_of_anchor = superg.PartOfAnchor();
+  const std::vector<cv::Vec3f> by_superg = ColoursOf(superg.superg_of_anchor),
+                               by_instance = ColoursOf(instance_of_anchor),
+                               by_part = ColoursOf(part_of_anchor);
+  const std::vector<int>& views = d.test.empty() ? d.train : d.test;
+  for (int v : views) {
+    const View& view = d.views[v];
+    const raster::RasterCamera camera = ToRasterCamera(view.camera, view.pose);
+    std::string file = view.name;
+    std::replace(file.begin(), file.end(), '/', '_');
+    WritePng(out.path() / "previews" / (file + ".png"),
+             TileImages({view.rgb, RenderAnchorColours(stage1, camera, by_superg, background),
+                         RenderAnchorColours(stage1, camera, by_instance, background),
+                         RenderAnchorColours(stage1, camera, by_part, background)},
+                        4));
+  }
+  const View& reference = d.views[d.train.front()];
+  const std::vector<std::string> names = {"superg", "instance", "part"};
+  const std::vector<std::vector<int>> labels = {superg.superg_of_anchor, instance_of_anchor,
+                                                part_of_anchor};
+  const raster::RasterCamera camera = ToRasterCamera(reference.camera, reference.pose);
+  WriteGaussianPly(out.path() / "superg.ply",
+                   NeuralGaussianCloud(stage1, camera, by_superg, names, labels));
+  WriteGaussianPly(out.path() / "instances.ply",
+                   NeuralGaussianCloud(stage1, camera, by_instance, names, labels));
+  WriteGaussianPly(out.path() / "parts.ply",
+                   NeuralGaussianCloud(stage1, camera, by_part, names, labels));
+
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  auto score = [](double v) {
+    std::ostringstream s;
+    if (v < 0)
+      s << "n/a";
+    else
+      s << std::fixed << std::setprecision(3) << v;
+    return s.str();
+  };
+  std::ostringstream md;
+  md << "# Stage 2\n\n`" << result.clustering << "` clustering of " << result.anchors
+     << " anchors into " << result.superg << " SuperGs (" << std::fixed << std::setprecision(1)
+     << result.clustering_seconds << " s), grouped into " << result.instances << " instances and "
+     << result.parts << " parts (SuperG graph, k = " << grouping.graph_k << ", " << grouping.linkage
+     << " linkage, tau_Ins = " << grouping.tau_ins << ", tau_Hier = " << grouping.tau_hier
+     << ").\n\n| metric | value |\n|---|---|\n| SuperG purity | " << score(result.purity)
+     << " |\n| instance ARI over anchors | " << score(result.instance_ari)
+     << " |\n| anchors with ground truth | " << result.labelled_anchors
+     << " |\n\nPreviews: image, SuperGs, "
+     << "instances, parts (distinct colours). `superg.ply`, `instances.ply`, `parts.ply`: the "
+        "neural "
+     << "Gaussians decoded at view " << reference.name
+     << " as standard 3DGS PLYs coloured by SuperG, "
+     << "instance and part, with the three ids as extra properties.\n";
+  const nlohmann::json metrics{{"clustering", result.clustering},
+                               {"anchors", result.anchors},
+                               {"superg", result.superg},
+                               {"instances", result.instances},
+                               {"parts", result.parts},
+                               {"clustering_seconds", result.clustering_seconds},
+                               {"seconds", result.seconds},
+                               {"purity", result.purity},
+                               {"instance_ari", result.instance_ari},
+                               {"labelled_anchors", result.labelled_anchors}};
+  CommitRunFolder(&out, metrics, "summary.md", md.str(), config);
+  return result;
+}
+
+}  // namespace sg

@@ -1,0 +1,154 @@
+#include "losses/kernels/contrastive.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <map>
+
+namespace sg {
+
+std::vector<std::vector<std::vector<int>>> SingleLevels(int num_groups) {
+  std::vector<std::vector<std::vector<int>>> levels(num_groups);
+  for (int p = 0; p < num_groups; ++p) levels[p] = {{p}};
+  return levels;
+}
+
+std::vector<std::vector<std::vector<int>>> CorrelationLevels(const Eigen::MatrixXi& correlation) {
+  const int n = static_cast<int>(correlation.rows());
+  std::vector<std::vector<std::vector<int>>> levels(n);
+  for (int p = 0; p < n; ++p) {
+    std::map<int, std::vector<int>, std::greater<int>> by_value;
+    for (int q = 0; q < n; ++q)
+      if (correlation(p, q) > 0) by_value[correlation(p, q)].push_back(q);
+    for (auto& [value, members] : by_value) levels[p].push_back(std::move(members));
+    // p shares all its own masks, so it sits in the first level; a patch without masks has none.
+    if (levels[p].empty() ||
+        std::find(levels[p][0].begin(), levels[p][0].end(), p) == levels[p][0].end())
+      levels[p].insert(levels[p].begin(), std::vector<int>{p});
+  }
+  return levels;
+}
+
+template <typename S>
+double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g, double weight,
+                       S* gradient) {
+  const int G = g.num_groups;
+  std::vector<int> members;  // pixels that belong to a group
+  for (int t = 0; t < pixels; ++t)
+    if (g.group_of_pixel[t] >= 0 && g.group_of_pixel[t] < G) members.push_back(t);
+  const int M = static_cast<int>(members.size());
+  if (M == 0 || G == 0) return 0.0;
+  const size_t plane = static_cast<size_t>(pixels);
+
+  // Normalised features, prototypes and temperatures, in double.
+  Eigen::MatrixXd hat(M, D), u = Eigen::MatrixXd::Zero(G, D);
+  std::vector<double> inv_norm(M);
+  std::vector<int> count(G, 0);
+  for (int m = 0; m < M; ++m) {
+    const int t = members[m];
+    double n2 = 0;
+    for (int c = 0; c < D; ++c) n2 += double(f[c * plane + t]) * double(f[c * plane + t]);
+    inv_norm[m] = 1.0 / std::sqrt(n2 + 1e-12);
+    for (int c = 0; c < D; ++c) hat(m, c) = double(f[c * plane + t]) * inv_norm[m];
+    const int q = g.group_of_pixel[t];
+    u.row(q) += hat.row(m);
+    ++count[q];
+  }
+  int active = 0;
+  for (int q = 0; q < G; ++q)
+    if (count[q] > 0) u.row(q) /= count[q], ++active;
+  std::vector<double> inv_tau(G, 0.0), spread(G, 0.0);
+  for (int m = 0; m < M; ++m) {
+    const int q = g.group_of_pixel[members[m]];
+    spread[q] += (hat.row(m) - u.row(q)).norm();
+  }
+  for (int q = 0; q < G; ++q) {
+    if (count[q] == 0) continue;
+    const double phi = 10.0 * spread[q] / (count[q] * std::log(count[q] + 10.0));
+    inv_tau[q] = 1.0 / std::clamp(phi, g.temperature_min, g.temperature_max);
+  }
+  std::vector<int> live;  // groups with pixels: the softmax runs over these
+  for (int q = 0; q < G; ++q)
+    if (count[q] > 0) live.push_back(q);
+  const Eigen::Map<const Eigen::VectorXd> inv_tau_vector(inv_tau.data(), G);
+  const Eigen::MatrixXd u_scaled = inv_tau_vector.asDiagonal() * u;  // row q: u_q / tau_q
+
+  // Per pixel: l_t and the coefficients it puts on each L^t(r); chunks are reduced in order.
+  constexpr int kChunk = 512;
+  const int chunks = (M + kChunk - 1) / kChunk;
+  std::vector<double> chunk_loss(chunks, 0.0);
+  std::vector<Eigen::MatrixXd> chunk_du(gradient ? chunks : 0);
+  Eigen::MatrixXd d_hat = gradient ? Eigen::MatrixXd::Zero(M, D) : Eigen::MatrixXd();
+  tbb::parallel_for(0, chunks, [&](int chunk) {
+    const int begin = chunk * kChunk, n = std::min(M, begin + kChunk) - begin;
+    // Logits of every pixel of the chunk against every prototype, in one product.
+    const Eigen::MatrixXd z = hat.middleRows(begin, n) * u_scaled.transpose();  // n x G
+    Eigen::MatrixXd prob = Eigen::MatrixXd::Zero(n, G);  // becomes d l / d z, weighted
+    Eigen::VectorXd coefficient(G), e(G);
+    for (int row = 0; row < n; ++row) {
+      const int p = g.group_of_pixel[members[begin + row]];
+      double z_max = -1e300;
+      for (int q : live) z_max = std::max(z_max, z(row, q));
+      double sum = 0;
+      for (int q : live) sum += (e[q] = std::exp(z(row, q) - z_max));
+      const double lse = z_max + std::log(sum);
+      auto loss_of = [&](int r) { return lse - z(row, r); };
+      coefficient.setZero();
+      double l = 0, level_weight = 1;
+      double previous_max = 0;
+      int previous_arg = -1;
+      for (const std::vector<int>& level : g.levels[p]) {
+        int in_level = 0;
+        for (int r : level) in_level += count[r] > 0;
+        if (in_level == 0) continue;
+        const double w = level_weight / in_level;
+        double level_max = -1e300;
+        int level_arg = -1;
+        for (int r : level) {
+          if (count[r] == 0) continue;
+          const double v = loss_of(r);
+          if (v > level_max) level_max = v, level_arg = r;
+          const bool clamped = previous_arg >= 0 && previous_max > v;
+          l += w * (clamped ? previous_max : v);
+          coefficient[clamped ? previous_arg : r] += w;
+        }
+        previous_max = level_max;
+        previous_arg = level_arg;
+        level_weight /= g.level_weight_base;
+      }
+      const double pixel_weight = 1.0 / (double(active) * count[p]);
+      chunk_loss[chunk] += pixel_weight * l;
+      if (!gradient) continue;
+      // d l / d z_q = (sum of coefficients) softmax_q - coefficient_q.
+      const double total = coefficient.sum();
+      for (int q : live) prob(row, q) = pixel_weight * (total * e[q] / sum - coefficient[q]);
+    }
+    if (!gradient) return;
+    d_hat.middleRows(begin, n).noalias() = prob * u_scaled;
+    chunk_du[chunk].noalias() =
+        (prob * inv_tau_vector.asDiagonal()).transpose() * hat.middleRows(begin, n);
+  });
+  double loss = 0;
+  for (double v : chunk_loss) loss += v;
+  if (!gradient) return loss;
+
+  Eigen::MatrixXd du = Eigen::MatrixXd::Zero(G, D);
+  for (const Eigen::MatrixXd& c : chunk_du) du += c;
+  for (int m = 0; m < M; ++m) {
+    const int t = members[m], q = g.group_of_pixel[t];
+    d_hat.row(m) += du.row(q) / count[q];
+    // Through f / sqrt(|f|² + eps): df = s (dh - h (h . dh)), s = 1 / sqrt(|f|² + eps).
+    const double dot = hat.row(m).dot(d_hat.row(m));
+    for (int c = 0; c < D; ++c)
+      gradient[c * plane + t] +=
+          static_cast<S>(weight * inv_norm[m] * (d_hat(m, c) - hat(m, c) * dot));
+  }
+  return loss;
+}
+
+template double ContrastiveLoss(const float*, int, int, const ContrastiveGroups&, double, float*);
+template double ContrastiveLoss(const double*, int, int, const ContrastiveGroups&, double, double*);
+
+}  // namespace sg

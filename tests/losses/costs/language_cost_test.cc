@@ -1,0 +1,108 @@
+#include "losses/costs/language_cost.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/error.h"
+#include "tests/gradient_check.h"
+#include "tests/random_language_view.h"
+
+namespace sg {
+namespace {
+
+struct Field {
+  LanguageFieldShape shape{4, 6, 8};
+  ParameterStore store;
+  explicit Field(int S) {
+    RowMatrix<float> centres(S, 3);
+    std::mt19937 g(5);
+    std::uniform_real_distribution<float> u(-2, 3);
+    for (int k = 0; k < centres.size(); ++k) centres.data()[k] = u(g);
+    std::mt19937_64 rng(3);
+    LanguageField::AddTensors(centres, shape, rng, &store);
+    // Larger latents than the initialisation, so that the ReLU units are spread out.
+    const TensorView latent = store.Get(LanguageField::kLatent);
+    std::normal_distribution<double> n(0, 1);
+    for (int64_t k = 0; k < latent.size(); ++k) latent.data[k] = n(rng);
+  }
+  std::vector<const double*> Blocks() const {
+    std::vector<const double*> b;
+    for (const std::string& name : LanguageField::TensorNames()) b.push_back(store.Get(name).data);
+    return b;
+  }
+  RowMatrix<double> Features(int S) const {
+    LanguageDecoding<double> d;
+    const std::vector<const double*> b = Blocks();
+    DecodeLanguage<double>(shape, S, b[0], b.data() + 1, store.Get(LanguageField::kPosition).data,
+                           &d);
+    return d.features;
+  }
+};
+
+TEST(LanguageCosineCost, GradientCheckerAgrees) {
+  const int S = 7;
+  const LanguageViewTargets view = RandomView(S, 40, 3, 8, 1);
+  Field field(S);
+  const LanguageCosineCost cost(view, field.shape, field.store.Get(LanguageField::kPosition).data,
+                                true);
+  ceres::NumericDiffOptions numeric;
+  numeric.ridders_relative_initial_step_size = 1e-6;  // small: the ReLU kinks
+  testing::ExpectGradientCheckerAgrees(cost, field.Blocks(), numeric, 1e-5, 1e-9);
+}
+
+// The Gram-matrix evaluation equals forming every pixel's blended feature and its cosine; the
+// float path agrees with the double one.
+TEST(LanguageCosineCost, EqualsThePerPixelCosineLoss) {
+  const int S = 9;
+  const LanguageViewTargets view = RandomView(S, 300, 4, 8, 2);
+  Field field(S);
+  const RowMatrix<double> F = field.Features(S);
+  const RowMatrix<double> blended = view.weights.Apply<double>(F);
+  double direct = 0;
+  for (int r = 0; r < view.weights.rows(); ++r)
+    direct += 1 - blended.row(r).dot(view.targets.row(view.target_of_row[r]).cast<double>()) /
+                      blended.row(r).norm();
+  direct /= view.weights.rows();
+  EXPECT_NEAR(LanguageCosineCost::Loss(view, F), direct, 1e-12);
+  const std::vector<const double*> blocks = field.Blocks();
+  for (bool precise : {true, false}) {
+    const LanguageCosineCost cost(view, field.shape, field.store.Get(LanguageField::kPosition).data,
+                                  precise);
+    double residual = 0;
+    ASSERT_TRUE(cost.Evaluate(blocks.data(), &residual, nullptr));
+    EXPECT_NEAR(0.5 * residual * residual, direct, precise ? 1e-10 : 1e-5);
+  }
+}
+
+TEST(LanguageFeatureFitCost, GradientCheckerAgreesAndZeroRowsAreLeftOut) {
+  const int S = 6;
+  Field field(S);
+  RowMatrix<double> target = RowMatrix<double>::Random(S, field.shape.out);
+  target.rowwise().normalize();
+  target.row(2).setZero();  // a SuperG no pixel sees
+  const double* position = field.store.Get(LanguageField::kPosition).data;
+  const LanguageFeatureFitCost cost(target, field.shape, position);
+  ceres::NumericDiffOptions numeric;
+  numeric.ridders_relative_initial_step_size = 1e-6;
+  testing::ExpectGradientCheckerAgrees(cost, field.Blocks(), numeric, 1e-5, 1e-9);
+  const RowMatrix<double> F = field.Features(S);
+  double expected = 0;
+  for (int j = 0; j < S; ++j)
+    if (j != 2) expected += 1 - F.row(j).dot(target.row(j));
+  double r = 0;
+  const std::vector<const double*> blocks = field.Blocks();
+  ASSERT_TRUE(cost.Evaluate(blocks.data(), &r, nullptr));
+  EXPECT_NEAR(0.5 * r * r, expected / (S - 1), 1e-10);
+}
+
+TEST(LanguageCosineCost, RefusesMismatchedTargets) {
+  LanguageViewTargets view = RandomView(4, 10, 2, 8, 3);
+  Field field(4);
+  view.target_of_row.pop_back();
+  const double* position = field.store.Get(LanguageField::kPosition).data;
+  EXPECT_THROW(LanguageCosineCost(view, field.shape, position), sg::Error);
+}
+
+}  // namespace
+}  // namespace sg
