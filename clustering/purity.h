@@ -1,4 +1,4 @@
-// SuperG purity, the stage-2 Done-when metric: how well SuperGs respect ground-truth instances.
+// SuperG purity, the headline stage-2 metric: how well SuperGs respect ground-truth instances.
 #pragma once
 
 #include <vector>

@@ -127,6 +127,12 @@ DatasetOptions DatasetOptions::FromConfig(const Config& config) {
   return o;
 }
 
+std::string View::FileStem() const {
+  std::string stem = name;
+  std::replace(stem.begin(), stem.end(), '/', '_');
+  return stem;
+}
+
 int Dataset::FindView(const std::string& name) const {
   for (size_t i = 0; i < views.size(); ++i)
     if (views[i].name == name) return static_cast<int>(i);
@@ -167,6 +173,7 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
   if (options.image_downscale < 1) throw Error("scene.image_downscale", "must be at least 1");
   Dataset d;
   d.root = root;
+  d.background = options.background;
   d.image_downscale = options.image_downscale;
   const bool blender = fs::exists(root / "transforms_train.json");
   const bool colmap = fs::is_directory(root / "sparse");

@@ -46,6 +46,7 @@ struct Dataset {
   std::vector<View> views;
   std::vector<int> train, test;                           // indices into views
   std::vector<Eigen::Vector3f> seed_points, seed_colors;  // COLMAP points3D (colours in [0, 1])
+  Eigen::Vector3f background{1, 1, 1};                    // scene.background: renders and RGBA
 
   std::filesystem::path language_dir;            // empty when the scene has no SAM masks
   std::map<std::string, LerfFrameLabel> labels;  // by view name
@@ -55,6 +56,8 @@ struct Dataset {
 
   bool has_language() const { return !language_dir.empty(); }
   int FindView(const std::string& name) const;  // -1 when absent
+  // The views results are measured on: the test views, or the training views when there are none.
+  const std::vector<int>& EvaluationViews() const { return test.empty() ? train : test; }
   // Masks and features of one view, read on demand (they are large for real scenes) and checked
   // against the view's image size; masks at the full size of a downscaled image are downscaled.
   LanguageMasks LanguageFor(int view) const;

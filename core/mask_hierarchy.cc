@@ -1,5 +1,7 @@
 #include "core/mask_hierarchy.h"
 
+#include "core/config/config.h"
+
 #include <algorithm>
 #include <map>
 #include <numeric>
@@ -139,6 +141,13 @@ std::vector<cv::Mat> MasksFromLevels(const LanguageMasks& masks) {
       if (ids[k] >= 0 && ids[k] < total) out[ids[k]].data[k] = 1;
   }
   return out;
+}
+
+MaskHierarchyOptions MaskHierarchyOptions::FromConfig(const Config& config) {
+  MaskHierarchyOptions o;
+  o.containment = config.GetDouble("stage1.mask_merge_coverage");
+  o.min_patch_pixels = static_cast<int>(config.GetInt("stage1.hier_min_patch_pixels"));
+  return o;
 }
 
 }  // namespace sg

@@ -11,9 +11,14 @@
 
 namespace sg {
 
+class Config;
+
 struct MaskHierarchyOptions {
   double containment = 0.9;   // a mask this much inside a larger one is nested into it (OmniSeg3D)
   int min_patch_pixels = 20;  // smaller patches are ignored (OmniSeg3D-GS)
+
+  // stage1.mask_merge_coverage, stage1.hier_min_patch_pixels
+  static MaskHierarchyOptions FromConfig(const Config& config);
 };
 
 struct MaskHierarchy {

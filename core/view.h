@@ -16,6 +16,9 @@ struct View {
   Pose pose;      // world to camera, OpenCV axes
   cv::Mat rgb;    // CV_32FC3 RGB in [0, 1]; empty when images were not loaded
   cv::Mat alpha;  // CV_32FC1, only for RGBA sources
+
+  // The name as one file name (a name may hold folders, e.g. "images/r_0"): '/' becomes '_'.
+  std::string FileStem() const;
 };
 
 }  // namespace sg

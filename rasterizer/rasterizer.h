@@ -1,11 +1,16 @@
 // CPU tile-based EWA splatting of 3D Gaussians (the 3DGS rasterizer's conventions): forward
 // rendering of any number of channels with alpha and depth, and the analytic backward.
-// Plain functions on float arrays: no Ceres, no I/O.
+// Plain functions on float arrays: no Ceres, no I/O. The stages, as gsplat separates them:
+// projection.h (EWA projection and its backward), binning.h (depth sort and Gaussian-tile pairs),
+// forward.h (blending) and backward.h; BasicRasterizer runs them and keeps their state.
 #pragma once
 
 #include <cstdint>
 #include <vector>
 
+#include "rasterizer/backward.h"
+#include "rasterizer/binning.h"
+#include "rasterizer/forward.h"
 #include "rasterizer/huge_pages.h"
 
 namespace sg::raster {
@@ -117,29 +122,12 @@ class BasicRasterizer {
   RenderOptions options_;
   RenderStats stats_;
   std::vector<uint8_t> visible_;
-  HugeVector<S> projected_;                // per Gaussian: packed projection (see rasterizer.cc)
-  std::vector<uint32_t> tile_ranges_;      // per tile: [begin, end) into pair_gaussian_
-  HugeVector<uint32_t> pair_gaussian_;     // Gaussian of each pair, tiles in order, depth sorted
-  HugeVector<S> final_transmittance_;      // per pixel
-  HugeVector<uint32_t> last_contributor_;  // per pixel: index past the last pair it blended
-  HugeVector<uint32_t> pair_used_;         // per pair: the tile rows and columns it blended
-
-  // Working buffers of Forward and Backward, kept between calls so that repeated renders reuse
-  // their pages instead of faulting in megabytes anew.
-  struct Scratch {
-    HugeVector<uint32_t> order;                  // visible Gaussians in depth order
-    HugeVector<uint64_t> sort_items, sort_next;  // depth sort: (key, index)
-    HugeVector<S> sorted_records;                // projection records in depth order
-    HugeVector<uint32_t> block_tile;             // per binning block and tile: pairs, cursors
-    int sorted = 0, block_size = 0, blocks = 0;  // visible Gaussians in binning blocks
-    std::vector<std::vector<uint32_t>> tiles_of_block;  // per block: its Gaussians' tiles in order
-    std::vector<std::vector<uint32_t>> pairs_of_block;  // ... and the pair index of each
-    HugeVector<uint32_t> tile_count;                    // per sorted Gaussian: its tiles
-    HugeVector<uint32_t> consumed;                      // per sorted Gaussian: pairs summed so far
-    std::vector<uint32_t> blended;                      // per tile: pairs some pixel blended
-    HugeVector<S> pair_records, geometry;               // backward: per-pair and per-Gaussian sums
-  };
-  Scratch scratch_;
+  // The stages' state, kept between calls so that repeated renders reuse their pages instead of
+  // faulting in megabytes anew.
+  HugeVector<S> projected_;  // per Gaussian: its projection record (rasterizer/tiles.h)
+  TileBins<S> bins_;         // rasterizer/binning.h
+  BlendState<S> blend_;      // rasterizer/forward.h
+  BackwardSums<S> sums_;     // rasterizer/backward.h
 };
 
 extern template class BasicRasterizer<float>;

@@ -4,15 +4,39 @@
 // the finite differences' rounding level, where a relative test alone says nothing.
 #pragma once
 
+#include <ceres/cost_function.h>
 #include <ceres/gradient_checker.h>
 #include <ceres/manifold.h>
+#include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <string>
 #include <vector>
 
 namespace sg::testing {
+
+// One residual (a scalar loss) over blocks of the given sizes, made of a function: `evaluate` fills
+// the residual and, for every non-null jacobians[b], dL/d(block b). For probing an analytic
+// backward that is not a ceres::CostFunction of its own.
+class FunctionCost : public ceres::CostFunction {
+ public:
+  using Evaluator = std::function<bool(const double* const*, double*, double**)>;
+  FunctionCost(const std::vector<int>& block_sizes, Evaluator evaluate)
+      : evaluate_(std::move(evaluate)) {
+    set_num_residuals(1);
+    for (int s : block_sizes) mutable_parameter_block_sizes()->push_back(s);
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    return evaluate_(parameters, residuals, jacobians);
+  }
+
+ private:
+  Evaluator evaluate_;
+};
 
 inline void ExpectGradientCheckerAgrees(const ceres::CostFunction& cost,
                                         const std::vector<const double*>& blocks,
@@ -40,6 +64,24 @@ inline void ExpectGradientCheckerAgrees(const ceres::CostFunction& cost,
   }
   EXPECT_EQ(bad, 0) << "of " << checked << " Jacobian entries";
   EXPECT_GT(checked, 0);
+}
+
+// The failures ExpectGradientCheckerAgrees reports, captured instead of failing the test: a
+// negative control passes a deliberately wrong derivative and expects some.
+inline std::vector<std::string> GradientCheckFailures(const ceres::CostFunction& cost,
+                                                      const std::vector<const double*>& blocks,
+                                                      const ceres::NumericDiffOptions& numeric,
+                                                      double relative, double floor) {
+  ::testing::TestPartResultArray results;
+  {
+    const ::testing::ScopedFakeTestPartResultReporter reporter(
+        ::testing::ScopedFakeTestPartResultReporter::INTERCEPT_ONLY_CURRENT_THREAD, &results);
+    ExpectGradientCheckerAgrees(cost, blocks, numeric, relative, floor);
+  }
+  std::vector<std::string> messages;
+  for (int i = 0; i < results.size(); ++i)
+    messages.push_back(results.GetTestPartResult(i).message());
+  return messages;
 }
 
 }  // namespace sg::testing

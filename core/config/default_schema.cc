@@ -66,8 +66,7 @@ class SchemaBuilder {
 
 void AddScene(SchemaBuilder& b) {
   b.String("scene.path", "",
-           "scene folder (COLMAP sparse/0 + images/, or NeRF transforms_*.json, SPEC input "
-           "contract); empty: generate the embedded synthetic scene from synth.*");
+           "scene folder (COLMAP sparse/0 + images/, or NeRF transforms_*.json); empty: generate the embedded synthetic scene from synth.*");
   b.Choice("scene.format", "auto", {"auto", "colmap", "blender"},
            "scene layout; auto detects sparse/0 (COLMAP) or transforms_train.json (Blender)");
   b.String("scene.images", "images", "image folder inside the scene (COLMAP/3DGS convention)");
@@ -174,7 +173,7 @@ void AddStage1(SchemaBuilder& b) {
   // Contrastive losses (OmniSeg3D).
   // OmniSeg3D clips its hierarchical (patch) loss's temperatures to [0.1, 1] and the single-level
   // mask loss of its Gaussian ports to [0.5, 1]. At 0.5 the patch logits span only [-2, 2], too
-  // little to pull sibling parts apart: part ARI 0.531 against 0.776 at 0.1 (README, stage 1).
+  // little to pull sibling parts apart: part ARI 0.531 against 0.776 at 0.1 (docs/results.md, stage 1).
   b.Double("stage1.ins_temperature_min", "0.5", 1e-6, 100.0,
            "lower clip of the per-mask temperature tau_p of L_Ins (paper eq. 1; OmniSeg3D's "
            "single-level loss, 0.5)");
@@ -200,6 +199,9 @@ void AddStage1(SchemaBuilder& b) {
       "3DGS's [-1.3, 1.3]^3 cube");
   b.Int("stage1.seed", 0, 0, 4294967295.0, "random seed of view sampling and initialisation");
   b.Int("stage1.threads", 0, 0, 1024, "worker threads; 0: all hardware threads");
+  b.Int("stage1.eval_min_object_pixels", 20, 1, 1e9,
+        "the test-view part ARI counts an object only where it covers this many pixels "
+        "(project choice: fewer give a score dominated by boundary pixels)");
 }
 
 void AddStage2(SchemaBuilder& b) {

@@ -1,5 +1,7 @@
 #include "core/model/anchor_growing.h"
 
+#include "core/config/config.h"
+
 #include <array>
 #include <cmath>
 #include <map>
@@ -130,6 +132,16 @@ AnchorAdjustResult AdjustAnchors(ParameterStore* store, const AnchorAdjustOption
     result.pruned = n - static_cast<int>(kept.size());
   }
   return result;
+}
+
+AnchorAdjustOptions AnchorAdjustOptions::FromConfig(const Config& config, double voxel_size) {
+  AnchorAdjustOptions o;
+  o.voxel_size = voxel_size;
+  o.grad_threshold = config.GetDouble("stage1.densify_grad_threshold");
+  o.levels = static_cast<int>(config.GetInt("stage1.densify_levels"));
+  o.min_opacity = config.GetDouble("stage1.prune_min_opacity");
+  o.min_visits = static_cast<int>(config.GetInt("stage1.prune_min_visits"));
+  return o;
 }
 
 }  // namespace sg

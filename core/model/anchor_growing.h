@@ -14,6 +14,8 @@
 
 namespace sg {
 
+class Config;
+
 // What one training step saw (Stage1ViewCost::Evaluation has these).
 struct AnchorViewStatistics {
   const std::vector<int>* visible_anchors = nullptr;    // in the frustum
@@ -32,6 +34,10 @@ struct AnchorAdjustOptions {
   int levels = 3;                  // Scaffold-GS update_depth; level i uses voxels eps 16 / 4^i
   double min_opacity = 0.005;      // prune where summed opacity < this x visits ...
   int min_visits = 80;             // ... once visited more than this; slots need half as many draws
+
+  // stage1.densify_grad_threshold, densify_levels, prune_min_opacity, prune_min_visits; the voxel
+  // size is the model's.
+  static AnchorAdjustOptions FromConfig(const Config& config, double voxel_size);
 };
 
 struct AnchorAdjustResult {

@@ -1,5 +1,7 @@
 #include "core/model/gaussian_model.h"
 
+#include "core/config/config.h"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
@@ -187,6 +189,15 @@ void ResetOpacity(ParameterStore* store, const std::vector<std::string>& moment_
     double* m = store->Companion(index, key);
     std::fill(m, m + t.size(), 0.0);
   }
+}
+
+DensifyOptions DensifyOptions::FromConfig(const Config& config, double scene_extent) {
+  DensifyOptions o;
+  o.grad_threshold = config.GetDouble("gaussians.densify_grad_threshold");
+  o.percent_dense = config.GetDouble("gaussians.percent_dense");
+  o.min_opacity = config.GetDouble("gaussians.prune_opacity");
+  o.scene_extent = scene_extent;
+  return o;
 }
 
 }  // namespace sg

@@ -15,6 +15,8 @@
 
 namespace sg {
 
+class Config;
+
 struct GaussianModel {
   static constexpr const char* kMeans = "means";
   static constexpr const char* kLogScales = "log_scales";
@@ -40,6 +42,9 @@ struct DensifyOptions {
   double min_opacity = 0.005;      // 3DGS: prune below
   double scene_extent = 1.0;       // 3DGS cameras_extent
   bool prune_large = false;        // after the first opacity reset: prune max scale > 0.1 extent
+
+  // gaussians.densify_grad_threshold, percent_dense, prune_opacity; the extent is the scene's.
+  static DensifyOptions FromConfig(const Config& config, double scene_extent);
 };
 
 struct DensifyResult {

@@ -1,5 +1,7 @@
 #include "core/model/superg_set.h"
 
+#include "core/config/config.h"
+
 #include <numeric>
 #include <queue>
 #include <set>
@@ -332,6 +334,15 @@ SuperGSet ReadSuperGSet(const ParameterStore& stage2, const ParameterStore& stag
     s.num_parts = std::max(s.num_parts, s.part_of_superg[j] + 1);
   }
   return s;
+}
+
+GroupingOptions GroupingOptions::FromConfig(const Config& config) {
+  GroupingOptions o;
+  o.graph_k = static_cast<int>(config.GetInt("query.graph_k"));
+  o.tau_ins = config.GetDouble("query.tau_ins");
+  o.tau_hier = config.GetDouble("query.tau_hier");
+  o.linkage = config.GetString("query.grouping_linkage");
+  return o;
 }
 
 }  // namespace sg

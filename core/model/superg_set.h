@@ -13,6 +13,8 @@
 
 namespace sg {
 
+class Config;
+
 // Per anchor, from a stage-1 model: the mean over its k neural Gaussians of F_I([f^s, x]) and of
 // F_H([f^s, x]), each Gaussian weighted by its opacity averaged over the given camera centres
 // (slots whose opacity is never positive are never drawn, so their features were never trained),
@@ -49,6 +51,8 @@ struct GroupingOptions {
   // query.grouping_linkage: "single" (the paper: connected components of the edges above tau) or
   // "mean" (average linkage over the same kNN graph; see MeanLinkage in the .cc).
   std::string linkage = "single";
+
+  static GroupingOptions FromConfig(const Config& config);  // the query.* keys above
 };
 void GroupSuperGs(SuperGSet* superg, const GroupingOptions& options);
 

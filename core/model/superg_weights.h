@@ -1,5 +1,5 @@
-// The sparse pixel-to-SuperG weights of one view (paper stage 3, SPEC "observation worth
-// exploiting"): with the geometry and the assignment frozen, a rendered per-SuperG feature map is
+// The sparse pixel-to-SuperG weights of one view (paper stage 3; the structure worth
+// exploiting): with the geometry and the assignment frozen, a rendered per-SuperG feature map is
 // the linear map L̂_p = sum_j W_pj l̂_j, where W_pj sums the blend weights (alpha T) at pixel p of
 // the neural Gaussians whose anchor belongs to SuperG j. Rendered once per view, it replaces
 // re-rasterising 512 channels at every step.

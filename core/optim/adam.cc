@@ -3,6 +3,9 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
 
 #include "core/error.h"
 
@@ -133,6 +136,36 @@ void Adam::Step(const std::vector<const double*>& gradients) {
     }
   }
   iteration_ = step;
+}
+
+void SaveAdamCounters(const Adam& adam, std::map<std::string, std::string>* metadata) {
+  (*metadata)["adam.iteration"] = std::to_string(adam.iteration());
+  std::ostringstream scale;
+  scale << std::setprecision(17) << adam.learning_rate_scale();
+  (*metadata)["adam.lr_scale"] = scale.str();
+  for (int t = 0; t < adam.store_.NumTensors(); ++t)
+    (*metadata)["adam.steps." + adam.store_.Name(t)] = std::to_string(adam.StepCount(t));
+}
+
+void LoadAdamCounters(const std::map<std::string, std::string>& metadata, const std::string& where,
+                      Adam* adam) {
+  auto value = [&](const std::string& key) -> const std::string& {
+    const auto it = metadata.find(key);
+    if (it == metadata.end()) throw Error(where, "checkpoint lacks '" + key + "'");
+    return it->second;
+  };
+  try {
+    adam->set_iteration(std::stoll(value("adam.iteration")));
+    for (int t = 0; t < adam->store_.NumTensors(); ++t)
+      adam->SetStepCount(t, std::stoll(value("adam.steps." + adam->store_.Name(t))));
+    // Checkpoints written before the scale was stored ran at scale 1.
+    if (metadata.count("adam.lr_scale"))
+      adam->lr_scale_ = std::stod(metadata.at("adam.lr_scale"));
+  } catch (const std::logic_error&) {  // std::stoll / std::stod on a malformed number
+    throw Error(where, "malformed Adam counters");
+  }
+  if (!(adam->lr_scale_ > 0.0) || !std::isfinite(adam->lr_scale_))
+    throw Error(where, "adam.lr_scale must be a positive number");
 }
 
 }  // namespace sg

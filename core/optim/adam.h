@@ -72,6 +72,9 @@ class Adam {
   static constexpr const char* kSecondMoment = "adam.v";
 
  private:
+  friend void SaveAdamCounters(const Adam&, std::map<std::string, std::string>*);
+  friend void LoadAdamCounters(const std::map<std::string, std::string>&, const std::string&, Adam*);
+
   ParameterStore& store_;
   AdamSettings defaults_;
   std::map<std::string, AdamSettings> settings_;  // by name, so settings may precede the tensor
@@ -79,5 +82,12 @@ class Adam {
   int64_t iteration_ = 0;
   double lr_scale_ = 1.0;
 };
+
+// Adam's counters (iteration, each tensor's step count, the learning-rate scale) as checkpoint
+// metadata under "adam.*" keys, so that a resumed run steps exactly as an uninterrupted one; the
+// moments travel with the store as companions. Loading names `where` (the checkpoint) in errors.
+void SaveAdamCounters(const Adam& adam, std::map<std::string, std::string>* metadata);
+void LoadAdamCounters(const std::map<std::string, std::string>& metadata, const std::string& where,
+                      Adam* adam);
 
 }  // namespace sg

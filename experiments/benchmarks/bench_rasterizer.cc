@@ -1,4 +1,4 @@
-// The rasterizer on the comparison scene of the rasterizer issue: N random Gaussians with means
+// The rasterizer on its comparison scene: N random Gaussians with means
 // uniform in [-1,1] x [-1,1] x [3,5] in camera coordinates, log-scales log(0.02) + 0.3 N(0,1),
 // random unit quaternions, opacity sigmoid(0.1), fov_x 0.6911, square images; RGB from SH degree 3
 // (3 channels) or plain feature channels (35, 512); an L1 loss against a random image drives the

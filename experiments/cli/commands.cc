@@ -186,13 +186,15 @@ int Main(int argc, char** argv) {
     gflags::ParseCommandLineNonHelpFlags(&n, &p, /*remove_flags=*/true);
     for (int i = 1; i < n; ++i) inv.positional.emplace_back(p[i]);
 
-    // A flag the command does not take is a mistake worth stopping for.
+    // A flag the command does not take is a mistake worth stopping for. The project's flags are
+    // those defined beside --out (gflags records each flag's defining file; libraries such as
+    // glog define flags of their own, which are left alone).
     const std::set<std::string> allowed(command->flags.begin(), command->flags.end());
+    const std::string ours = gflags::GetCommandLineFlagInfoOrDie("out").filename;
     std::vector<gflags::CommandLineFlagInfo> all;
     gflags::GetAllFlags(&all);
     for (const auto& f : all)
-      if (!f.is_default && f.filename.find("experiments/cli/flags.cc") != std::string::npos &&
-          !allowed.count(f.name))
+      if (!f.is_default && f.filename == ours && !allowed.count(f.name))
         throw Error("--" + f.name, "not an option of `supergseg " + command->name + "`");
     if (!inv.overrides.empty() && !allowed.count("set"))
       throw Error("--set", "not an option of `supergseg " + command->name + "`");

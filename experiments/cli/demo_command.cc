@@ -11,6 +11,8 @@
 
 #include "core/dataset.h"
 #include "core/io/file.h"
+#include "core/io/folder_lock.h"
+#include "experiments/pipeline/document.h"
 #include "core/io/image.h"
 #include "core/io/json_file.h"
 #include "core/io/npy.h"
@@ -112,6 +114,7 @@ int RunDemo(const Invocation& invocation) {
   if (FlagGiven("seed")) config.Set("synth.seed", std::to_string(FLAGS_seed), "--seed");
   if (FLAGS_out.empty()) throw Error("--out", "required: the run folder to write");
 
+  const FolderLock hold(FLAGS_out, CommandLine());
   StagedDirectory run(FLAGS_out, FLAGS_overwrite);
   const fs::path scene_dir = run.path() / "scene";
   std::cout << "[demo 1/7] synthetic scene: preset " << config.GetString("synth.preset")
@@ -131,9 +134,7 @@ int RunDemo(const Invocation& invocation) {
     description.replace(at, staged.size(), final_path);
   std::cout << description;
 
-  MaskHierarchyOptions hierarchy;
-  hierarchy.containment = config.GetDouble("stage1.mask_merge_coverage");
-  hierarchy.min_patch_pixels = static_cast<int>(config.GetInt("stage1.hier_min_patch_pixels"));
+  const MaskHierarchyOptions hierarchy = MaskHierarchyOptions::FromConfig(config);
   const HierarchyStats hs = MeasureHierarchy(d, hierarchy);
   std::ostringstream hierarchy_line;
   hierarchy_line << std::fixed << std::setprecision(1) << "mask hierarchy: " << hs.instances
@@ -158,32 +159,44 @@ int RunDemo(const Invocation& invocation) {
   WriteGaussianPly(previews / "seed_points.ply", SeedPointCloud(d));
   config.Save(run.path() / "config.yaml");
 
-  std::ostringstream md;
-  md << "# Demo run\n\n"
-     << "Synthetic scene, preset `" << config.GetString("synth.preset") << "`, seed "
-     << config.GetInt("synth.seed") << ", read back through the dataset readers.\n\n```\n"
-     << description << "```\n\n"
-     << hierarchy_line.str() << ".\n\n"
-     << "Each sheet, left to right: RGB, ground-truth instances, SAM masks at level l, SAM masks "
-        "at level s, the part patches of the mask hierarchy, ground-truth semantic classes, and "
-        "the partly hidden object (green: visible, red: hidden part of its amodal mask).\n\n";
-  for (const std::string& file : sheets) md << "![" << file << "](previews/" << file << ")\n\n";
-  md << "`previews/seed_points.ply`: the COLMAP seed points as small Gaussians (3DGS PLY).\n\n";
+  Document md("Demo run");
+  md.Text("Synthetic scene, preset `" + config.GetString("synth.preset") + "`, seed " +
+          std::to_string(config.GetInt("synth.seed")) + ", read back through the dataset readers.");
+  md.Preformatted(description);
+  md.Text(hierarchy_line.str() + ".");
+  md.Text(
+      "Each sheet, left to right: RGB, ground-truth instances, SAM masks at level l, SAM masks at "
+      "level s, the part patches of the mask hierarchy, ground-truth semantic classes, and the "
+      "partly hidden object (green: visible, red: hidden part of its amodal mask).");
+  std::vector<std::pair<fs::path, std::string>> sheet_images;
+  for (const std::string& file : sheets) sheet_images.emplace_back("previews/" + file, file);
+  md.Images(sheet_images);
+  md.Text("`previews/seed_points.ply`: the COLMAP seed points as small Gaussians (3DGS PLY).");
 
   std::cout << "[demo 4/7] stage 1: " << config.GetInt("stage1.iterations") << " iterations\n";
   const Stage1Result s1 = TrainStage1(d, config, run.path());
+  const Stage1Evaluation& e1 = s1.evaluation;
   std::ostringstream s1_line;
   s1_line << std::fixed << std::setprecision(2) << "stage 1: " << s1.anchors << " anchors after "
           << s1.iterations << " iterations in " << std::setprecision(0) << s1.seconds
-          << " s; test PSNR " << std::setprecision(2) << s1.mean_psnr << " dB, instance ARI "
-          << std::setprecision(3) << s1.mean_instance_ari << ", part ARI " << s1.mean_part_ari;
+          << " s; test PSNR " << std::setprecision(2) << e1.mean_psnr << " dB, instance ARI "
+          << std::setprecision(3) << e1.mean_instance_ari << ", part ARI " << e1.mean_part_ari;
   std::cout << "  " << s1_line.str() << "\n";
-  md << "## Stage 1\n\n"
-     << s1_line.str() << " (`stage1/summary.md`; checkpoint `checkpoints/stage1.ckpt`).\n\n";
-  for (size_t i = 0; i < std::min<size_t>(2, s1.views.size()); ++i)
-    md << "![" << s1.views[i].view << "](stage1/previews/" << s1.views[i].view << ".png)\n\n";
-  md << "Each stage-1 preview: render, image, instance features, hierarchical features (PCA "
-        "colours).\n\n";
+  // Two test views' previews of a stage's folder.
+  auto previews_of = [&](const std::string& stage) {
+    std::vector<std::pair<fs::path, std::string>> images;
+    const std::vector<int>& views = d.EvaluationViews();
+    for (size_t i = 0; i < std::min<size_t>(2, views.size()); ++i) {
+      const View& view = d.views[views[i]];
+      images.emplace_back(stage + "/previews/" + view.FileStem() + ".png", view.name);
+    }
+    return images;
+  };
+  md.Heading("Stage 1")
+      .Text(s1_line.str() + " (`stage1/summary.md`; checkpoint `checkpoints/stage1.ckpt`).")
+      .Images(previews_of("stage1"))
+      .Text("Each stage-1 preview: render, image, instance features, hierarchical features (PCA "
+            "colours).");
 
   std::cout << "[demo 5/7] stage 2: " << config.GetString("stage2.clustering")
             << " clustering into " << config.GetInt("stage2.num_superg") << " SuperGs\n";
@@ -194,13 +207,11 @@ int RunDemo(const Invocation& invocation) {
           << " parts in " << s2.seconds << " s; purity " << std::setprecision(3) << s2.purity
           << ", instance ARI " << s2.instance_ari;
   std::cout << "  " << s2_line.str() << "\n";
-  md << "## Stage 2\n\n"
-     << s2_line.str() << " (`stage2/summary.md`; checkpoint `checkpoints/stage2.ckpt`).\n\n";
-  for (size_t i = 0; i < std::min<size_t>(2, s1.views.size()); ++i)
-    md << "![" << s1.views[i].view << "](stage2/previews/" << s1.views[i].view << ".png)\n\n";
-  md << "Each stage-2 preview: image, SuperGs, instances, parts. `stage2/superg.ply`, "
-        "`instances.ply`, "
-        "`parts.ply` open in 3DGS viewers.\n\n";
+  md.Heading("Stage 2")
+      .Text(s2_line.str() + " (`stage2/summary.md`; checkpoint `checkpoints/stage2.ckpt`).")
+      .Images(previews_of("stage2"))
+      .Text("Each stage-2 preview: image, SuperGs, instances, parts. `stage2/superg.ply`, "
+            "`instances.ply`, `parts.ply` open in 3DGS viewers.");
 
   std::cout << "[demo 6/7] stage 3: " << config.GetString("stage3.method") << " language field, "
             << config.GetInt("stage3.iterations") << " iterations\n";
@@ -211,25 +222,22 @@ int RunDemo(const Invocation& invocation) {
           << " s (weights " << s3.weights_seconds << " s, fit " << s3.fit_seconds
           << " s); mean 1 - cos " << std::setprecision(4) << s3.loss;
   std::cout << "  " << s3_line.str() << "\n";
-  md << "## Stage 3\n\n"
-     << s3_line.str() << " (`stage3/summary.md`; checkpoint `checkpoints/stage3.ckpt`).\n\n";
+  md.Heading("Stage 3").Text(s3_line.str() +
+                             " (`stage3/summary.md`; checkpoint `checkpoints/stage3.ckpt`).");
 
   std::cout << "[demo 7/7] evaluation on the test views\n";
   LanguageScene language;
   LoadLanguageScene(run.path(), &language);
   const TextFeatures texts = QueryTextFeatures(d, "");
-  std::ostringstream table;
-  table << std::fixed << std::setprecision(2)
-        << "| protocol | mIoU | mAcc | ms per query |\n|---|---|---|---|\n";
+  std::vector<Document::Row> table;
   std::string amodal_line;
   for (const std::string protocol : {"lerf-ovs", "semantic"}) {
     const EvalResult e =
         Evaluate(d, language, config, protocol, texts, run.path() / "eval" / protocol);
-    table << "| "
-          << (protocol == "lerf-ovs" ? "3D selection (LERF-OVS, mAcc@0.25)"
-                                     : "2D semantic (ScanNet protocol)")
-          << " | " << 100 * e.miou << " | " << 100 * e.macc << " | " << std::setprecision(1)
-          << 1000 * e.seconds_per_query << std::setprecision(2) << " |\n";
+    table.push_back({protocol == "lerf-ovs" ? "3D selection (LERF-OVS, mAcc@0.25)"
+                                            : "2D semantic (ScanNet protocol)",
+                     Fixed(100 * e.miou, 2), Fixed(100 * e.macc, 2),
+                     Fixed(1000 * e.seconds_per_query, 1)});
     for (const AmodalScore& a : e.amodal) {
       std::ostringstream line;
       line << std::fixed << std::setprecision(2) << "partly hidden " << a.category
@@ -238,14 +246,19 @@ int RunDemo(const Invocation& invocation) {
       amodal_line = line.str();
     }
   }
-  std::cout << "\n" << table.str() << (amodal_line.empty() ? "" : "\n" + amodal_line + "\n");
-  md << "## Evaluation\n\n"
-     << table.str() << "\n"
-     << (amodal_line.empty() ? "" : amodal_line + ".\n\n")
-     << "Per query and class: `eval/lerf-ovs/results.md`, `eval/semantic/results.md`, with "
-        "overlays.\n";
-  WriteFileAtomic(run.path() / "summary.md", md.str());
-  WriteRunReport(run.path());
+  Document results("Evaluation");
+  results.Table({"protocol", "mIoU", "mAcc", "ms per query"}, table);
+  std::cout << "\n" << results.ToMarkdown().substr(results.title().size() + 4)
+            << (amodal_line.empty() ? "" : amodal_line + "\n");
+  md.Heading("Evaluation").Table({"protocol", "mIoU", "mAcc", "ms per query"}, table);
+  if (!amodal_line.empty()) md.Text(amodal_line + ".");
+  md.Text(
+      "Per query and class: `eval/lerf-ovs/results.md`, `eval/semantic/results.md`, with "
+      "overlays.");
+  WriteFileAtomic(run.path() / "summary.md", md.ToMarkdown());
+  RunReportOptions report;
+  report.name = fs::absolute(run.final_path()).lexically_normal().filename().string();
+  WriteRunReport(run.path(), report);
   run.Commit();
   std::cout << "  wrote " << sheets.size() << " preview sheets to "
             << (run.final_path() / "previews").string()

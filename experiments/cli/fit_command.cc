@@ -7,6 +7,7 @@
 #include "core/dataset.h"
 #include "core/error.h"
 #include "core/io/file.h"
+#include "core/io/folder_lock.h"
 #include "core/io/image.h"
 #include "core/io/ply.h"
 #include "core/model/gaussian_model.h"
@@ -14,6 +15,8 @@
 #include "experiments/cli/flags.h"
 #include "experiments/cli/run_config.h"
 #include "experiments/pipeline/fit_gaussians.h"
+
+namespace fs = std::filesystem;
 
 namespace sg::cli {
 namespace {
@@ -29,17 +32,19 @@ std::string DataPath(const Config& config) {
 int RunFitGaussians(const Invocation& invocation) {
   Config config = LoadRunConfig(invocation);
   if (FLAGS_out.empty()) throw Error("--out", "required: the run folder to write");
+  const fs::path run = FLAGS_out;
+  const FolderLock hold(run, CommandLine());
+  std::error_code ec;
+  if (fs::exists(run, ec) && !fs::is_empty(run, ec) && !FLAGS_overwrite)
+    throw Error(run, "already exists and is not empty (choose another --out or pass --overwrite)");
   const Dataset d = LoadDataset(DataPath(config), DatasetOptions::FromConfig(config));
-  StagedDirectory run(FLAGS_out, FLAGS_overwrite);
-  config.Save(run.path() / "config.yaml");
   std::cout << "fit-gaussians: " << d.train.size() << " training views, " << d.test.size()
             << " test views, " << config.GetInt("gaussians.iterations") << " iterations\n";
-  const FitGaussiansResult r = FitGaussians(d, config, run.path());
-  run.Commit();
+  const FitGaussiansResult r = FitGaussians(d, config, run);
   std::cout << std::fixed << std::setprecision(2) << "  " << r.gaussians << " Gaussians after "
             << r.iterations << " iterations in " << r.seconds << " s; mean test PSNR "
             << r.mean_test_psnr << " dB over " << r.test_psnr.size() << " views\n  wrote "
-            << (run.final_path() / "point_cloud.ply").string() << ", renders/, metrics.json\n";
+            << (run / "point_cloud.ply").string() << ", renders/, metrics.json, summary.md\n";
   return 0;
 }
 
@@ -51,19 +56,15 @@ int RunRender(const Invocation& invocation) {
   ParameterStore store;
   GaussianModel::FromCloud(&store, cloud);
   const Dataset d = LoadDataset(DataPath(config), DatasetOptions::FromConfig(config));
-  const std::vector<double> bg = config.GetDoubleList("scene.background");
-  const float background[3] = {float(bg[0]), float(bg[1]), float(bg[2])};
   StagedDirectory out(FLAGS_out, FLAGS_overwrite);
-  const std::vector<int>& views = d.test.empty() ? d.train : d.test;
+  const std::vector<int>& views = d.EvaluationViews();
   nlohmann::json psnr = nlohmann::json::object();
   double mean = 0;
   for (int v : views) {
     const View& view = d.views[v];
     const cv::Mat image = RenderGaussianModel(store, cloud.sh_degree, cloud.sh_degree, view.camera,
-                                              view.pose, background);
-    std::string file = view.name;
-    std::replace(file.begin(), file.end(), '/', '_');
-    WritePng(out.path() / (file + ".png"), image);
+                                              view.pose, d.background.data());
+    WritePng(out.path() / (view.FileStem() + ".png"), image);
     const double p = ImagePsnr(image, view.rgb);
     psnr[view.name] = p;
     mean += p / views.size();

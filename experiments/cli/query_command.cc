@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/io/folder_lock.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
 #include "core/raster_camera.h"
@@ -65,7 +66,7 @@ int RunQuery(const Invocation& invocation) {
   const fs::path out = FLAGS_out.empty() ? run / "queries" / Slug(FLAGS_text) : fs::path(FLAGS_out);
   StagedDirectory staged(out, true);
   const Dataset& d = rs.dataset;
-  const std::vector<int>& views = d.test.empty() ? d.train : d.test;
+  const std::vector<int>& views = d.EvaluationViews();
   nlohmann::json j{{"text", FLAGS_text},
                    {"superg", s.superg},
                    {"instance", s.instance},
@@ -123,6 +124,7 @@ int RunEval(const Invocation& invocation) {
   if (FLAGS_protocol != "lerf-ovs" && FLAGS_protocol != "semantic")
     throw Error("--protocol", "must be lerf-ovs or semantic, got '" + FLAGS_protocol + "'");
   const fs::path run = FLAGS_run;
+  const FolderLock hold(run, CommandLine());
   const RunScene rs = LoadRunScene(run, invocation);
   LanguageScene scene;
   LoadLanguageScene(run, &scene);

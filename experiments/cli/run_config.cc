@@ -1,5 +1,7 @@
 #include "experiments/cli/run_config.h"
 
+#include <gflags/gflags.h>
+
 #include <filesystem>
 
 #include "clustering/clustering_method.h"
@@ -19,6 +21,8 @@ Config LoadRunConfig(const Invocation& invocation) {
   ValidatePluginNames(config);
   return config;
 }
+
+std::string CommandLine() { return gflags::GetArgv(); }
 
 void ValidatePluginNames(const Config& config) {
   for (const std::string& loss : config.GetStringList("stage1.losses"))

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
 
 #include "core/config/config.h"
 #include "core/dataset.h"
@@ -11,6 +12,8 @@
 namespace sg::cli {
 
 Config LoadRunConfig(const Invocation& invocation);
+// The command line as typed (names a run's writer in its FolderLock).
+std::string CommandLine();
 void ValidatePluginNames(const Config& config);
 
 // A trained run's saved config (RUN/config.yaml, then --set overrides) and its scene, for the

@@ -9,6 +9,7 @@
 #include "core/dataset.h"
 #include "core/error.h"
 #include "core/io/checkpoint.h"
+#include "core/io/folder_lock.h"
 #include "core/synthetic/scene_writer.h"
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
@@ -43,6 +44,7 @@ fs::path SceneFor(const Config& config, const fs::path& run) {
 
 int TrainStage1Command(const Invocation& invocation) {
   const fs::path run = FLAGS_out;
+  const FolderLock hold(run, CommandLine());
   Config config;
   Stage1Options options;
   if (FLAGS_resume) {
@@ -65,8 +67,10 @@ int TrainStage1Command(const Invocation& invocation) {
                   "already holds a stage-1 run; pass --resume to continue it or --overwrite to "
                   "start again");
   }
-  MakeStage1Losses(config);  // a bad loss list fails before anything is written
+  MakeStage1Losses(config);  // a bad loss list fails before the scene is read
   const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
+  // Every input is read and checked (masks, hierarchies) before anything is written into RUN.
+  const Stage1Inputs inputs = PrepareStage1(d, config);
   if (FLAGS_overwrite && !FLAGS_resume) {
     fs::remove_all(run / "checkpoints");
     fs::remove_all(run / "stage1");
@@ -79,13 +83,14 @@ int TrainStage1Command(const Invocation& invocation) {
   std::cout << "train: stage 1 on " << d.root.string() << ": " << d.train.size()
             << " training views, " << d.test.size() << " test views, "
             << config.GetInt("stage1.iterations") << " iterations\n";
-  const Stage1Result r = TrainStage1(d, config, run, options);
+  const Stage1Result r = TrainStage1(inputs, config, run, options);
+  const Stage1Evaluation& e = r.evaluation;
   std::cout << std::fixed << std::setprecision(2) << "  " << r.anchors << " anchors after "
-            << r.iterations << " iterations in " << r.seconds << " s; test PSNR " << r.mean_psnr
+            << r.iterations << " iterations in " << r.seconds << " s; test PSNR " << e.mean_psnr
             << " dB";
-  if (r.mean_instance_ari >= 0)
-    std::cout << std::setprecision(3) << ", instance ARI " << r.mean_instance_ari;
-  if (r.mean_part_ari >= 0) std::cout << ", part ARI " << r.mean_part_ari;
+  if (e.mean_instance_ari >= 0)
+    std::cout << std::setprecision(3) << ", instance ARI " << e.mean_instance_ari;
+  if (e.mean_part_ari >= 0) std::cout << ", part ARI " << e.mean_part_ari;
   std::cout << "\n  wrote " << Stage1CheckpointPath(run).string() << " and "
             << (run / "stage1").string() << "/ (metrics.json, summary.md, previews/)\n";
   return 0;
@@ -106,6 +111,7 @@ Config LaterStageConfig(const Invocation& invocation, const fs::path& run) {
 // with goes to RUN/stage2/config.yaml, so RUN/config.yaml stays the run's base.
 int TrainStage2Command(const Invocation& invocation) {
   const fs::path run = FLAGS_out;
+  const FolderLock hold(run, CommandLine());
   const Config config = LaterStageConfig(invocation, run);
   if (!fs::exists(Stage1CheckpointPath(run)))
     throw Error(Stage1CheckpointPath(run),
@@ -128,6 +134,7 @@ int TrainStage2Command(const Invocation& invocation) {
 // Stage 3 reads the run's saved config like stage 2, and writes RUN/stage3/config.yaml.
 int TrainStage3Command(const Invocation& invocation) {
   const fs::path run = FLAGS_out;
+  const FolderLock hold(run, CommandLine());
   const Config config = LaterStageConfig(invocation, run);
   LanguageMethods().Require(config.GetString("stage3.method"),
                             "stage3.method")(config);  // bad settings fail here

@@ -30,7 +30,7 @@ stage2:
   iterations: 200       # paper: 30000
   # Every step sees all anchors, as in the paper. With batches, each centre refinement (eq. 4)
   # averages only the batch's share of its anchors, unlike the final assignment, which sees all:
-  # purity 0.950 with batches of 2048 against 0.961 with all anchors (README, stage 2).
+  # purity 0.950 with batches of 2048 against 0.961 with all anchors (docs/results.md, stage 2).
   anchor_batch: 0
   # The clustering reads the decoded instance and hierarchical features (paper Table 4 f: "w/ ins,
   # w/ hier") rather than f^s, from which both are decoded: purity 0.977 against 0.961.
@@ -44,19 +44,19 @@ stage3:
   init: average         # paper: random
   init_iterations: 300
   # paper: 10000. At 1000 the field still blurs near-identical targets (the red and the green apple
-  # get one feature); 2000 separates them with a hidden layer of 64 (README, stage 3).
+  # get one feature); 2000 separates them with a hidden layer of 64 (docs/results.md, stage 3).
   iterations: 2000
   mlp_hidden: 64        # paper: 32, with which the two apples share a feature on 2 of 3 scene seeds
   lr_final_factor: 0.1  # paper: 0.001 over 10000; a shorter run anneals less
 
 query:
   # Average linkage on the SuperG graph instead of the paper's connected components: a SuperG that
-  # straddles two objects no longer merges them (README, stage 2).
+  # straddles two objects no longer merges them (docs/results.md, stage 2).
   grouping_linkage: mean
   # Graph edges to the 5 nearest SuperG centres (paper: 3). With fewer the graph falls apart on
   # large surfaces: pieces of the table whose mean instance features have cosine 0.97-0.99 share no
   # edge, as their nearest centres lie on the objects standing on it. Instance ARI 0.866 at k = 4
-  # (the table query then fails), 0.918 at k = 5 (README, stage 2).
+  # (the table query then fails), 0.918 at k = 5 (docs/results.md, stage 2).
   graph_k: 5
   # Text selection by the instance group's support-weighted mean relevance, not by its single
   # best SuperG (paper): a SuperG seen in a few pixels otherwise carries a query alone.

@@ -92,15 +92,14 @@ ClickResult Click(const Dataset& d, const SuperGRun& run, const Config& config, 
   const std::string kind = level == "instance" ? "instance" : "part";
   if (const cv::Mat ids = TrueIds(d, clicked, kind); !ids.empty()) result.truth = ids.at<int>(y, x);
 
-  const std::vector<double> bg = config.GetDoubleList("scene.background");
-  const float background[3] = {float(bg[0]), float(bg[1]), float(bg[2])};
+  const float* background = d.background.data();
   const double threshold = config.GetDouble("query.alpha_threshold");
   std::vector<cv::Vec3f> by_part(s.superg_of_anchor.size());
   for (size_t i = 0; i < by_part.size(); ++i)
     by_part[i] = IdColor(s.part_of_superg[s.superg_of_anchor[i]]);
   double iou_sum = 0;
   int scored = 0;
-  for (int v : d.test.empty() ? d.train : d.test) {
+  for (int v : d.EvaluationViews()) {
     const View& view = d.views[v];
     const raster::RasterCamera camera = ToRasterCamera(view.camera, view.pose);
     cv::Mat alpha, parent_alpha;
@@ -124,9 +123,7 @@ ClickResult Click(const Dataset& d, const SuperGRun& run, const Config& config, 
       }
     }
     result.views.push_back(m);
-    std::string file = view.name;
-    std::replace(file.begin(), file.end(), '/', '_');
-    WritePng(out_dir / (file + ".png"), TileImages({view.rgb, shown}, 2));
+    WritePng(out_dir / (view.FileStem() + ".png"), TileImages({view.rgb, shown}, 2));
   }
   if (scored) result.mean_iou = iou_sum / scored;
   nlohmann::json views = nlohmann::json::array();

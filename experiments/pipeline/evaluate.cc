@@ -17,7 +17,8 @@
 #include "core/progress.h"
 #include "core/raster_camera.h"
 #include "core/visualize.h"
-#include "experiments/pipeline/run_outputs.h"
+#include "experiments/pipeline/document.h"
+#include "experiments/pipeline/run_folder.h"
 
 namespace fs = std::filesystem;
 
@@ -54,25 +55,19 @@ cv::Mat ObjectMask(const fs::path& path, int object, int height, int width) {
   return m != 0;
 }
 
-std::string Table(const EvalResult& r) {
-  std::ostringstream md;
-  md << std::fixed << std::setprecision(2);
-  if (r.protocol == "lerf-ovs") {
-    md << "| query | frames | mIoU | mAcc |\n|---|---|---|---|\n";
-    for (const ClassScore& c : r.classes)
-      md << "| " << c.name << " | " << c.frames << " | " << 100 * c.iou << " | " << 100 * c.accuracy
-         << " |\n";
-    md << "| **mean over " << r.pairs << " pairs** | | **" << 100 * r.miou << "** | **"
-       << 100 * r.macc << "** |\n";
-  } else {
-    md << "| class | views | IoU | recall |\n|---|---|---|---|\n";
-    for (const ClassScore& c : r.classes)
-      md << "| " << c.name << " | " << c.frames << " | " << 100 * c.iou << " | " << 100 * c.accuracy
-         << " |\n";
-    md << "| **mean over " << r.classes.size() << " classes** | | **" << 100 * r.miou << "** | **"
-       << 100 * r.macc << "** |\n";
-  }
-  return md.str();
+// The per-query (LERF-OVS) or per-class (semantic) table with the means, in percent.
+void AddResultsTable(const EvalResult& r, Document* doc) {
+  const bool lerf = r.protocol == "lerf-ovs";
+  std::vector<Document::Row> rows;
+  for (const ClassScore& c : r.classes)
+    rows.push_back({c.name, std::to_string(c.frames), Fixed(100 * c.iou, 2),
+                    Fixed(100 * c.accuracy, 2)});
+  rows.push_back({lerf ? "**mean over " + std::to_string(r.pairs) + " pairs**"
+                       : "**mean over " + std::to_string(r.classes.size()) + " classes**",
+                  "", "**" + Fixed(100 * r.miou, 2) + "**", "**" + Fixed(100 * r.macc, 2) + "**"});
+  doc->Table(lerf ? Document::Row{"query", "frames", "mIoU", "mAcc"}
+                  : Document::Row{"class", "views", "IoU", "recall"},
+             rows);
 }
 
 void EvaluateLerfOvs(const Dataset& d, const LanguageScene& scene, const Config& config,
@@ -240,7 +235,7 @@ EvalResult Evaluate(const Dataset& d, const LanguageScene& scene, const Config& 
   if (d.test.empty()) throw Error(d.root, "has no test views: nothing to evaluate");
   EvalResult r;
   r.protocol = protocol;
-  StagedDirectory out(out_dir, true);
+  StageFolder out(out_dir);
   if (protocol == "lerf-ovs")
     EvaluateLerfOvs(d, scene, config, texts, out.path(), &r);
   else if (protocol == "semantic")
@@ -268,24 +263,27 @@ EvalResult Evaluate(const Dataset& d, const LanguageScene& scene, const Config& 
                            {"visible_only_iou", a.visible_only_iou},
                            {"visible_iou", a.visible_iou},
                            {"protocol_iou", a.protocol_iou}});
-  std::ostringstream md;
-  md << "# Evaluation: " << protocol << "\n\n"
-     << Table(r) << std::fixed << std::setprecision(1) << "\nTime per query (text to "
-     << (protocol == "lerf-ovs" ? "mask" : "label map") << ", one "
-     << d.views[d.test[0]].camera.width << "x" << d.views[d.test[0]].camera.height
-     << " view): " << 1000 * r.seconds_per_query << " ms. Query-time scene state "
-     << r.scene_state_mb << " MB; peak resident memory " << r.peak_rss_mb << " MB.\n";
+  const View& first = d.views[d.test[0]];
+  Document doc("Evaluation: " + protocol);
+  AddResultsTable(r, &doc);
+  doc.Text("Time per query (text to " + std::string(protocol == "lerf-ovs" ? "mask" : "label map") +
+           ", one " + std::to_string(first.camera.width) + "x" +
+           std::to_string(first.camera.height) + " view): " + Fixed(1000 * r.seconds_per_query, 1) +
+           " ms. Query-time scene state " + Fixed(r.scene_state_mb, 1) +
+           " MB; peak resident memory " + Fixed(r.peak_rss_mb, 1) + " MB.");
   for (const AmodalScore& a : r.amodal)
-    md << std::setprecision(2) << "\nPartly hidden object `" << a.category << "` over " << a.frames
-       << " frames (IoU x 100): selection alone vs amodal ground truth " << 100 * a.amodal_iou
-       << "; visible pixels of the selection vs amodal ground truth " << 100 * a.visible_only_iou
-       << "; visible vs visible " << 100 * a.visible_iou
-       << "; protocol mask vs visible ground truth " << 100 * a.protocol_iou << ".\n";
-  md << "\n`overlays/`: "
-     << (protocol == "lerf-ovs" ? "per frame and query, green: ground truth, red: selection"
-                                : "per view, image, ground-truth classes, predicted classes")
-     << ".\n";
-  CommitRunFolder(&out, j, "results.md", md.str(), config);
+    doc.Text("Partly hidden object `" + a.category + "` over " + std::to_string(a.frames) +
+             " frames (IoU x 100): selection alone vs amodal ground truth " +
+             Fixed(100 * a.amodal_iou, 2) + "; visible pixels of the selection vs amodal ground "
+             "truth " + Fixed(100 * a.visible_only_iou, 2) + "; visible vs visible " +
+             Fixed(100 * a.visible_iou, 2) + "; protocol mask vs visible ground truth " +
+             Fixed(100 * a.protocol_iou, 2) + ".");
+  doc.Text("`overlays/`: " +
+           std::string(protocol == "lerf-ovs"
+                           ? "per frame and query, green: ground truth, red: selection"
+                           : "per view, image, ground-truth classes, predicted classes") +
+           ".");
+  out.Commit(j, doc, "results.md", config);
   return r;
 }
 

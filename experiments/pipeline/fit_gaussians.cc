@@ -14,8 +14,10 @@
 #include "core/io/ply.h"
 #include "core/model/gaussian_model.h"
 #include "core/optim/adam.h"
+#include "core/model/random_init.h"
 #include "core/optim/stochastic_driver.h"
-#include "core/progress.h"
+#include "core/optim/training_loop.h"
+#include "experiments/pipeline/run_folder.h"
 #include "core/visualize.h"
 #include "losses/costs/photometric_cost.h"
 #include "losses/kernels/image_losses.h"
@@ -64,35 +66,26 @@ cv::Mat RenderGaussianModel(const ParameterStore& store, int max_sh_degree, int 
   return ImageFromPlanar(out.image.data(), camera.height, camera.width);
 }
 
-FitGaussiansResult FitGaussians(const Dataset& d, const Config& config, const fs::path& out_dir) {
-  const auto start = std::chrono::steady_clock::now();
-  const int iterations = static_cast<int>(config.GetInt("gaussians.iterations"));
-  const int max_degree = static_cast<int>(config.GetInt("gaussians.sh_degree"));
-  const uint64_t seed = static_cast<uint64_t>(config.GetInt("gaussians.seed"));
-  const std::vector<double> bg = config.GetDoubleList("scene.background");
-  const float background[3] = {float(bg[0]), float(bg[1]), float(bg[2])};
-  for (int v : d.train)
-    if (d.views[v].rgb.empty()) throw Error(d.views[v].image_path, "image not loaded");
+namespace {
 
-  // Initial cloud: the seed points, or random points in 3DGS's cube for NeRF-synthetic scenes.
-  std::mt19937_64 rng(seed);
-  std::vector<Eigen::Vector3f> points = d.seed_points, colors = d.seed_colors;
-  if (points.empty()) {
-    std::uniform_real_distribution<float> u(0, 1);
-    const int n = static_cast<int>(config.GetInt("gaussians.random_init_points"));
-    for (int i = 0; i < n; ++i) {
-      points.emplace_back(2.6f * u(rng) - 1.3f, 2.6f * u(rng) - 1.3f, 2.6f * u(rng) - 1.3f);
-      colors.emplace_back(u(rng), u(rng), u(rng));
-    }
+// The initial cloud: the seed points, or random points in 3DGS's cube with random colours.
+void InitialCloud(const Dataset& d, const Config& config, std::mt19937_64& rng,
+                  std::vector<Eigen::Vector3f>* points, std::vector<Eigen::Vector3f>* colors) {
+  *points = d.seed_points;
+  *colors = d.seed_colors;
+  if (!points->empty()) return;
+  std::uniform_real_distribution<float> u(0, 1);
+  const float h = kRandomInitHalfExtent;
+  const int n = static_cast<int>(config.GetInt("gaussians.random_init_points"));
+  for (int i = 0; i < n; ++i) {
+    points->emplace_back(2 * h * u(rng) - h, 2 * h * u(rng) - h, 2 * h * u(rng) - h);
+    colors->emplace_back(u(rng), u(rng), u(rng));
   }
-  ParameterStore store;
-  GaussianModel::Initialize(&store, points, colors, max_degree);
-  const double extent = CameraExtent(d);
+}
 
-  // Learning rates (3DGS training_setup), Adam eps 1e-15 as 3DGS sets.
-  AdamSettings defaults;
-  defaults.eps = 1e-15;
-  Adam adam(store, defaults);
+// Learning rates of 3DGS's training_setup, Adam eps 1e-15 as 3DGS sets.
+void ConfigureAdam(Adam* adam, const Config& config, double extent, int iterations,
+                   const AdamSettings& defaults) {
   auto constant = [&](double lr) {
     AdamSettings s = defaults;
     s.lr = ExponentialSchedule::Constant(lr);
@@ -101,12 +94,50 @@ FitGaussiansResult FitGaussians(const Dataset& d, const Config& config, const fs
   AdamSettings position = defaults;
   position.lr = {config.GetDouble("gaussians.lr_position") * extent,
                  config.GetDouble("gaussians.lr_position_final") * extent, 0, 1.0, iterations};
-  adam.Configure(GaussianModel::kMeans, position);
-  adam.Configure(GaussianModel::kShDc, constant(config.GetDouble("gaussians.lr_feature")));
-  adam.Configure(GaussianModel::kShRest, constant(config.GetDouble("gaussians.lr_feature") / 20));
-  adam.Configure(GaussianModel::kOpacity, constant(config.GetDouble("gaussians.lr_opacity")));
-  adam.Configure(GaussianModel::kLogScales, constant(config.GetDouble("gaussians.lr_scaling")));
-  adam.Configure(GaussianModel::kRotations, constant(config.GetDouble("gaussians.lr_rotation")));
+  adam->Configure(GaussianModel::kMeans, position);
+  adam->Configure(GaussianModel::kShDc, constant(config.GetDouble("gaussians.lr_feature")));
+  adam->Configure(GaussianModel::kShRest, constant(config.GetDouble("gaussians.lr_feature") / 20));
+  adam->Configure(GaussianModel::kOpacity, constant(config.GetDouble("gaussians.lr_opacity")));
+  adam->Configure(GaussianModel::kLogScales, constant(config.GetDouble("gaussians.lr_scaling")));
+  adam->Configure(GaussianModel::kRotations, constant(config.GetDouble("gaussians.lr_rotation")));
+}
+
+// 3DGS's densification schedule (densify_from_iter, densify_until_iter,
+// densification_interval, opacity_reset_interval) and the SH degree's rise.
+struct DensifySchedule {
+  int from, until, every, reset_every, sh_every, max_gaussians;
+  static DensifySchedule FromConfig(const Config& c) {
+    return {static_cast<int>(c.GetInt("gaussians.densify_from")),
+            static_cast<int>(c.GetInt("gaussians.densify_until")),
+            static_cast<int>(c.GetInt("gaussians.densify_every")),
+            static_cast<int>(c.GetInt("gaussians.opacity_reset_every")),
+            static_cast<int>(c.GetInt("gaussians.sh_increase_every")),
+            static_cast<int>(c.GetInt("gaussians.max_gaussians"))};
+  }
+};
+
+}  // namespace
+
+FitGaussiansResult FitGaussians(const Dataset& d, const Config& config, const fs::path& out_dir) {
+  const auto start = std::chrono::steady_clock::now();
+  const int iterations = static_cast<int>(config.GetInt("gaussians.iterations"));
+  const int max_degree = static_cast<int>(config.GetInt("gaussians.sh_degree"));
+  const uint64_t seed = static_cast<uint64_t>(config.GetInt("gaussians.seed"));
+  const float* background = d.background.data();
+  if (d.train.empty()) throw Error(d.root, "no training views");
+  for (int v : d.train)
+    if (d.views[v].rgb.empty()) throw Error(d.views[v].image_path, "image not loaded");
+
+  std::mt19937_64 rng(seed);
+  std::vector<Eigen::Vector3f> points, colors;
+  InitialCloud(d, config, rng, &points, &colors);
+  ParameterStore store;
+  GaussianModel::Initialize(&store, points, colors, max_degree);
+  const double extent = CameraExtent(d);
+  AdamSettings defaults;
+  defaults.eps = 1e-15;
+  Adam adam(store, defaults);
+  ConfigureAdam(&adam, config, extent, iterations, defaults);
 
   // One photometric cost per training view, rebuilt whenever densification changes the count.
   std::vector<std::vector<float>> targets;
@@ -131,73 +162,54 @@ FitGaussiansResult FitGaussians(const Dataset& d, const Config& config, const fs
   // Densification statistics (3DGS xyz_gradient_accum / denom), kept as companions of the
   // opacity tensor so they follow pruning and cloning.
   const int opacity_index = store.Index(GaussianModel::kOpacity);
-  DensifyOptions densify;
-  densify.grad_threshold = config.GetDouble("gaussians.densify_grad_threshold");
-  densify.percent_dense = config.GetDouble("gaussians.percent_dense");
-  densify.min_opacity = config.GetDouble("gaussians.prune_opacity");
-  densify.scene_extent = extent;
-  const int densify_from = static_cast<int>(config.GetInt("gaussians.densify_from"));
-  const int densify_until = static_cast<int>(config.GetInt("gaussians.densify_until"));
-  const int densify_every = static_cast<int>(config.GetInt("gaussians.densify_every"));
-  const int reset_every = static_cast<int>(config.GetInt("gaussians.opacity_reset_every"));
-  const int sh_every = static_cast<int>(config.GetInt("gaussians.sh_increase_every"));
-  const int max_gaussians = static_cast<int>(config.GetInt("gaussians.max_gaussians"));
-
-  uint64_t built_layout = store.layout_version();
-  ViewSampler sampler(seed);
-  std::vector<int> views(d.train.size());
-  for (size_t k = 0; k < views.size(); ++k) views[k] = static_cast<int>(k);
-  Progress progress("fit-gaussians");
-  double ema = 0, psnr_ema = 0;
-  for (int it = 1; it <= iterations; ++it) {
-    if (it % sh_every == 0 && active_degree < max_degree) {
-      ++active_degree;
-      for (PhotometricCost* c : costs) c->set_active_sh_degree(active_degree);
-    }
-    const int k = sampler.Next(views);
-    const double loss = driver.Step(k);
-    ema = it == 1 ? loss : 0.4 * loss + 0.6 * ema;
-    psnr_ema = it == 1 ? costs[k]->last_psnr() : 0.4 * costs[k]->last_psnr() + 0.6 * psnr_ema;
-    if (it < densify_until) {
-      double* accum = store.Companion(opacity_index, "densify.grad", 1);
-      double* denom = store.Companion(opacity_index, "densify.count", 1);
-      const std::vector<float>& g = costs[k]->last_mean2d_gradient();
-      const std::vector<uint8_t>& seen = costs[k]->last_visible();
-      for (size_t i = 0; i < g.size(); ++i)
-        if (seen[i]) accum[i] += g[i], denom[i] += 1;
-      if (it > densify_from && it % densify_every == 0) {
-        const int n = GaussianModel::Count(store);
-        std::vector<double> mean_grad(n);
-        for (int i = 0; i < n; ++i) mean_grad[i] = denom[i] > 0 ? accum[i] / denom[i] : 0.0;
-        if (n >= max_gaussians) std::fill(mean_grad.begin(), mean_grad.end(), 0.0);  // prune only
-        densify.prune_large = it > reset_every;
-        DensifyAndPrune(&store, mean_grad, densify, rng);
-        const int m = GaussianModel::Count(store);
-        std::fill(store.Companion(opacity_index, "densify.grad", 1),
-                  store.Companion(opacity_index, "densify.grad", 1) + m, 0.0);
-        std::fill(store.Companion(opacity_index, "densify.count", 1),
-                  store.Companion(opacity_index, "densify.count", 1) + m, 0.0);
-      }
-      if (it % reset_every == 0) ResetOpacity(&store, {Adam::kFirstMoment, Adam::kSecondMoment});
-      if (store.layout_version() != built_layout) {
-        driver.Rebuild();
-        built_layout = store.layout_version();
+  DensifyOptions densify = DensifyOptions::FromConfig(config, extent);
+  const DensifySchedule schedule = DensifySchedule::FromConfig(config);
+  TrainingLoopOptions loop;
+  loop.stage = "fit-gaussians";
+  loop.iterations = iterations;
+  TrainingHooks hooks;
+  hooks.tracked = {{"PSNR", false, 2}};
+  hooks.values = [&](int view) { return std::vector<double>{costs[view]->last_psnr()}; };
+  hooks.before_step = [&](int64_t it) {
+    if (it % schedule.sh_every != 0 || active_degree >= max_degree) return;
+    ++active_degree;
+    for (PhotometricCost* c : costs) c->set_active_sh_degree(active_degree);
+  };
+  hooks.after_step = [&](int64_t it, int view) {
+    if (it >= schedule.until) return;
+    double* accum = store.Companion(opacity_index, "densify.grad", 1);
+    double* denom = store.Companion(opacity_index, "densify.count", 1);
+    const std::vector<float>& g = costs[view]->last_mean2d_gradient();
+    const std::vector<uint8_t>& seen = costs[view]->last_visible();
+    for (size_t i = 0; i < g.size(); ++i)
+      if (seen[i]) accum[i] += g[i], denom[i] += 1;
+    if (it > schedule.from && it % schedule.every == 0) {
+      const int n = GaussianModel::Count(store);
+      std::vector<double> mean_grad(n);
+      for (int i = 0; i < n; ++i) mean_grad[i] = denom[i] > 0 ? accum[i] / denom[i] : 0.0;
+      if (n >= schedule.max_gaussians) std::fill(mean_grad.begin(), mean_grad.end(), 0.0);
+      densify.prune_large = it > schedule.reset_every;
+      DensifyAndPrune(&store, mean_grad, densify, rng);
+      const int m = GaussianModel::Count(store);
+      for (const char* key : {"densify.grad", "densify.count"}) {
+        double* stats = store.Companion(opacity_index, key, 1);
+        std::fill(stats, stats + m, 0.0);
       }
     }
-    if (it % 10 == 0 || it == iterations) {
-      std::ostringstream detail;
-      detail << std::fixed << std::setprecision(4) << "loss " << ema << std::setprecision(2)
-             << " PSNR " << psnr_ema << " Gaussians " << GaussianModel::Count(store);
-      progress.Update(it, iterations, detail.str());
-    }
-  }
+    if (it % schedule.reset_every == 0)
+      ResetOpacity(&store, {Adam::kFirstMoment, Adam::kSecondMoment});
+  };
+  hooks.detail = [&] { return "Gaussians " + std::to_string(GaussianModel::Count(store)); };
+  const TrainingResult trained = Train(driver, seed, loop, hooks);
 
   FitGaussiansResult result;
   result.iterations = iterations;
   result.gaussians = GaussianModel::Count(store);
-  result.train_loss = ema;
-  WriteGaussianPly(out_dir / "point_cloud.ply", GaussianModel::ToCloud(store, max_degree));
+  result.train_loss = trained.ema_loss;
+  StageFolder out(out_dir);
+  WriteGaussianPly(out.path() / "point_cloud.ply", GaussianModel::ToCloud(store, max_degree));
   nlohmann::json per_view = nlohmann::json::object();
+  std::vector<Document::Row> rows;
   for (int v : d.test) {
     const View& view = d.views[v];
     const cv::Mat render =
@@ -206,17 +218,24 @@ FitGaussiansResult FitGaussians(const Dataset& d, const Config& config, const fs
     result.test_views.push_back(view.name);
     result.test_psnr.push_back(psnr);
     per_view[view.name] = psnr;
-    std::string file = view.name;
-    std::replace(file.begin(), file.end(), '/', '_');
-    WritePng(out_dir / "renders" / (file + ".png"), TileImages({render, view.rgb}, 2));
+    rows.push_back({view.name, Fixed(psnr, 2)});
+    WritePng(out.path() / "renders" / (view.FileStem() + ".png"), TileImages({render, view.rgb}, 2));
   }
   for (double p : result.test_psnr) result.mean_test_psnr += p / result.test_psnr.size();
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  nlohmann::json metrics{{"iterations", iterations},    {"gaussians", result.gaussians},
-                         {"seconds", result.seconds},   {"train_loss_ema", result.train_loss},
-                         {"test_views", d.test.size()}, {"mean_test_psnr", result.mean_test_psnr},
-                         {"test_psnr", per_view}};
-  WriteFileAtomic(out_dir / "metrics.json", metrics.dump(2) + "\n");
+  const nlohmann::json metrics{{"iterations", iterations},
+                               {"gaussians", result.gaussians},
+                               {"seconds", result.seconds},
+                               {"train_loss_ema", result.train_loss},
+                               {"test_views", d.test.size()},
+                               {"mean_test_psnr", result.mean_test_psnr},
+                               {"test_psnr", per_view}};
+  Document summary("fit-gaussians");
+  summary.Text(std::to_string(iterations) + " iterations in " + Fixed(result.seconds, 1) + " s; " +
+               std::to_string(result.gaussians) + " Gaussians (`point_cloud.ply`); mean test PSNR " +
+               Fixed(result.mean_test_psnr, 2) + " dB. Renders beside the images in renders/.");
+  summary.Table({"test view", "PSNR (dB)"}, rows);
+  out.Commit(metrics, summary, "summary.md", config);
   return result;
 }
 

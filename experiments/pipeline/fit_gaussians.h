@@ -32,8 +32,9 @@ cv::Mat RenderGaussianModel(const ParameterStore& store, int max_sh_degree, int 
                             const Camera& camera, const Pose& pose, const float background[3]);
 
 // Trains on the dataset's training views with the config's `gaussians.*` keys, then renders the
-// test views. Writes into `out_dir`: point_cloud.ply (standard 3DGS PLY), renders/<view>.png
-// (render beside ground truth) and metrics.json. Progress goes to stderr.
+// test views. Writes the run folder `out_dir` (replacing it; it appears complete or not at all):
+// point_cloud.ply (standard 3DGS PLY), renders/<view>.png (render beside ground truth),
+// metrics.json, summary.md and config.yaml. Progress goes to stderr.
 FitGaussiansResult FitGaussians(const Dataset& dataset, const Config& config,
                                 const std::filesystem::path& out_dir);
 

@@ -1,6 +1,6 @@
 // Open-vocabulary queries on a trained run (`supergseg query`, `supergseg eval`).
 //
-// 3D object selection (OpenGaussian's LERF-OVS protocol, SPEC "Querying"): the relevance of every
+// 3D object selection (OpenGaussian's LERF-OVS protocol): the relevance of every
 // SuperG's language feature to the text, the best SuperG and the SuperGs of its instance group,
 // and the mask of their Gaussians rendered alone, alpha > query.alpha_threshold. The rendering of
 // the selection alone includes what other objects hide (amodal); the visible variant renders the

@@ -6,11 +6,13 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
 
 namespace sg {
 
 struct RunReportOptions {
-  int views = 3;  // test views shown per picture kind
+  int views = 3;     // test views shown per picture kind
+  std::string name;  // the run's name in the title; empty: the folder's name
 };
 
 // Writes report.md and report.html into `run` (atomically); returns the number of images shown.

@@ -1,72 +1,63 @@
 // Stage 1 (`supergseg train --stage 1`): Scaffold-GS neural Gaussians with the instance and
-// hierarchical feature fields, trained with the Adam driver over one Stage1ViewCost per training
-// view, with Scaffold-GS's anchor growing and pruning, checkpoints and exact resumption; then the
-// test views are rendered and the fields evaluated.
+// hierarchical feature fields, trained on the training loop (core/optim/training_loop.h) over one
+// Stage1ViewCost per training view, with Scaffold-GS's anchor growing and pruning, checkpoints and
+// exact resumption (stage1_checkpoint.h); then the test views are rendered and the fields
+// evaluated (stage1_evaluation.h).
 //
-// A run folder holds config.yaml, checkpoints/stage1_<iteration>.ckpt (every
-// stage1.checkpoint_every iterations), checkpoints/stage1.ckpt (the final one, which stage 2
-// reads) and stage1/ (metrics.json, summary.md, previews/).
+// A run folder holds config.yaml, the checkpoints and stage1/ (metrics.json, summary.md,
+// config.yaml, previews/).
 #pragma once
 
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "core/config/config.h"
 #include "core/dataset.h"
-#include "core/optim/parameter_store.h"
+#include "core/mask_hierarchy.h"
+#include "experiments/pipeline/stage1_checkpoint.h"
+#include "experiments/pipeline/stage1_evaluation.h"
+#include "losses/costs/stage1_view_cost.h"
+#include "losses/plugins/view_loss.h"
 
 namespace sg {
 
 struct Stage1Options {
   std::filesystem::path resume;  // a stage-1 checkpoint to continue from, or empty
-  int stop_after = -1;           // for tests: leave after this iteration's checkpoint, no outputs
+  int stop_after = -1;           // leave after this iteration's checkpoint, without outputs
   bool show_progress = true;
 };
 
-struct Stage1ViewMetrics {
-  std::string view;
-  double psnr = 0;
-  double instance_ari = -1;  // -1 when the scene has no ground truth ids
-  double part_ari = -1;      // mean over the view's objects with parts; -1 when none
-  std::map<int, double> part_ari_of_object;  // ground-truth object id -> its part ARI in the view
+// What training needs from the scene, read and checked before anything is written: the losses
+// that apply (the mask losses need SAM masks), the target images and the mask hierarchies.
+struct Stage1Inputs {
+  const Dataset* dataset = nullptr;
+  std::vector<std::unique_ptr<ViewLoss>> losses;
+  std::vector<Stage1ViewCost::Term> terms;  // the trained ones, in stage1.losses order
+  std::vector<std::vector<float>> targets;  // per training view, planar RGB
+  std::vector<MaskHierarchy> hierarchies;   // per training view, when a term needs masks
+  bool needs_masks = false;
 };
-
-// One object's part ARI over the test views that show it with two or more parts.
-struct Stage1ObjectMetrics {
-  int object = -1;
-  std::string category;  // from the scene's scene.json, when it has one
-  int views = 0;
-  double part_ari = 0;
-};
+Stage1Inputs PrepareStage1(const Dataset& dataset, const Config& config);
 
 struct Stage1Result {
   int iterations = 0;
   int anchors = 0;
-  double seconds = 0;
+  double seconds = 0, train_seconds = 0;
   double voxel_size = 0;
   std::vector<std::string> losses;  // the terms trained
-  std::vector<Stage1ViewMetrics> views;
-  double mean_psnr = 0, mean_instance_ari = -1, mean_part_ari = -1;
-  std::vector<Stage1ObjectMetrics> objects;  // by object id; empty without ground-truth parts
+  double final_loss = 0;                     // smoothed total at the end
+  std::map<std::string, double> final_terms;  // smoothed, unweighted, by loss name
+  Stage1Evaluation evaluation;
   bool stopped_early = false;
 };
 
-std::filesystem::path Stage1CheckpointPath(const std::filesystem::path& run);  // the final one
-// The latest intermediate or final stage-1 checkpoint in a run, or empty.
-std::filesystem::path LatestStage1Checkpoint(const std::filesystem::path& run);
-
+Stage1Result TrainStage1(const Stage1Inputs& inputs, const Config& config,
+                         const std::filesystem::path& run, const Stage1Options& options = {});
+// PrepareStage1, then TrainStage1.
 Stage1Result TrainStage1(const Dataset& dataset, const Config& config,
                          const std::filesystem::path& run, const Stage1Options& options = {});
-
-// Renders the test views of a trained model: PSNR, and with ground-truth ids (the synthetic
-// scene's gt/ folder) the adjusted Rand index of the instance features grouped at cosine
-// > tau_Ins = 0.8 against the objects, and of the hierarchical features grouped at > tau_Hier =
-// 0.9 within each object that has parts against its parts. Writes preview PNGs (render, image,
-// instance and hierarchical PCA colours) into `previews` when it is not empty.
-std::vector<Stage1ViewMetrics> EvaluateStage1(const Dataset& dataset, const ParameterStore& store,
-                                              const Config& config,
-                                              const std::filesystem::path& previews);
 
 }  // namespace sg

@@ -18,7 +18,7 @@
 #include "core/model/stage1_renderer.h"
 #include "core/visualize.h"
 #include "experiments/pipeline/fit_gaussians.h"
-#include "experiments/pipeline/run_outputs.h"
+#include "experiments/pipeline/run_folder.h"
 #include "experiments/pipeline/stage1.h"
 
 namespace fs = std::filesystem;
@@ -34,7 +34,7 @@ std::vector<cv::Vec3f> ColoursOf(const std::vector<int>& labels) {
 
 }  // namespace
 
-fs::path Stage2CheckpointPath(const fs::path& run) { return run / "checkpoints" / "stage2.ckpt"; }
+fs::path Stage2CheckpointPath(const fs::path& run) { return CheckpointPath(run, 2); }
 
 AnchorFeatures ClusteringInputs(const ParameterStore& stage1, const std::string& features,
                                 const AnchorSegmentation& segmentation) {
@@ -97,11 +97,7 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
 
   SuperGSet superg =
       MakeSuperGSet(assignment.superg_of_anchor, assignment.num_superg, inputs.positions, features);
-  GroupingOptions grouping;
-  grouping.graph_k = static_cast<int>(config.GetInt("query.graph_k"));
-  grouping.tau_ins = config.GetDouble("query.tau_ins");
-  grouping.tau_hier = config.GetDouble("query.tau_hier");
-  grouping.linkage = config.GetString("query.grouping_linkage");
+  const GroupingOptions grouping = GroupingOptions::FromConfig(config);
   GroupSuperGs(&superg, grouping);
   result.superg = superg.num_superg;
   result.instances = superg.num_instances;
@@ -115,10 +111,7 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
       const TensorView v = learned->Get(t);
       stage2.Add(learned->Name(t), v.rows, v.cols, std::vector<double>(v.data, v.data + v.size()));
     }
-  CheckpointInfo info;
-  info.stage = 2;
-  info.iteration = config.GetInt("stage2.iterations");
-  info.metadata["config"] = config.ToYaml();
+  CheckpointInfo info = StageCheckpointInfo(2, config.GetInt("stage2.iterations"), config);
   info.metadata["clustering"] = result.clustering;
   WriteCheckpoint(Stage2CheckpointPath(run), info, stage2);
 
@@ -135,21 +128,17 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
       result.instance_ari = AdjustedRandIndex(a, b);
     }
   }
-  StagedDirectory out(run / "stage2", true);
-  const std::vector<double> bg = config.GetDoubleList("scene.background");
-  const float background[3] = {float(bg[0]), float(bg[1]), float(bg[2])};
+  StageFolder out(run / "stage2");
+  const float* background = d.background.data();
   const std::vector<int> instance_of_anchor = superg.InstanceOfAnchor(),
                          part_of_anchor = superg.PartOfAnchor();
   const std::vector<cv::Vec3f> by_superg = ColoursOf(superg.superg_of_anchor),
                                by_instance = ColoursOf(instance_of_anchor),
                                by_part = ColoursOf(part_of_anchor);
-  const std::vector<int>& views = d.test.empty() ? d.train : d.test;
-  for (int v : views) {
+  for (int v : d.EvaluationViews()) {
     const View& view = d.views[v];
     const raster::RasterCamera camera = ToRasterCamera(view.camera, view.pose);
-    std::string file = view.name;
-    std::replace(file.begin(), file.end(), '/', '_');
-    WritePng(out.path() / "previews" / (file + ".png"),
+    WritePng(out.Preview(view),
              TileImages({view.rgb, RenderAnchorColours(stage1, camera, by_superg, background),
                          RenderAnchorColours(stage1, camera, by_instance, background),
                          RenderAnchorColours(stage1, camera, by_part, background)},
@@ -168,29 +157,24 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
                    NeuralGaussianCloud(stage1, camera, by_part, names, labels));
 
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  auto score = [](double v) {
-    std::ostringstream s;
-    if (v < 0)
-      s << "n/a";
-    else
-      s << std::fixed << std::setprecision(3) << v;
-    return s.str();
-  };
-  std::ostringstream md;
-  md << "# Stage 2\n\n`" << result.clustering << "` clustering of " << result.anchors
-     << " anchors into " << result.superg << " SuperGs (" << std::fixed << std::setprecision(1)
-     << result.clustering_seconds << " s), grouped into " << result.instances << " instances and "
-     << result.parts << " parts (SuperG graph, k = " << grouping.graph_k << ", " << grouping.linkage
-     << " linkage, tau_Ins = " << grouping.tau_ins << ", tau_Hier = " << grouping.tau_hier
-     << ").\n\n| metric | value |\n|---|---|\n| SuperG purity | " << score(result.purity)
-     << " |\n| instance ARI over anchors | " << score(result.instance_ari)
-     << " |\n| anchors with ground truth | " << result.labelled_anchors
-     << " |\n\nPreviews: image, SuperGs, "
-     << "instances, parts (distinct colours). `superg.ply`, `instances.ply`, `parts.ply`: the "
-        "neural "
-     << "Gaussians decoded at view " << reference.name
-     << " as standard 3DGS PLYs coloured by SuperG, "
-     << "instance and part, with the three ids as extra properties.\n";
+  Document summary("Stage 2");
+  summary.Text("`" + result.clustering + "` clustering of " + std::to_string(result.anchors) +
+               " anchors into " + std::to_string(result.superg) + " SuperGs (" +
+               Fixed(result.clustering_seconds, 1) + " s), grouped into " +
+               std::to_string(result.instances) + " instances and " +
+               std::to_string(result.parts) + " parts (SuperG graph, k = " +
+               std::to_string(grouping.graph_k) + ", " + grouping.linkage + " linkage, tau_Ins = " +
+               Fixed(grouping.tau_ins, 1) + ", tau_Hier = " + Fixed(grouping.tau_hier, 1) + ").");
+  summary.Table({"metric", "value"},
+                {{"SuperG purity", Score(result.purity)},
+                 {"instance ARI over anchors", Score(result.instance_ari)},
+                 {"anchors with ground truth", std::to_string(result.labelled_anchors)}});
+  summary.Text(
+      "Previews: image, SuperGs, instances, parts (distinct colours). `superg.ply`, "
+      "`instances.ply`, `parts.ply`: the neural Gaussians decoded at view " +
+      reference.name +
+      " as standard 3DGS PLYs coloured by SuperG, instance and part, with the three ids as extra "
+      "properties.");
   const nlohmann::json metrics{{"clustering", result.clustering},
                                {"anchors", result.anchors},
                                {"superg", result.superg},
@@ -201,7 +185,7 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
                                {"purity", result.purity},
                                {"instance_ari", result.instance_ari},
                                {"labelled_anchors", result.labelled_anchors}};
-  CommitRunFolder(&out, metrics, "summary.md", md.str(), config);
+  out.Commit(metrics, summary, "summary.md", config);
   return result;
 }
 

@@ -19,7 +19,7 @@
 #include "core/progress.h"
 #include "core/raster_camera.h"
 #include "core/visualize.h"
-#include "experiments/pipeline/run_outputs.h"
+#include "experiments/pipeline/run_folder.h"
 
 namespace fs = std::filesystem;
 
@@ -32,16 +32,14 @@ double Since(std::chrono::steady_clock::time_point start) {
 
 }  // namespace
 
-fs::path Stage3CheckpointPath(const fs::path& run) { return run / "checkpoints" / "stage3.ckpt"; }
+fs::path Stage3CheckpointPath(const fs::path& run) { return CheckpointPath(run, 3); }
 
 LanguageViewTargets BuildLanguageTargets(const Dataset& d, int v, const ParameterStore& stage1,
                                          const SuperGSet& superg, const Config& config) {
   const View& view = d.views[v];
   const LanguageMasks masks = d.LanguageFor(v);
-  MaskHierarchyOptions options;
-  options.containment = config.GetDouble("stage1.mask_merge_coverage");
-  options.min_patch_pixels = static_cast<int>(config.GetInt("stage1.hier_min_patch_pixels"));
-  const MaskHierarchy h = BuildMaskHierarchy(MasksFromLevels(masks), options);
+  const MaskHierarchy h =
+      BuildMaskHierarchy(MasksFromLevels(masks), MaskHierarchyOptions::FromConfig(config));
   LanguageViewTargets t;
   t.targets.resize(h.num_instances, masks.features.cols());
   for (int i = 0; i < h.num_instances; ++i)
@@ -125,10 +123,7 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
   const TensorView features = stage3.Get(LanguageField::kFeatures);
   if (features.rows != problem.num_superg || features.cols != problem.feature_dim)
     throw Error(result.method, "produced language features of the wrong shape");
-  CheckpointInfo info;
-  info.stage = 3;
-  info.iteration = config.GetInt("stage3.iterations");
-  info.metadata["config"] = config.ToYaml();
+  CheckpointInfo info = StageCheckpointInfo(3, config.GetInt("stage3.iterations"), config);
   info.metadata["method"] = result.method;
   WriteCheckpoint(Stage3CheckpointPath(run_dir), info, stage3);
 
@@ -142,8 +137,8 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
   RowMatrix<float> colours(problem.num_superg, 3);
   for (int j = 0; j < problem.num_superg; ++j)
     for (int c = 0; c < 3; ++c) colours(j, c) = superg_rgb.at<cv::Vec3f>(0, j)[c];
-  StagedDirectory out(run_dir / "stage3", true);
-  for (int v : d.test.empty() ? d.train : d.test) {
+  StageFolder out(run_dir / "stage3");
+  for (int v : d.EvaluationViews()) {
     const View& view = d.views[v];
     const SuperGWeights w =
         RenderSuperGWeights(run.stage1, run.superg.superg_of_anchor, run.superg.num_superg,
@@ -153,9 +148,7 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
     for (int r = 0; r < w.rows(); ++r)
       image.at<cv::Vec3f>(w.pixels[r] / w.width, w.pixels[r] % w.width) =
           cv::Vec3f(rendered(r, 0), rendered(r, 1), rendered(r, 2));
-    std::string file = view.name;
-    std::replace(file.begin(), file.end(), '/', '_');
-    WritePng(out.path() / "previews" / (file + ".png"), TileImages({view.rgb, image}, 2));
+    WritePng(out.Preview(view), TileImages({view.rgb, image}, 2));
   }
   result.seconds = Since(start);
   const nlohmann::json metrics{{"method", result.method},
@@ -171,19 +164,21 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
                                {"method_details", result.method_details},
                                {"support_quartiles", result.support_quartiles},
                                {"superg_below_one_pixel_of_support", result.unsupported}};
-  std::ostringstream md;
-  md << std::fixed << std::setprecision(3) << "# Stage 3\n\n`" << result.method
-     << "` language field on " << result.superg << " SuperGs from " << result.views
-     << " training views (" << result.supervised_pixels << " supervised pixels, "
-     << std::setprecision(2) << result.entries_per_pixel << " SuperGs per pixel, weights "
-     << result.weights_bytes / 1e6 << " MB).\n\n| metric | value |\n|---|---|\n"
-     << "| mean 1 - cos over training views | " << std::setprecision(4) << result.loss << " |\n"
-     << std::setprecision(1) << "| weights rendering (s) | " << result.weights_seconds
-     << " |\n| fitting (s) | " << result.fit_seconds << " |\n| stage total (s) | " << result.seconds
-     << " |\n\n"
-     << "Previews: image and the language field (first three principal components of the SuperG "
-        "features).\n";
-  CommitRunFolder(&out, metrics, "summary.md", md.str(), config);
+  Document summary("Stage 3");
+  summary.Text("`" + result.method + "` language field on " + std::to_string(result.superg) +
+               " SuperGs from " + std::to_string(result.views) + " training views (" +
+               std::to_string(result.supervised_pixels) + " supervised pixels, " +
+               Fixed(result.entries_per_pixel, 2) + " SuperGs per pixel, weights " +
+               Fixed(result.weights_bytes / 1e6, 2) + " MB).");
+  summary.Table({"metric", "value"},
+                {{"mean 1 - cos over training views", Fixed(result.loss, 4)},
+                 {"weights rendering (s)", Fixed(result.weights_seconds, 1)},
+                 {"fitting (s)", Fixed(result.fit_seconds, 1)},
+                 {"stage total (s)", Fixed(result.seconds, 1)}});
+  summary.Text(
+      "Previews: image and the language field (first three principal components of the SuperG "
+      "features).");
+  out.Commit(metrics, summary, "summary.md", config);
   return result;
 }
 

@@ -8,6 +8,7 @@
 #include "core/config/config.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
+#include "experiments/pipeline/document.h"
 #include "experiments/sweep/line_plot.h"
 
 namespace fs = std::filesystem;
@@ -15,11 +16,6 @@ namespace fs = std::filesystem;
 namespace sg::sweep {
 namespace {
 
-std::string Fixed(double v, int decimals) {
-  std::ostringstream o;
-  o << std::fixed << std::setprecision(decimals) << v;
-  return o.str();
-}
 
 std::string Csv(const std::string& s) {
   if (s.find_first_of(",\"\n") == std::string::npos) return s;
@@ -117,79 +113,75 @@ TableResults WriteTableResults(const TablePlan& plan) {
   }
 
   // table.md and table.csv.
-  std::ostringstream md, csv;
+  std::ostringstream csv;
   std::string seeds;
   for (int64_t s : plan.options.seeds) seeds += (seeds.empty() ? "" : ", ") + std::to_string(s);
   std::string scenes;
   for (const std::string& s : plan.scene_names) scenes += (scenes.empty() ? "" : ", ") + s;
-  md << "# " << (spec.title.empty() ? spec.name : spec.title) << "\n\n";
-  if (!spec.description.empty()) md << spec.description << "\n\n";
+  Document md(spec.title.empty() ? spec.name : spec.title);
+  if (!spec.description.empty()) md.Text(spec.description);
   const size_t runs_per_variant = plan.scene_names.size() * plan.options.seeds.size();
-  md << "Scenes: " << scenes << "; seeds: " << seeds << ". "
-     << (runs_per_variant > 1
-             ? "Mean ± standard deviation over " + std::to_string(runs_per_variant) + " runs."
-             : "One run.")
-     << (spec.paper_source.empty() ? "" : " Paper numbers: " + spec.paper_source + ".")
-     << "\n\n| variant |";
+  md.Text("Scenes: " + scenes + "; seeds: " + seeds + ". " +
+          (runs_per_variant > 1
+               ? "Mean ± standard deviation over " + std::to_string(runs_per_variant) + " runs."
+               : "One run.") +
+          (spec.paper_source.empty() ? "" : " Paper numbers: " + spec.paper_source + "."));
+  Document::Row header{"variant"};
   csv << "variant";
   for (size_t m = 0; m < M; ++m) {
-    md << " " << metrics[m].label << " |" << (has_paper[m] ? " paper |" : "");
+    header.push_back(metrics[m].label);
+    if (has_paper[m]) header.push_back("paper");
     csv << "," << metrics[m].name << "_mean," << metrics[m].name << "_std," << metrics[m].name
         << "_n," << metrics[m].name << "_paper";
   }
-  md << "\n|---|";
-  for (size_t m = 0; m < M; ++m) md << "---|" << (has_paper[m] ? "---|" : "");
-  md << "\n";
   csv << "\n";
+  std::vector<Document::Row> rows;
   for (size_t v = 0; v < V; ++v) {
-    md << "| " << spec.variants[v].name << " |";
+    Document::Row row{spec.variants[v].name};
     csv << Csv(spec.variants[v].name);
     for (size_t m = 0; m < M; ++m) {
       const MetricSummary& s = results.summary[v][m];
       const int d = metrics[m].decimals;
-      md << " "
-         << (s.n == 0 ? std::string("–")
-                      : Fixed(s.mean, d) + (s.n > 1 ? " ± " + Fixed(s.stddev, d) : ""))
-         << " |";
-      if (has_paper[m]) md << " " << (s.paper ? Fixed(*s.paper, 2) : std::string("")) << " |";
+      row.push_back(s.n == 0 ? std::string("–")
+                             : Fixed(s.mean, d) + (s.n > 1 ? " ± " + Fixed(s.stddev, d) : ""));
+      if (has_paper[m]) row.push_back(s.paper ? Fixed(*s.paper, 2) : std::string(""));
       csv << "," << (s.n ? Fixed(s.mean, 6) : "") << "," << (s.n ? Fixed(s.stddev, 6) : "") << ","
           << s.n << "," << (s.paper ? Fixed(*s.paper, 6) : "");
     }
-    md << "\n";
+    rows.push_back(std::move(row));
     csv << "\n";
   }
+  md.Table(header, rows);
   std::vector<std::string> missing;
   for (const TableRun& run : plan.runs)
     if (!fs::exists(FoldersOf(plan, run).run / "step.json"))
       missing.push_back(run.scene + " seed " + std::to_string(run.seed) + " " +
                         spec.variants[run.variant].name);
   if (!missing.empty()) {
-    md << "\n**" << missing.size() << " of " << plan.runs.size()
-       << " runs have not finished** (rerun the table with "
-       << "`--resume`):";
-    for (const std::string& m : missing) md << " " << m << ";";
-    md << "\n";
+    std::string line = "**" + std::to_string(missing.size()) + " of " +
+                       std::to_string(plan.runs.size()) +
+                       " runs have not finished** (rerun the table with `--resume`):";
+    for (const std::string& m : missing) line += " " + m + ";";
+    md.Text(line);
   }
-  if (!results.ordering_notes.empty()) {
-    md << "\n";
-    for (const std::string& note : results.ordering_notes) md << "- " << note << "\n";
-  }
-  md << "\n## Variants\n\n| variant | overrides |\n|---|---|\n";
+  if (!results.ordering_notes.empty()) md.List(results.ordering_notes);
+  std::vector<Document::Row> variants;
   for (const TableVariant& v : spec.variants) {
     std::string sets;
     for (const std::string& kv : v.overrides) sets += (sets.empty() ? "`" : ", `") + kv + "`";
-    md << "| " << v.name << " | " << (sets.empty() ? "(base)" : sets) << " |\n";
+    variants.push_back({v.name, sets.empty() ? "(base)" : sets});
   }
-  md << "\nBase config `" << fs::relative(spec.base, spec.file.parent_path()).string() << "`";
+  md.Heading("Variants").Table({"variant", "overrides"}, variants);
+  std::string base = "Base config `" + fs::relative(spec.base, spec.file.parent_path()).string() + "`";
   if (!spec.overrides.empty()) {
-    md << ", with";
-    for (const std::string& kv : spec.overrides) md << " `" << kv << "`";
+    base += ", with";
+    for (const std::string& kv : spec.overrides) base += " `" + kv + "`";
   }
   if (!plan.options.overrides.empty()) {
-    md << "; command line:";
-    for (const std::string& kv : plan.options.overrides) md << " `" << kv << "`";
+    base += "; command line:";
+    for (const std::string& kv : plan.options.overrides) base += " `" + kv + "`";
   }
-  md << ". Every run's numbers: `runs.csv`, with its folder.\n";
+  md.Text(base + ". Every run's numbers: `runs.csv`, with its folder.");
 
   // Plots.
   for (const TablePlot& p : spec.plots) {
@@ -221,9 +213,9 @@ TableResults WriteTableResults(const TablePlan& plan) {
     if (!paper.x.empty()) series.push_back(paper);
     WritePng(plan.options.out / p.file, DrawLinePlot(metrics[m].label + " against " + p.x, p.x,
                                                      metrics[m].label, series, p.log_x));
-    md << "\n![" << metrics[m].label << " against " << p.x << "](" << p.file << ")\n";
+    md.Images({{p.file, metrics[m].label + " against " + p.x}});
   }
-  results.markdown = md.str();
+  results.markdown = md.ToMarkdown();
   WriteFileAtomic(plan.options.out / "table.md", results.markdown);
   WriteFileAtomic(plan.options.out / "table.csv", csv.str());
   WriteFileAtomic(plan.options.out / "runs.csv", runs_csv.str());

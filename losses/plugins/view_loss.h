@@ -7,7 +7,7 @@
 //
 // Adding a loss: derive from ViewLossOf<YourLoss> with a `template <typename S> double
 // Compute(const ViewRender<S>&, const ViewSupervision&, double weight, ViewRenderGradient<S>*)
-// const`, register a factory in losses/loss_registry.cc, and name it in `stage1.losses`.
+// const`, register a factory in losses/plugins/loss_registry.cc, and name it in `stage1.losses`.
 #pragma once
 
 #include <memory>

@@ -1,15 +1,15 @@
 // The fast rasterizer against the reference renderer: forward images within 1e-5, gradients
-// (exact derivatives of the reference through ceres::Jet) within 1e-3 relative, on random scenes
+// (exact derivatives of the reference through dual numbers) within 1e-3 relative, on random scenes
 // with Gaussians behind the camera, across tile borders, nearly degenerate, huge, off to the side
-// and nearly opaque; and bit-identical with 1 and 2 threads.
+// and nearly opaque, and on a scene of over 5k Gaussians; and bit-identical with 1 and 2 threads.
 #include "rasterizer/rasterizer.h"
 
-#include <ceres/jet.h>
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
 #include <random>
 
+#include "tests/rasterizer/dual.h"
 #include "tests/rasterizer/reference_renderer.h"
 
 namespace sg::raster {
@@ -121,23 +121,28 @@ std::vector<float> Background(int channels) {
   return bg;
 }
 
+std::vector<RefGaussian<double>> ReferenceGaussians(const Scene& s) {
+  std::vector<RefGaussian<double>> ref(s.count());
+  for (int i = 0; i < s.count(); ++i) {
+    for (int k = 0; k < 3; ++k)
+      ref[i].mean[k] = s.means[3 * i + k], ref[i].log_scale[k] = s.log_scales[3 * i + k];
+    for (int k = 0; k < 4; ++k) ref[i].rotation[k] = s.rotations[4 * i + k];
+    ref[i].opacity_logit = s.opacity_logits[i];
+    ref[i].values.assign(s.values.begin() + i * s.channels,
+                         s.values.begin() + (i + 1) * s.channels);
+  }
+  return ref;
+}
+
 TEST(Rasterizer, ForwardMatchesTheReference) {
   for (unsigned seed : {1u, 2u, 3u}) {
     const Scene s = RandomScene(seed);
     Rasterizer r;
     RenderOutput out;
     r.Forward(s.camera, s.Inputs(), {kBackground, true}, &out);
-    std::vector<RefGaussian<double>> ref(s.count());
-    for (int i = 0; i < s.count(); ++i) {
-      for (int k = 0; k < 3; ++k)
-        ref[i].mean[k] = s.means[3 * i + k], ref[i].log_scale[k] = s.log_scales[3 * i + k];
-      for (int k = 0; k < 4; ++k) ref[i].rotation[k] = s.rotations[4 * i + k];
-      ref[i].opacity_logit = s.opacity_logits[i];
-      ref[i].values.assign(s.values.begin() + i * s.channels,
-                           s.values.begin() + (i + 1) * s.channels);
-    }
     std::vector<double> image, alpha, depth;
-    testing::RefRender(s.camera, ref, s.channels, kBackground, &image, &alpha, &depth);
+    testing::RefRender(s.camera, ReferenceGaussians(s), s.channels, kBackground, &image, &alpha,
+                       &depth);
     ASSERT_EQ(out.image.size(), image.size());
     double worst = 0;
     for (size_t k = 0; k < image.size(); ++k)
@@ -160,63 +165,79 @@ TEST(Rasterizer, ForwardMatchesTheReference) {
   }
 }
 
-// Reference gradients of L = <up.image, image> + <up.alpha, alpha> + <up.depth, depth> with
-// respect to every parameter, by forward-mode Jets in chunks of kChunk parameters.
+// The reference loss L = <up.image, image> + <up.alpha, alpha> + <up.depth, depth> in dual numbers,
+// seed(index, &x) setting the derivative components of every parameter x (index: its position in
+// FastRun::flat).
+template <int N, typename Seed>
+testing::Dual<N> ReferenceLoss(const Scene& s, const Upstream& up, Seed seed) {
+  using D = testing::Dual<N>;
+  std::vector<RefGaussian<D>> gs(s.count());
+  int index = 0;
+  auto make = [&](float value) {
+    D x(value);
+    seed(index++, &x);
+    return x;
+  };
+  for (int i = 0; i < s.count(); ++i) {
+    for (int k = 0; k < 3; ++k) gs[i].mean[k] = make(s.means[3 * i + k]);
+    for (int k = 0; k < 3; ++k) gs[i].log_scale[k] = make(s.log_scales[3 * i + k]);
+    for (int k = 0; k < 4; ++k) gs[i].rotation[k] = make(s.rotations[4 * i + k]);
+    gs[i].opacity_logit = make(s.opacity_logits[i]);
+    for (int c = 0; c < s.channels; ++c) gs[i].values.push_back(make(s.values[i * s.channels + c]));
+  }
+  std::vector<D> image, alpha, depth;
+  testing::RefRender(s.camera, gs, s.channels, Background(s.channels).data(), &image, &alpha,
+                     &depth);
+  D loss(0);
+  for (size_t k = 0; k < image.size(); ++k) loss += D(up.image[k]) * image[k];
+  for (size_t k = 0; k < alpha.size(); ++k)
+    loss += D(up.alpha[k]) * alpha[k] + D(up.depth[k]) * depth[k];
+  return loss;
+}
+
+// Reference gradients of the loss with respect to every parameter, kChunk parameters at a time.
 constexpr int kChunk = 8;
-using Jet = ceres::Jet<double, kChunk>;
+using Jet = testing::Dual<kChunk>;
 
 std::vector<double> ReferenceGradient(const Scene& s, const Upstream& up) {
-  const int per = 11 + s.channels;
-  const int total = s.count() * per;
+  const int total = s.count() * (11 + s.channels);
   std::vector<double> grad(total, 0.0);
   for (int start = 0; start < total; start += kChunk) {
-    std::vector<RefGaussian<Jet>> gs(s.count());
-    int index = 0;
-    auto make = [&](float value) {
-      Jet j(value);
-      if (index >= start && index < start + kChunk) j.v[index - start] = 1;
-      ++index;
-      return j;
-    };
-    for (int i = 0; i < s.count(); ++i) {
-      for (int k = 0; k < 3; ++k) gs[i].mean[k] = make(s.means[3 * i + k]);
-      for (int k = 0; k < 3; ++k) gs[i].log_scale[k] = make(s.log_scales[3 * i + k]);
-      for (int k = 0; k < 4; ++k) gs[i].rotation[k] = make(s.rotations[4 * i + k]);
-      gs[i].opacity_logit = make(s.opacity_logits[i]);
-      for (int c = 0; c < s.channels; ++c)
-        gs[i].values.push_back(make(s.values[i * s.channels + c]));
-    }
-    std::vector<Jet> image, alpha, depth;
-    testing::RefRender(s.camera, gs, s.channels, Background(s.channels).data(), &image, &alpha,
-                       &depth);
-    Jet loss(0);
-    for (size_t k = 0; k < image.size(); ++k) loss += Jet(up.image[k]) * image[k];
-    for (size_t k = 0; k < alpha.size(); ++k)
-      loss += Jet(up.alpha[k]) * alpha[k] + Jet(up.depth[k]) * depth[k];
+    const Jet loss = ReferenceLoss<kChunk>(s, up, [&](int index, Jet* x) {
+      if (index >= start && index < start + kChunk) x->v[index - start] = 1;
+    });
     for (int k = 0; k < kChunk && start + k < total; ++k) grad[start + k] = loss.v[k];
   }
   return grad;
 }
 
-std::vector<double> FastGradient(const Scene& s, const Upstream& up,
-                                 GaussianGradients* g = nullptr) {
-  Rasterizer r;
+// The fast rasterizer's forward (with the background and depth) and the backward of the loss.
+struct FastRun {
   RenderOutput out;
-  const std::vector<float> background = Background(s.channels);
-  r.Forward(s.camera, s.Inputs(), {background.data(), true}, &out);
   GaussianGradients grads;
-  r.Backward(up.image.data(), up.alpha.data(), up.depth.data(), &grads);
-  std::vector<double> flat;
+  RenderStats stats;
+  std::vector<double> flat;  // the gradients in ReferenceGradient's order
+};
+
+FastRun RunFast(const Scene& s, const Upstream& up) {
+  Rasterizer r;
+  FastRun run;
+  const std::vector<float> background = Background(s.channels);
+  r.Forward(s.camera, s.Inputs(), {background.data(), true}, &run.out);
+  r.Backward(up.image.data(), up.alpha.data(), up.depth.data(), &run.grads);
+  run.stats = r.stats();
+  const GaussianGradients& g = run.grads;
   for (int i = 0; i < s.count(); ++i) {
-    for (int k = 0; k < 3; ++k) flat.push_back(grads.means[3 * i + k]);
-    for (int k = 0; k < 3; ++k) flat.push_back(grads.log_scales[3 * i + k]);
-    for (int k = 0; k < 4; ++k) flat.push_back(grads.rotations[4 * i + k]);
-    flat.push_back(grads.opacity_logits[i]);
-    for (int c = 0; c < s.channels; ++c) flat.push_back(grads.values[i * s.channels + c]);
+    for (int k = 0; k < 3; ++k) run.flat.push_back(g.means[3 * i + k]);
+    for (int k = 0; k < 3; ++k) run.flat.push_back(g.log_scales[3 * i + k]);
+    for (int k = 0; k < 4; ++k) run.flat.push_back(g.rotations[4 * i + k]);
+    run.flat.push_back(g.opacity_logits[i]);
+    for (int c = 0; c < s.channels; ++c) run.flat.push_back(g.values[i * s.channels + c]);
   }
-  if (g) *g = grads;
-  return flat;
+  return run;
 }
+
+std::vector<double> FastGradient(const Scene& s, const Upstream& up) { return RunFast(s, up).flat; }
 
 TEST(Rasterizer, BackwardMatchesTheReferenceDerivatives) {
   const char* names[] = {"mean.x", "mean.y", "mean.z", "log_scale.0", "log_scale.1",  "log_scale.2",
@@ -395,6 +416,116 @@ TEST(Rasterizer, ManyChannels) {
   for (double v : ref) scale = std::max(scale, std::abs(v));
   for (size_t k = 0; k < ref.size(); ++k)
     EXPECT_LE(std::abs(fast[k] - ref[k]), 1e-3 * std::max(std::abs(ref[k]), 1e-3 * scale)) << k;
+}
+
+// More than 5k visible Gaussians over 7 x 5 tiles (partial at the right and bottom), every 100th
+// large, a few culled. Binning splits the depth-sorted visible Gaussians into blocks of 1024 (seven
+// here) that make their pairs in parallel, each tile's list merging the blocks in order; with 4
+// channels the backward makes its pair records in two windows of tiles, so the Gaussians across
+// the windows' border sum their pairs in two goes.
+Scene LargeScene(unsigned seed) {
+  std::mt19937 rng(seed);
+  Scene s;
+  s.camera = MakeCamera(100, 72);
+  std::uniform_real_distribution<float> u(-1, 1), depth(1.5f, 6), logit(-2, 4);
+  for (int i = 0; i < 6200; ++i) {
+    const float z = depth(rng), scale = i % 100 == 0 ? 0.06f : 0.008f;
+    const auto w = WorldAt(s.camera, 0.5f * z * u(rng), 0.36f * z * u(rng), z);
+    s.Add(w[0], w[1], w[2], std::log(scale * z), logit(rng), rng);
+  }
+  for (float z : {-1.0f, -2.0f, 0.1f, 0.15f}) {  // behind the camera, before the near plane
+    const auto w = WorldAt(s.camera, 0.1f * u(rng), 0.1f * u(rng), z);
+    s.Add(w[0], w[1], w[2], std::log(0.2f), 2.0f, rng);
+  }
+  return s;
+}
+
+template <typename V>
+void ExpectFinite(const char* name, const V& v, size_t size) {
+  ASSERT_EQ(v.size(), size) << name;
+  for (size_t k = 0; k < v.size(); ++k) ASSERT_TRUE(std::isfinite(v[k])) << name << "[" << k << "]";
+}
+
+TEST(Rasterizer, LargeSceneMatchesTheReference) {
+  const Scene s = LargeScene(21);
+  const Upstream up = RandomUpstream(s, 22);
+  const int N = s.count(), per = 11 + s.channels, W = s.camera.width, H = s.camera.height;
+  const FastRun fast = RunFast(s, up);
+  ASSERT_GT(fast.stats.visible_gaussians, 5 * 1024);  // more than five binning blocks
+
+  const size_t pixels = static_cast<size_t>(W) * H;
+  ExpectFinite("image", fast.out.image, pixels * s.channels);
+  ExpectFinite("alpha", fast.out.alpha, pixels);
+  ExpectFinite("depth", fast.out.depth, pixels);
+  const GaussianGradients& g = fast.grads;
+  ExpectFinite("d means", g.means, 3 * N);
+  ExpectFinite("d log_scales", g.log_scales, 3 * N);
+  ExpectFinite("d rotations", g.rotations, 4 * N);
+  ExpectFinite("d opacity_logits", g.opacity_logits, N);
+  ExpectFinite("d values", g.values, static_cast<size_t>(N) * s.channels);
+  ExpectFinite("mean2d_norm", g.mean2d_norm, N);
+
+  std::vector<double> image, alpha, depth;
+  testing::RefRender(s.camera, ReferenceGaussians(s), s.channels, Background(s.channels).data(),
+                     &image, &alpha, &depth);
+  double worst = 0, worst_depth = 0;
+  for (size_t k = 0; k < image.size(); ++k)
+    worst = std::max(worst, std::abs(fast.out.image[k] - image[k]));
+  for (size_t k = 0; k < pixels; ++k) {
+    worst = std::max(worst, std::abs(fast.out.alpha[k] - alpha[k]));
+    worst_depth = std::max(
+        worst_depth, std::abs(fast.out.depth[k] - depth[k]) / std::max(1.0, std::abs(depth[k])));
+  }
+  EXPECT_LT(worst, 1e-5);
+  EXPECT_LT(worst_depth, 1e-5);
+
+  // Every parameter of a few large Gaussians (multiples of 100) and small ones, kWide at a time.
+  constexpr int kWide = 32;
+  using Wide = testing::Dual<kWide>;
+  std::vector<int> params;
+  for (int i : {0, 1500, 3100, 4600, 7, 2222, 3333, 5555})
+    for (int k = 0; k < per; ++k) params.push_back(i * per + k);
+  std::vector<double> ref(params.size());
+  for (size_t start = 0; start < params.size(); start += kWide) {
+    const Wide loss = ReferenceLoss<kWide>(s, up, [&](int index, Wide* x) {
+      for (size_t k = start; k < std::min(params.size(), start + kWide); ++k)
+        if (params[k] == index) x->v[k - start] = 1;
+    });
+    for (size_t k = start; k < std::min(params.size(), start + kWide); ++k)
+      ref[k] = loss.v[k - start];
+  }
+  for (int kind = 0; kind < per; ++kind) {
+    double scale = 0;
+    for (size_t k = kind; k < params.size(); k += per) scale = std::max(scale, std::abs(ref[k]));
+    for (size_t k = kind; k < params.size(); k += per) {
+      const double a = fast.flat[params[k]], b = ref[k];
+      EXPECT_LE(std::abs(a - b), 1e-3 * std::max(std::abs(b), 1e-2 * scale) + 1e-9)
+          << "gaussian " << params[k] / per << " parameter " << kind << ": fast " << a
+          << " reference " << b;
+    }
+  }
+
+  // The whole gradient along random directions (every parameter +-1); fast and reference agree to
+  // about 5e-6 of the gradient's norm.
+  std::mt19937 rng(23);
+  std::vector<double> directions(fast.flat.size() * kWide);
+  for (double& d : directions) d = rng() & 1 ? 1.0 : -1.0;
+  const Wide loss = ReferenceLoss<kWide>(s, up, [&](int index, Wide* x) {
+    for (int k = 0; k < kWide; ++k) x->v[k] = directions[static_cast<size_t>(index) * kWide + k];
+  });
+  double norm = 0;
+  for (double v : fast.flat) norm += v * v;
+  norm = std::sqrt(norm);
+  for (int k = 0; k < kWide; ++k) {
+    double along = 0;
+    for (size_t i = 0; i < fast.flat.size(); ++i) along += directions[i * kWide + k] * fast.flat[i];
+    EXPECT_LE(std::abs(along - loss.v[k]), 1e-4 * norm)
+        << "direction " << k << ": fast " << along << " reference " << loss.v[k];
+  }
+
+  // Culled Gaussians get no gradient.
+  for (int i = N - 4; i < N; ++i)
+    for (int k = 0; k < per; ++k) EXPECT_EQ(fast.flat[i * per + k], 0.0) << i;
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // The slow, obviously correct renderer the fast rasterizer is tested against: per pixel, every
 // Gaussian sorted by depth, no tiles and no culling beyond the 3DGS rules. Templated on the
-// scalar so that ceres::Jet gives exact derivatives of the same arithmetic.
+// scalar so that dual numbers (tests/rasterizer/dual.h) give exact derivatives of the same
+// arithmetic.
 #pragma once
 
 #include <algorithm>
@@ -22,7 +23,7 @@ struct RefGaussian {
 template <typename S>
 struct RefProjection {
   bool visible = false;
-  S u, v, A, B, C, opacity, depth;
+  S u{}, v{}, A{}, B{}, C{}, opacity{}, depth{};
 };
 
 inline double Value(double x) { return x; }
@@ -106,6 +107,22 @@ void RefRender(const RasterCamera& cam, const std::vector<RefGaussian<S>>& gs, i
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
     return static_cast<float>(Value(proj[a].depth)) < static_cast<float>(Value(proj[b].depth));
   });
+  // The visible Gaussians in depth order with their projections' values, so that the pairs far
+  // outside a footprint are skipped in double: Value() of the S arithmetic below is the same double
+  // arithmetic on these values, and below min_power alpha = opacity e^power is under 1/255 even
+  // with a margin for the rounding of log and exp. Derivatives are then only carried through the
+  // pairs near a footprint.
+  struct Values {
+    int index;
+    double u, v, A, B, C, min_power;
+  };
+  std::vector<Values> visible;
+  for (int i : order) {
+    const RefProjection<S>& p = proj[i];
+    if (!p.visible) continue;
+    visible.push_back({i, Value(p.u), Value(p.v), Value(p.A), Value(p.B), Value(p.C),
+                       std::log(kMinAlpha / Value(p.opacity)) - 1e-3});
+  }
   image->assign(static_cast<size_t>(channels) * W * H, S(0));
   alpha->assign(static_cast<size_t>(W) * H, S(0));
   depth->assign(static_cast<size_t>(W) * H, S(0));
@@ -114,9 +131,11 @@ void RefRender(const RasterCamera& cam, const std::vector<RefGaussian<S>>& gs, i
       S Tr(1);
       std::vector<S> color(channels, S(0));
       S d(0);
-      for (int i : order) {
+      for (const Values& q : visible) {
+        const double power_value = Power(q.A, q.B, q.C, (x + 0.5) - q.u, (y + 0.5) - q.v);
+        if (power_value > 0 || power_value < q.min_power) continue;
+        const int i = q.index;
         const RefProjection<S>& p = proj[i];
-        if (!p.visible) continue;
         const S power = Power(p.A, p.B, p.C, S(x + 0.5) - p.u, S(y + 0.5) - p.v);
         if (Value(power) > 0) continue;
         S a = p.opacity * exp(power);

@@ -8,6 +8,7 @@
 #include <set>
 
 #include "core/optim/stochastic_driver.h"
+#include "core/optim/training_loop.h"
 #include "tests/expect_error.h"
 
 namespace sg {
@@ -55,8 +56,8 @@ struct Fit {
     s.lr = ExponentialSchedule::Constant(0.05);
     return s;
   }
-  RunOptions Options(int iterations) {
-    RunOptions o;
+  TrainingLoopOptions Options(int iterations) {
+    TrainingLoopOptions o;
     o.iterations = iterations;
     o.show_progress = false;
     o.stage = "test stage";
@@ -68,7 +69,7 @@ struct Fit {
 TEST(DivergenceGuard, RollsBackANonFiniteStepLowersTheRateAndTrainsOn) {
   Fit fit({55}, 0);
   ::testing::internal::CaptureStdout();
-  const RunResult r = fit.driver->Run(fit.Options(400));
+  const TrainingResult r = Train(*fit.driver, 0, fit.Options(400));
   const std::string log = ::testing::internal::GetCapturedStdout();
   EXPECT_NE(log.find("test stage: non-finite step at iteration 55"), std::string::npos) << log;
   EXPECT_NE(log.find("rolled back to iteration 41"), std::string::npos) << log;
@@ -104,7 +105,7 @@ TEST(DivergenceGuard, RestoresTheSnapshotExactly) {
 TEST(DivergenceGuard, StopsWithAClearMessageAfterRepeatedFailure) {
   Fit fit({}, 30);  // every evaluation from the 30th on is NaN
   ::testing::internal::CaptureStdout();
-  testing::ExpectError([&] { fit.driver->Run(fit.Options(200)); }, "test stage", "diverged",
+  testing::ExpectError([&] { Train(*fit.driver, 0, fit.Options(200)); }, "test stage", "diverged",
                        "lower the learning rates");
   const std::string log = ::testing::internal::GetCapturedStdout();
   EXPECT_NE(log.find("rolled back to iteration 21"), std::string::npos) << log;
@@ -113,9 +114,9 @@ TEST(DivergenceGuard, StopsWithAClearMessageAfterRepeatedFailure) {
 
 TEST(DivergenceGuard, CanBeSwitchedOff) {
   Fit fit({10}, 0);
-  RunOptions o = fit.Options(50);
+  TrainingLoopOptions o = fit.Options(50);
   o.divergence_guard = false;
-  testing::ExpectError([&] { fit.driver->Run(o); }, "cost not finite");
+  testing::ExpectError([&] { Train(*fit.driver, 0, o); }, "cost not finite");
 }
 
 }  // namespace

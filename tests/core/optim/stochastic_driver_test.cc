@@ -1,4 +1,5 @@
 #include "core/optim/stochastic_driver.h"
+#include "core/optim/training_loop.h"
 
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/loss_function.h>
@@ -62,12 +63,20 @@ AdamSettings Rate(double lr) {
   return s;
 }
 
-RunOptions Quiet(int iterations, uint64_t seed) {
-  RunOptions o;
-  o.iterations = iterations;
-  o.seed = seed;
-  o.show_progress = false;
-  return o;
+// A run of the training loop without a progress line.
+struct QuietRun {
+  TrainingLoopOptions options;
+  uint64_t seed = 0;
+};
+QuietRun Quiet(int iterations, uint64_t seed) {
+  QuietRun q;
+  q.options.iterations = iterations;
+  q.options.show_progress = false;
+  q.seed = seed;
+  return q;
+}
+TrainingResult RunQuiet(StochasticDriver& driver, const QuietRun& q, const TrainingHooks& hooks = {}) {
+  return Train(driver, q.seed, q.options, hooks);
 }
 
 TEST(StochasticDriver, ViewGradientIsProblemEvaluateRestrictedToTheView) {
@@ -161,7 +170,7 @@ TEST(StochasticDriver, TrainingConvergesToTheKnownSolution) {
   AdamSettings s;
   s.lr = {0.05, 1e-4, 0, 1.0, 4000};
   CurveFit fit(s);
-  const RunResult r = fit.driver->Run(Quiet(4000, 1));
+  const TrainingResult r = RunQuiet(*fit.driver, Quiet(4000, 1));
   EXPECT_EQ(r.iterations, 4000);
   EXPECT_NEAR(fit.line()[0], kSlope, 1e-3);
   EXPECT_NEAR(fit.line()[1], kOffset, 1e-3);
@@ -186,7 +195,7 @@ TEST(StochasticDriver, ConstantTensorsGetNoJacobianNoGradientNoUpdate) {
   EXPECT_NEAR(d.Gradient(fit.store.Index("line"))[0], gradient[0], 1e-12);
   EXPECT_NEAR(d.Gradient(fit.store.Index("line"))[1], gradient[1], 1e-12);
 
-  d.Run(Quiet(50, 3));
+  RunQuiet(d, Quiet(50, 3));
   EXPECT_EQ(fit.curve()[0], curve);
   EXPECT_NE(fit.line()[0], line);
   EXPECT_EQ(fit.adam.StepCount(fit.store.Index("curve")), 0);
@@ -199,9 +208,9 @@ TEST(StochasticDriver, ConstantTensorsGetNoJacobianNoGradientNoUpdate) {
 
 TEST(StochasticDriver, SameSeedSameRunOtherSeedOtherRun) {
   CurveFit a(Rate(0.02)), b(Rate(0.02)), c(Rate(0.02));
-  const RunResult ra = a.driver->Run(Quiet(300, 7));
-  const RunResult rb = b.driver->Run(Quiet(300, 7));
-  c.driver->Run(Quiet(300, 8));
+  const TrainingResult ra = RunQuiet(*a.driver, Quiet(300, 7));
+  const TrainingResult rb = RunQuiet(*b.driver, Quiet(300, 7));
+  RunQuiet(*c.driver, Quiet(300, 8));
   EXPECT_EQ(ra.ema_loss, rb.ema_loss);
   for (int k = 0; k < 2; ++k) EXPECT_EQ(a.line()[k], b.line()[k]);
   EXPECT_EQ(a.curve()[0], b.curve()[0]);
@@ -280,7 +289,7 @@ AdamSettings Decaying(int steps) {
 
 TEST(StochasticDriver, RebuildAfterKeepAndAppendRowsKeepsTraining) {
   PullFit fit(Decaying(3000));
-  fit.driver->Run(Quiet(200, 1));
+  RunQuiet(*fit.driver, Quiet(200, 1));
   fit.store.KeepRows("points", {3, 1, 0});
   fit.store.AppendRows("points", std::vector<double>{0, 0, 0, 0});
   fit.ids = {3, 1, 0, 4, 5};
@@ -288,23 +297,23 @@ TEST(StochasticDriver, RebuildAfterKeepAndAppendRowsKeepsTraining) {
   fit.driver->Rebuild();
   EXPECT_EQ(fit.builds, 2);
   EXPECT_EQ(fit.driver->problem().NumParameters(), 10);
-  fit.driver->Run(Quiet(2800, 2));
+  RunQuiet(*fit.driver, Quiet(2800, 2));
   fit.ExpectConverged(1e-2);
 }
 
-TEST(StochasticDriver, RunRebuildsWhenTheCallbackDensifies) {
+TEST(StochasticDriver, TheLoopRebuildsWhenAfterStepDensifies) {
   PullFit fit(Decaying(3000));
   std::vector<int> calls;
-  RunOptions o = Quiet(3000, 4);
-  o.callback_every = 500;
-  o.callback = [&](int iteration, double) {
-    calls.push_back(iteration);
+  TrainingHooks hooks;
+  hooks.after_step = [&](int64_t iteration, int) {
+    if (iteration % 500 != 0) return;
+    calls.push_back(static_cast<int>(iteration));
     if (iteration == 500) {
       fit.store.AppendRows("points", std::vector<double>{0.5, 0.5});
       fit.ids.push_back(6);
     }
   };
-  fit.driver->Run(o);
+  RunQuiet(*fit.driver, Quiet(3000, 4), hooks);
   EXPECT_EQ(calls, (std::vector<int>{500, 1000, 1500, 2000, 2500, 3000}));
   EXPECT_EQ(fit.builds, 2);
   fit.ExpectConverged(1e-2);
@@ -312,12 +321,13 @@ TEST(StochasticDriver, RunRebuildsWhenTheCallbackDensifies) {
 
 TEST(StochasticDriver, ProgressLineShowsLossAndMetric) {
   CurveFit fit(Rate(0.01));
-  RunOptions o = Quiet(50, 1);
-  o.stage = "fit";
-  o.show_progress = true;
-  o.metric = [] { return std::string("PSNR 12.50"); };
+  QuietRun q = Quiet(50, 1);
+  q.options.stage = "fit";
+  q.options.show_progress = true;
+  TrainingHooks hooks;
+  hooks.detail = [] { return std::string("PSNR 12.50"); };
   ::testing::internal::CaptureStderr();
-  fit.driver->Run(o);
+  RunQuiet(*fit.driver, q, hooks);
   const std::string out = ::testing::internal::GetCapturedStderr();
   EXPECT_NE(out.find("fit 50/50"), std::string::npos) << out;
   EXPECT_NE(out.find("loss "), std::string::npos) << out;

@@ -123,7 +123,13 @@ TEST_F(Cli, DemoWritesARunFolder) {
   EXPECT_NE(click.out.find("its parent instance"), std::string::npos) << click.out;
   EXPECT_TRUE(fs::exists(run / "clicks" / "view0_32_24_part" / "click.json"));
   ExpectFailure("click --run " + Q(run) + " --view 0 --pixel 32 --level part", {"--pixel", "X,Y"});
-  ExpectFailure("click --run " + Q(run) + " --view 0 --pixel 32,24 --level whole", {"--level"});
+  // Refused after its output folder is staged: neither the folder nor its staging copy remains.
+  ExpectFailure("click --run " + Q(run) + " --view 0 --pixel 32,24 --level whole", {"--level"},
+                run / "clicks" / "view0_32_24_whole");
+  ExpectFailure("click --run " + Q(run) + " --view 99 --pixel 32,24 --level part", {"--view"},
+                run / "clicks" / "view99_32_24_part");
+  ExpectFailure("click --run " + Q(run) + " --view 0 --pixel 5000,24 --level part",
+                {"--pixel", "outside"}, run / "clicks" / "view0_5000_24_part");
   EXPECT_NE(r.out.find("stage 1: "), std::string::npos) << r.out;
   EXPECT_TRUE(fs::exists(run / "summary.md"));
   EXPECT_TRUE(fs::exists(run / "report.html"));
@@ -132,6 +138,18 @@ TEST_F(Cli, DemoWritesARunFolder) {
   EXPECT_NE(ReadFileBytes(run / "config.yaml").find("preset: tiny"), std::string::npos);
   // The run folder is not overwritten unless asked.
   ExpectFailure("demo --preset tiny --out " + Q(run), {"already exists"});
+}
+
+TEST_F(Cli, FailingCommandsLeaveNoOutputFolder) {
+  const fs::path scene = *root_ / "scene";
+  ExpectFailure(
+      "train --stage 1 --data " + Q(scratch_ / "nowhere") + " --out " + Q(scratch_ / "run_no_data"),
+      {"nowhere"}, scratch_ / "run_no_data");
+  ExpectFailure("train --stage 1 --data " + Q(scene) + " --out " + Q(scratch_ / "run_bad_set") +
+                    " --set stage1.iterations=many",
+                {"stage1.iterations"}, scratch_ / "run_bad_set");
+  ExpectFailure("demo --preset huge --out " + Q(scratch_ / "demo_bad_preset"), {"huge"},
+                scratch_ / "demo_bad_preset");
 }
 
 TEST_F(Cli, TrainStage1ResumesAndRefusesToOverwrite) {

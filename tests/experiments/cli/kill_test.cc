@@ -8,12 +8,13 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstring>
+#include <iostream>
 #include <random>
 #include <thread>
 
 #include "core/io/checkpoint.h"
 #include "experiments/pipeline/stage1.h"
+#include "tests/checkpoint_files.h"
 #include "tests/cli_runner.h"
 #include "tests/test_paths.h"
 
@@ -62,7 +63,7 @@ TEST(KillDuringTraining, LeavesALoadableCheckpointAndResumesToTheSameResult) {
   std::mt19937 rng(11);
   std::uniform_int_distribution<int> delay_ms(static_cast<int>(400 * stretch),
                                               static_cast<int>(2500 * stretch));
-  int kills = 0, checkpoints_seen = 0;
+  int kills = 0, checkpoints_seen = 0, temporaries_seen = 0;
   for (int attempt = 0; attempt < 6; ++attempt) {
     const bool resume = !LatestStage1Checkpoint(run).empty();
     const std::string args =
@@ -71,10 +72,23 @@ TEST(KillDuringTraining, LeavesALoadableCheckpointAndResumesToTheSameResult) {
     const fs::path latest = LatestStage1Checkpoint(run);
     if (latest.empty()) continue;
     ++checkpoints_seen;
-    ParameterStore store;
-    EXPECT_NO_THROW(ReadCheckpoint(latest, &store)) << latest;
-    // A write the kill interrupted leaves only a hidden temporary file, which is never taken.
-    EXPECT_EQ(latest.filename().string().rfind("stage1", 0), 0u) << latest;
+    // A write the kill interrupted leaves only a hidden temporary file: every checkpoint under
+    // its final name is complete, and the latest of them (the final one, else the highest
+    // iteration) is what resuming takes.
+    fs::path newest;
+    for (const auto& e : fs::directory_iterator(run / "checkpoints")) {
+      const std::string name = e.path().filename().string();
+      if (name.front() == '.') {
+        ++temporaries_seen;
+        continue;
+      }
+      ParameterStore store;
+      EXPECT_NO_THROW(ReadCheckpoint(e.path(), &store)) << e.path() << " is torn";
+      if (name == "stage1.ckpt" ||
+          (newest.filename() != "stage1.ckpt" && name > newest.filename().string()))
+        newest = e.path();
+    }
+    EXPECT_EQ(latest, newest);
   }
   EXPECT_GE(kills, 3) << "training finished before most kills; the test needs longer runs";
   ASSERT_GE(checkpoints_seen, 1);
@@ -82,15 +96,18 @@ TEST(KillDuringTraining, LeavesALoadableCheckpointAndResumesToTheSameResult) {
   const testing::CliResult finished =
       testing::RunCli("train --stage 1 --out " + Q(run) + " --resume", root);
   ASSERT_EQ(finished.exit_code, 0) << finished.err;
-  ParameterStore a, b;
-  ReadCheckpoint(Stage1CheckpointPath(root / "reference"), &a);
-  ReadCheckpoint(Stage1CheckpointPath(run), &b);
-  ASSERT_EQ(a.Names(), b.Names());
-  for (int t = 0; t < a.NumTensors(); ++t) {
-    const TensorView x = a.Get(t), y = b.Get(t);
-    ASSERT_EQ(x.size(), y.size()) << a.Name(t);
-    EXPECT_EQ(std::memcmp(x.data, y.data, sizeof(double) * x.size()), 0) << a.Name(t);
+  // The whole file, not only the tensors: Adam's moments and counters, the growing statistics and
+  // the RNG states must have been restored too.
+  testing::ExpectIdenticalCheckpointFiles(Stage1CheckpointPath(root / "reference"),
+                                          Stage1CheckpointPath(run));
+  // So must every intermediate checkpoint the resumed runs wrote.
+  for (const auto& e : fs::directory_iterator(run / "checkpoints")) {
+    const fs::path same = root / "reference" / "checkpoints" / e.path().filename();
+    if (e.path().filename().string().front() != '.' && fs::exists(same))
+      testing::ExpectIdenticalCheckpointFiles(same, e.path());
   }
+  std::cout << "kills " << kills << ", interrupted writes left " << temporaries_seen
+            << " temporary files\n";
   fs::remove_all(root);
 }
 

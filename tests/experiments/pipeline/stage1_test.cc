@@ -58,9 +58,10 @@ fs::path Stage1Test::root_;
 TEST_F(Stage1Test, TrainsWritesOutputsAndGrowsAnchors) {
   const Dataset d = LoadDataset(root_ / "scene");
   const fs::path run = root_ / "run_outputs";
-  const Stage1Result r = TrainStage1(d, ShortRun(40), run, Quiet());
-  EXPECT_EQ(r.iterations, 40);
-  EXPECT_EQ(r.losses, (std::vector<std::string>{"photometric", "instance_contrastive",
+  const Stage1Result result = TrainStage1(d, ShortRun(40), run, Quiet());
+  const Stage1Evaluation& r = result.evaluation;
+  EXPECT_EQ(result.iterations, 40);
+  EXPECT_EQ(result.losses, (std::vector<std::string>{"photometric", "instance_contrastive",
                                                 "hierarchical_contrastive"}));
   ASSERT_EQ(r.views.size(), d.test.size());
   EXPECT_GT(r.mean_psnr, 12.0);
@@ -69,11 +70,19 @@ TEST_F(Stage1Test, TrainsWritesOutputsAndGrowsAnchors) {
   EXPECT_TRUE(fs::exists(Stage1CheckpointPath(run)));
   EXPECT_TRUE(fs::exists(run / "checkpoints" / "stage1_00000010.ckpt"));
   EXPECT_TRUE(fs::exists(run / "stage1" / "summary.md"));
+  EXPECT_TRUE(fs::exists(run / "stage1" / "config.yaml"));
   for (const auto& v : r.views)
     EXPECT_TRUE(fs::exists(run / "stage1" / "previews" / (v.view + ".png"))) << v.view;
   const nlohmann::json metrics =
       nlohmann::json::parse(ReadFileBytes(run / "stage1" / "metrics.json"));
   EXPECT_NEAR(metrics["mean_psnr"].get<double>(), r.mean_psnr, 1e-9);
+  // Each trained loss's final (smoothed, unweighted) value, and the total.
+  for (const std::string& loss : result.losses) {
+    ASSERT_TRUE(metrics["final_loss"].contains(loss)) << loss;
+    EXPECT_EQ(metrics["final_loss"][loss].get<double>(), result.final_terms.at(loss)) << loss;
+    EXPECT_GT(result.final_terms.at(loss), 0.0) << loss;
+  }
+  EXPECT_EQ(metrics["final_loss"]["total"].get<double>(), result.final_loss);
   // Per object, the part ARI is the mean over the views that score it, named from scene.json.
   ASSERT_FALSE(r.objects.empty());
   ASSERT_EQ(metrics["objects"].size(), r.objects.size());
@@ -95,7 +104,7 @@ TEST_F(Stage1Test, TrainsWritesOutputsAndGrowsAnchors) {
                           rng);
   ReadCheckpoint(Stage1CheckpointPath(run), &final_store);
   EXPECT_NE(AnchorModel::Count(final_store), AnchorModel::Count(initial));
-  EXPECT_EQ(AnchorModel::Count(final_store), r.anchors);
+  EXPECT_EQ(AnchorModel::Count(final_store), result.anchors);
 }
 
 TEST_F(Stage1Test, ResumingGivesTheUninterruptedResult) {

@@ -1,12 +1,13 @@
 // The Slurm backend of `supergseg table` on a real one-node Slurm started on localhost
 // (tests/experiments/sweep/slurm_cluster.sh): its merged table equals the local backend's, and
 // after a task is killed mid-run, --resume completes the table. Skipped, visibly, only when Slurm
-// cannot be started here.
+// cannot be started here, and then failed instead when CI=true (CI installs Slurm).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -68,10 +69,14 @@ class SlurmTable : public ::testing::Test {
     skip_ = nullptr;
   }
   void SetUp() override {
-    if (skip_)
-      GTEST_SKIP()
-          << "Slurm could not be started on this machine, so the Slurm backend is not tested: "
-          << *skip_;
+    if (!skip_) return;
+    // CI installs Slurm with the build script: there, not testing the backend is a failure.
+    const char* ci = std::getenv("CI");
+    if (ci && std::string(ci) == "true")
+      FAIL() << "CI=true but Slurm could not be started: " << *skip_;
+    GTEST_SKIP() << "Slurm could not be started on this machine, so the Slurm backend is not "
+                    "tested: "
+                 << *skip_;
   }
   static fs::path Table() {
     const fs::path file = *root_ / "slurm_tiny.yaml";

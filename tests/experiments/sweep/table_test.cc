@@ -5,6 +5,7 @@
 
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "core/io/file.h"
 #include "experiments/sweep/table_plan.h"
@@ -123,6 +124,40 @@ int CountLines(const std::string& text) {
   return static_cast<int>(std::count(text.begin(), text.end(), '\n'));
 }
 
+// Cells of a CSV without quoted commas (the table's variant names have none).
+std::vector<std::vector<std::string>> CsvCells(const std::string& text) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);) {
+    rows.emplace_back();
+    std::istringstream cells(line);
+    for (std::string cell; std::getline(cells, cell, ',');) rows.back().push_back(cell);
+    if (!line.empty() && line.back() == ',') rows.back().push_back("");
+  }
+  return rows;
+}
+
+// Every cell of `actual` equals the one of `expected`, named by its row's variant and its
+// column's header; and every metric has a mean, so that the comparison covers numbers.
+void ExpectSameCells(const std::string& actual, const std::string& expected) {
+  const auto a = CsvCells(actual), e = CsvCells(expected);
+  ASSERT_EQ(a.size(), e.size()) << actual;
+  ASSERT_GE(e.size(), 2u);
+  int means = 0;
+  for (size_t r = 0; r < e.size(); ++r) {
+    ASSERT_EQ(a[r].size(), e[r].size()) << "row " << r;
+    for (size_t c = 0; c < e[r].size(); ++c) {
+      EXPECT_EQ(a[r][c], e[r][c]) << e[r][0] << ", " << e[0][c];
+      const std::string& column = e[0][c];
+      if (r > 0 && column.size() > 5 && column.compare(column.size() - 5, 5, "_mean") == 0) {
+        EXPECT_FALSE(e[r][c].empty()) << e[r][0] << ", " << column;
+        ++means;
+      }
+    }
+  }
+  EXPECT_GT(means, 0);
+}
+
 TEST(TableCommand, RunsATinyTableAndResumesIt) {
   const fs::path dir = testing::MakeTempDir("table-run");
   const fs::path file = WriteTable(dir, "tiny", kTinyTable), out = dir / "out";
@@ -154,6 +189,9 @@ TEST(TableCommand, RunsATinyTableAndResumesIt) {
   EXPECT_NE(again.exit_code, 0);
   EXPECT_NE(again.err.find("--resume"), std::string::npos) << again.err;
   const nlohmann::json plan = nlohmann::json::parse(ReadFileBytes(out / "plan.json"));
+  // The last step is an evaluation, whose time is not among the table's metrics: redone, every
+  // value of the table must come out the same.
+  ASSERT_EQ(plan["steps"].back()["id"].get<std::string>().rfind("eval-", 0), 0u);
   const fs::path last = plan["steps"].back()["dir"].get<std::string>();
   fs::remove(last / "step.json");
   const auto stamp =
@@ -163,8 +201,7 @@ TEST(TableCommand, RunsATinyTableAndResumesIt) {
   EXPECT_NE(resumed.out.find("8 of 9 steps already done"), std::string::npos) << resumed.out;
   EXPECT_EQ(fs::last_write_time(fs::path(plan["steps"][0]["dir"].get<std::string>()) / "step.json"),
             stamp);
-  EXPECT_EQ(ReadFileBytes(out / "table.csv").substr(0, 200),
-            csv.substr(0, 200));  // deterministic numbers
+  ExpectSameCells(ReadFileBytes(out / "table.csv"), csv);  // deterministic numbers
   fs::remove_all(dir);
 }
 
