@@ -22,7 +22,7 @@ Config LoadRunConfig(const Invocation& invocation) {
   return config;
 }
 
-std::string CommandLine() { return gflags::GetArgv(); }
+std::string CommandLine() { return "supergseg " + std::string(gflags::GetArgv()); }
 
 void ValidatePluginNames(const Config& config) {
   for (const std::string& loss : config.GetStringList("stage1.losses"))
