@@ -219,7 +219,8 @@ void EvaluateSemantic(const Dataset& d, const LanguageScene& scene, const TextFe
 
 double MaskIoU(const cv::Mat& a, const cv::Mat& b) {
   if (a.size() != b.size()) throw Error("MaskIoU", "masks of different sizes");
-  const double inter = cv::countNonZero(a & b), uni = cv::countNonZero(a | b);
+  const cv::Mat in_a = a != 0, in_b = b != 0;  // any non-zero value is in, whatever its bits
+  const double inter = cv::countNonZero(in_a & in_b), uni = cv::countNonZero(in_a | in_b);
   return uni > 0 ? inter / uni : 0.0;
 }
 

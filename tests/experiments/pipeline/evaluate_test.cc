@@ -47,10 +47,6 @@ TEST(MaskIoU, HandComputedValues) {
 TEST(MaskIoU, AnyNonZeroValueIsIn) {
   // The header: non-zero = in. Values 1 and 2 on the same pixels are the same mask.
   const cv::Mat ones = Mask(4, 4, {0, 0, 2, 4}, 1), twos = Mask(4, 4, {0, 0, 2, 4}, 2);
-  if (MaskIoU(ones, twos) != 1.0)
-    GTEST_SKIP() << "known bug: MaskIoU intersects with a bitwise AND of the values, so masks "
-                    "whose non-zero values share no bit (1 and 2) get IoU "
-                 << MaskIoU(ones, twos) << " instead of 1";
   EXPECT_DOUBLE_EQ(MaskIoU(ones, twos), 1.0);
 }
 

@@ -10,6 +10,7 @@
 #include "core/model/anchor_model.h"
 #include "core/synthetic/scene_writer.h"
 #include "losses/plugins/loss_registry.h"
+#include "tests/checkpoint_files.h"
 #include "tests/expect_error.h"
 #include "tests/short_stage1.h"
 #include "tests/test_paths.h"
@@ -36,19 +37,6 @@ class Stage1Test : public ::testing::Test {
     Stage1Options o;
     o.show_progress = false;
     return o;
-  }
-  static void ExpectSameTensors(const fs::path& a, const fs::path& b) {
-    ParameterStore sa, sb;
-    const CheckpointInfo ia = ReadCheckpoint(a, &sa), ib = ReadCheckpoint(b, &sb);
-    EXPECT_EQ(ia.iteration, ib.iteration);
-    ASSERT_EQ(sa.Names(), sb.Names());
-    for (const std::string& name : sa.Names()) {
-      const TensorView ta = sa.Get(name), tb = sb.Get(name);
-      ASSERT_EQ(ta.rows, tb.rows) << name;
-      ASSERT_EQ(ta.cols, tb.cols) << name;
-      for (int64_t k = 0; k < ta.size(); ++k)
-        ASSERT_EQ(ta.data[k], tb.data[k]) << name << "[" << k << "]";
-    }
   }
 
   static fs::path root_;
@@ -120,7 +108,8 @@ TEST_F(Stage1Test, ResumingGivesTheUninterruptedResult) {
   second.resume = LatestStage1Checkpoint(split);
   EXPECT_EQ(second.resume.filename(), "stage1_00000013.ckpt");
   TrainStage1(d, ShortRun(24), split, second);
-  ExpectSameTensors(Stage1CheckpointPath(straight), Stage1CheckpointPath(split));
+  // The whole file: tensors, Adam moments and counters, RNG states, the config.
+  testing::ExpectIdenticalCheckpointFiles(Stage1CheckpointPath(straight), Stage1CheckpointPath(split));
 }
 
 TEST_F(Stage1Test, SceneWithoutMasksTrainsRgbOnly) {
