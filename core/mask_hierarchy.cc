@@ -1,11 +1,10 @@
 #include "core/mask_hierarchy.h"
 
-#include "core/config/config.h"
-
 #include <algorithm>
 #include <map>
 #include <numeric>
 
+#include "core/config/config.h"
 #include "core/error.h"
 
 namespace sg {

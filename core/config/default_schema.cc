@@ -66,7 +66,8 @@ class SchemaBuilder {
 
 void AddScene(SchemaBuilder& b) {
   b.String("scene.path", "",
-           "scene folder (COLMAP sparse/0 + images/, or NeRF transforms_*.json); empty: generate the embedded synthetic scene from synth.*");
+           "scene folder (COLMAP sparse/0 + images/, or NeRF transforms_*.json); empty: generate "
+           "the embedded synthetic scene from synth.*");
   b.Choice("scene.format", "auto", {"auto", "colmap", "blender"},
            "scene layout; auto detects sparse/0 (COLMAP) or transforms_train.json (Blender)");
   b.String("scene.images", "images", "image folder inside the scene (COLMAP/3DGS convention)");
@@ -173,7 +174,8 @@ void AddStage1(SchemaBuilder& b) {
   // Contrastive losses (OmniSeg3D).
   // OmniSeg3D clips its hierarchical (patch) loss's temperatures to [0.1, 1] and the single-level
   // mask loss of its Gaussian ports to [0.5, 1]. At 0.5 the patch logits span only [-2, 2], too
-  // little to pull sibling parts apart: part ARI 0.531 against 0.776 at 0.1 (docs/results.md, stage 1).
+  // little to pull sibling parts apart: part ARI 0.531 against 0.776 at 0.1 (docs/results.md, stage
+  // 1).
   b.Double("stage1.ins_temperature_min", "0.5", 1e-6, 100.0,
            "lower clip of the per-mask temperature tau_p of L_Ins (paper eq. 1; OmniSeg3D's "
            "single-level loss, 0.5)");

@@ -31,7 +31,8 @@ std::string Holder(int fd) {
 fs::path FolderLock::LockFile(const fs::path& folder) {
   const fs::path normal = fs::absolute(folder).lexically_normal();
   const fs::path name = normal.has_filename() ? normal.filename() : normal.parent_path().filename();
-  const fs::path parent = normal.has_filename() ? normal.parent_path() : normal.parent_path().parent_path();
+  const fs::path parent =
+      normal.has_filename() ? normal.parent_path() : normal.parent_path().parent_path();
   return parent / ("." + name.string() + ".lock");
 }
 
@@ -56,7 +57,8 @@ FolderLock::FolderLock(const fs::path& folder, const std::string& command)
       throw Error(folder, "is being written by " + holder +
                               "; wait for it to finish or choose another --out");
     }
-    struct stat held {}, at_path {};
+    struct stat held {
+    }, at_path{};
     if (fstat(fd_, &held) == 0 && stat(file_.c_str(), &at_path) == 0 &&
         held.st_ino == at_path.st_ino && held.st_dev == at_path.st_dev) {
       const std::string text = std::to_string(getpid()) + "\n" + command + "\n";

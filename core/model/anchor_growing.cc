@@ -1,12 +1,11 @@
 #include "core/model/anchor_growing.h"
 
-#include "core/config/config.h"
-
 #include <array>
 #include <cmath>
 #include <map>
 #include <set>
 
+#include "core/config/config.h"
 #include "core/model/anchor_model.h"
 
 namespace sg {

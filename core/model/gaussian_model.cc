@@ -1,13 +1,12 @@
 #include "core/model/gaussian_model.h"
 
-#include "core/config/config.h"
-
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <map>
 
+#include "core/config/config.h"
 #include "core/error.h"
 #include "core/spatial/point_index.h"
 

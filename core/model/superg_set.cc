@@ -1,12 +1,11 @@
 #include "core/model/superg_set.h"
 
-#include "core/config/config.h"
-
 #include <numeric>
 #include <queue>
 #include <set>
 #include <tuple>
 
+#include "core/config/config.h"
 #include "core/error.h"
 #include "core/model/anchor_model.h"
 #include "core/spatial/point_index.h"

@@ -159,8 +159,7 @@ void LoadAdamCounters(const std::map<std::string, std::string>& metadata, const 
     for (int t = 0; t < adam->store_.NumTensors(); ++t)
       adam->SetStepCount(t, std::stoll(value("adam.steps." + adam->store_.Name(t))));
     // Checkpoints written before the scale was stored ran at scale 1.
-    if (metadata.count("adam.lr_scale"))
-      adam->lr_scale_ = std::stod(metadata.at("adam.lr_scale"));
+    if (metadata.count("adam.lr_scale")) adam->lr_scale_ = std::stod(metadata.at("adam.lr_scale"));
   } catch (const std::logic_error&) {  // std::stoll / std::stod on a malformed number
     throw Error(where, "malformed Adam counters");
   }

@@ -73,7 +73,8 @@ class Adam {
 
  private:
   friend void SaveAdamCounters(const Adam&, std::map<std::string, std::string>*);
-  friend void LoadAdamCounters(const std::map<std::string, std::string>&, const std::string&, Adam*);
+  friend void LoadAdamCounters(const std::map<std::string, std::string>&, const std::string&,
+                               Adam*);
 
   ParameterStore& store_;
   AdamSettings defaults_;

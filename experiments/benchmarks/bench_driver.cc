@@ -1,9 +1,9 @@
-// The cost of evaluating one view's residual block (docs/architecture.md, "How Ceres is used"), at 1M doubles
-// rather than 10M: a scalar view cost L = 1/2 |x - c_view|^2 over 10 tensors of 100k doubles, as
-// one residual r = sqrt(2L + eps) with Jacobian (x - c) / r. The problem holds four such views.
-// Compared: Problem::Evaluate restricted to that one residual block, EvaluateResidualBlock-
-// AssumingParametersUnchanged, the driver's direct evaluation (and a full step with Adam; Adam
-// alone), and the cost function's Evaluate alone.
+// The cost of evaluating one view's residual block (docs/architecture.md, "How Ceres is used"), at
+// 1M doubles rather than 10M: a scalar view cost L = 1/2 |x - c_view|^2 over 10 tensors of 100k
+// doubles, as one residual r = sqrt(2L + eps) with Jacobian (x - c) / r. The problem holds four
+// such views. Compared: Problem::Evaluate restricted to that one residual block,
+// EvaluateResidualBlockAssumingParametersUnchanged, the driver's direct evaluation (and a full
+// step with Adam; Adam alone), and the cost function's Evaluate alone.
 #include <benchmark/benchmark.h>
 #include <ceres/cost_function.h>
 #include <ceres/problem.h>

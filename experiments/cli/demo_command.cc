@@ -12,7 +12,6 @@
 #include "core/dataset.h"
 #include "core/io/file.h"
 #include "core/io/folder_lock.h"
-#include "experiments/pipeline/document.h"
 #include "core/io/image.h"
 #include "core/io/json_file.h"
 #include "core/io/npy.h"
@@ -24,6 +23,7 @@
 #include "experiments/cli/command.h"
 #include "experiments/cli/flags.h"
 #include "experiments/cli/run_config.h"
+#include "experiments/pipeline/document.h"
 #include "experiments/pipeline/evaluate.h"
 #include "experiments/pipeline/query.h"
 #include "experiments/pipeline/run_report.h"
@@ -195,8 +195,9 @@ int RunDemo(const Invocation& invocation) {
   md.Heading("Stage 1")
       .Text(s1_line.str() + " (`stage1/summary.md`; checkpoint `checkpoints/stage1.ckpt`).")
       .Images(previews_of("stage1"))
-      .Text("Each stage-1 preview: render, image, instance features, hierarchical features (PCA "
-            "colours).");
+      .Text(
+          "Each stage-1 preview: render, image, instance features, hierarchical features (PCA "
+          "colours).");
 
   std::cout << "[demo 5/7] stage 2: " << config.GetString("stage2.clustering")
             << " clustering into " << config.GetInt("stage2.num_superg") << " SuperGs\n";
@@ -210,8 +211,9 @@ int RunDemo(const Invocation& invocation) {
   md.Heading("Stage 2")
       .Text(s2_line.str() + " (`stage2/summary.md`; checkpoint `checkpoints/stage2.ckpt`).")
       .Images(previews_of("stage2"))
-      .Text("Each stage-2 preview: image, SuperGs, instances, parts. `stage2/superg.ply`, "
-            "`instances.ply`, `parts.ply` open in 3DGS viewers.");
+      .Text(
+          "Each stage-2 preview: image, SuperGs, instances, parts. `stage2/superg.ply`, "
+          "`instances.ply`, `parts.ply` open in 3DGS viewers.");
 
   std::cout << "[demo 6/7] stage 3: " << config.GetString("stage3.method") << " language field, "
             << config.GetInt("stage3.iterations") << " iterations\n";
@@ -248,7 +250,8 @@ int RunDemo(const Invocation& invocation) {
   }
   Document results("Evaluation");
   results.Table({"protocol", "mIoU", "mAcc", "ms per query"}, table);
-  std::cout << "\n" << results.ToMarkdown().substr(results.title().size() + 4)
+  std::cout << "\n"
+            << results.ToMarkdown().substr(results.title().size() + 4)
             << (amodal_line.empty() ? "" : amodal_line + "\n");
   md.Heading("Evaluation").Table({"protocol", "mIoU", "mAcc", "ms per query"}, table);
   if (!amodal_line.empty()) md.Text(amodal_line + ".");

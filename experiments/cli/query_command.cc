@@ -9,8 +9,8 @@
 #include <sstream>
 
 #include "core/error.h"
-#include "core/io/folder_lock.h"
 #include "core/io/file.h"
+#include "core/io/folder_lock.h"
 #include "core/io/image.h"
 #include "core/raster_camera.h"
 #include "core/visualize.h"

@@ -128,8 +128,8 @@ std::string Document::ToMarkdown() const {
         md << "\n";
         break;
       case Block::kPreformatted:
-        md << "```\n" << b.text << (b.text.empty() || b.text.back() == '\n' ? "" : "\n")
-           << "```\n\n";
+        md << "```\n"
+           << b.text << (b.text.empty() || b.text.back() == '\n' ? "" : "\n") << "```\n\n";
         break;
     }
   }
@@ -191,8 +191,6 @@ std::string Fixed(double value, int decimals) {
   return o.str();
 }
 
-std::string Score(double value, int decimals) {
-  return value < 0 ? "n/a" : Fixed(value, decimals);
-}
+std::string Score(double value, int decimals) { return value < 0 ? "n/a" : Fixed(value, decimals); }
 
 }  // namespace sg

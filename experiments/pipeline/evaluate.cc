@@ -60,8 +60,8 @@ void AddResultsTable(const EvalResult& r, Document* doc) {
   const bool lerf = r.protocol == "lerf-ovs";
   std::vector<Document::Row> rows;
   for (const ClassScore& c : r.classes)
-    rows.push_back({c.name, std::to_string(c.frames), Fixed(100 * c.iou, 2),
-                    Fixed(100 * c.accuracy, 2)});
+    rows.push_back(
+        {c.name, std::to_string(c.frames), Fixed(100 * c.iou, 2), Fixed(100 * c.accuracy, 2)});
   rows.push_back({lerf ? "**mean over " + std::to_string(r.pairs) + " pairs**"
                        : "**mean over " + std::to_string(r.classes.size()) + " classes**",
                   "", "**" + Fixed(100 * r.miou, 2) + "**", "**" + Fixed(100 * r.macc, 2) + "**"});
@@ -275,8 +275,10 @@ EvalResult Evaluate(const Dataset& d, const LanguageScene& scene, const Config& 
   for (const AmodalScore& a : r.amodal)
     doc.Text("Partly hidden object `" + a.category + "` over " + std::to_string(a.frames) +
              " frames (IoU x 100): selection alone vs amodal ground truth " +
-             Fixed(100 * a.amodal_iou, 2) + "; visible pixels of the selection vs amodal ground "
-             "truth " + Fixed(100 * a.visible_only_iou, 2) + "; visible vs visible " +
+             Fixed(100 * a.amodal_iou, 2) +
+             "; visible pixels of the selection vs amodal ground "
+             "truth " +
+             Fixed(100 * a.visible_only_iou, 2) + "; visible vs visible " +
              Fixed(100 * a.visible_iou, 2) + "; protocol mask vs visible ground truth " +
              Fixed(100 * a.protocol_iou, 2) + ".");
   doc.Text("`overlays/`: " +

@@ -1,4 +1,5 @@
-// `supergseg eval`: the open-vocabulary protocols (LERF-OVS 3D selection, 2D semantic segmentation) on a trained run's test views.
+// `supergseg eval`: the open-vocabulary protocols (LERF-OVS 3D selection, 2D semantic segmentation)
+// on a trained run's test views.
 //
 // lerf-ovs (OpenGaussian's 3D selection): per (frame, query) pair, the categories of the frame's
 // LERF label JSON as queries, the 3D selection's mask (experiments/pipeline/query.h) against the

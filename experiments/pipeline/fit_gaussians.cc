@@ -13,12 +13,12 @@
 #include "core/io/image.h"
 #include "core/io/ply.h"
 #include "core/model/gaussian_model.h"
-#include "core/optim/adam.h"
 #include "core/model/random_init.h"
+#include "core/optim/adam.h"
 #include "core/optim/stochastic_driver.h"
 #include "core/optim/training_loop.h"
-#include "experiments/pipeline/run_folder.h"
 #include "core/visualize.h"
+#include "experiments/pipeline/run_folder.h"
 #include "losses/costs/photometric_cost.h"
 #include "losses/kernels/image_losses.h"
 #include "rasterizer/spherical_harmonics.h"
@@ -219,21 +219,21 @@ FitGaussiansResult FitGaussians(const Dataset& d, const Config& config, const fs
     result.test_psnr.push_back(psnr);
     per_view[view.name] = psnr;
     rows.push_back({view.name, Fixed(psnr, 2)});
-    WritePng(out.path() / "renders" / (view.FileStem() + ".png"), TileImages({render, view.rgb}, 2));
+    WritePng(out.path() / "renders" / (view.FileStem() + ".png"),
+             TileImages({render, view.rgb}, 2));
   }
   for (double p : result.test_psnr) result.mean_test_psnr += p / result.test_psnr.size();
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  const nlohmann::json metrics{{"iterations", iterations},
-                               {"gaussians", result.gaussians},
-                               {"seconds", result.seconds},
-                               {"train_loss_ema", result.train_loss},
-                               {"test_views", d.test.size()},
-                               {"mean_test_psnr", result.mean_test_psnr},
-                               {"test_psnr", per_view}};
+  const nlohmann::json metrics{
+      {"iterations", iterations},    {"gaussians", result.gaussians},
+      {"seconds", result.seconds},   {"train_loss_ema", result.train_loss},
+      {"test_views", d.test.size()}, {"mean_test_psnr", result.mean_test_psnr},
+      {"test_psnr", per_view}};
   Document summary("fit-gaussians");
   summary.Text(std::to_string(iterations) + " iterations in " + Fixed(result.seconds, 1) + " s; " +
-               std::to_string(result.gaussians) + " Gaussians (`point_cloud.ply`); mean test PSNR " +
-               Fixed(result.mean_test_psnr, 2) + " dB. Renders beside the images in renders/.");
+               std::to_string(result.gaussians) +
+               " Gaussians (`point_cloud.ply`); mean test PSNR " + Fixed(result.mean_test_psnr, 2) +
+               " dB. Renders beside the images in renders/.");
   summary.Table({"test view", "PSNR (dB)"}, rows);
   out.Commit(metrics, summary, "summary.md", config);
   return result;

@@ -1,9 +1,9 @@
 // The outputs of a run folder, written the same way by every stage, `fit-gaussians` and `eval`:
 //
-//   RUN/config.yaml                 the run's base config (stage 1, fit-gaussians)
-//   RUN/checkpoints/stageN.ckpt     stage checkpoints (StageCheckpointInfo: stage, iteration, config)
-//   RUN/<folder>/                   stage1/, stage2/, stage3/, eval/<protocol>/: metrics.json, a
-//                                   Markdown page, config.yaml (the config it ran with), previews/
+//   RUN/config.yaml              the run's base config (stage 1, fit-gaussians)
+//   RUN/checkpoints/stageN.ckpt  checkpoints (StageCheckpointInfo: stage, iteration, config)
+//   RUN/<folder>/                stage1/, stage2/, stage3/, eval/<protocol>/: metrics.json, a
+//                                Markdown page, config.yaml (the config it ran with), previews/
 //
 // Each <folder> is written into a staging folder and appears complete or not at all (Commit).
 // While a command writes a run it holds the run's FolderLock (core/io/folder_lock.h).

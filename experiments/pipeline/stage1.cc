@@ -44,8 +44,8 @@ void ConfigureAdam(Adam* adam, const Config& c, double extent, int iterations) {
   const double seg = c.GetDouble("stage1.lr_segmentation");
   const double seg_final = seg * c.GetDouble("stage1.lr_segmentation_final_factor");
   const std::pair<const char*, AdamSettings> decoders[] = {
-      {AnchorModel::kMlpOpacity, decaying(c.GetDouble("stage1.lr_mlp_opacity"),
-                                          c.GetDouble("stage1.lr_mlp_opacity_final"))},
+      {AnchorModel::kMlpOpacity,
+       decaying(c.GetDouble("stage1.lr_mlp_opacity"), c.GetDouble("stage1.lr_mlp_opacity_final"))},
       {AnchorModel::kMlpCov, constant(c.GetDouble("stage1.lr_mlp_cov"))},
       {AnchorModel::kMlpColor,
        decaying(c.GetDouble("stage1.lr_mlp_color"), c.GetDouble("stage1.lr_mlp_color_final"))},
@@ -210,9 +210,9 @@ Stage1Result TrainStage1(const Stage1Inputs& in, const Config& config, const fs:
     const int n = AnchorModel::Count(store);
     for (size_t k = 0; k < d.train.size(); ++k) {
       const View& view = d.views[d.train[k]];
-      costs[k] = new Stage1ViewCost(sizes, n, ToRasterCamera(view.camera, view.pose),
-                                    &in.targets[k], in.needs_masks ? &in.hierarchies[k] : nullptr,
-                                    in.terms, cost_options);
+      costs[k] =
+          new Stage1ViewCost(sizes, n, ToRasterCamera(view.camera, view.pose), &in.targets[k],
+                             in.needs_masks ? &in.hierarchies[k] : nullptr, in.terms, cost_options);
       drv.AddResidualBlock(static_cast<int>(k), costs[k], nullptr, AnchorModel::TensorNames());
     }
   });

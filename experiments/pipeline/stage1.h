@@ -47,8 +47,8 @@ struct Stage1Result {
   int anchors = 0;
   double seconds = 0, train_seconds = 0;
   double voxel_size = 0;
-  std::vector<std::string> losses;  // the terms trained
-  double final_loss = 0;                     // smoothed total at the end
+  std::vector<std::string> losses;            // the terms trained
+  double final_loss = 0;                      // smoothed total at the end
   std::map<std::string, double> final_terms;  // smoothed, unweighted, by loss name
   Stage1Evaluation evaluation;
   bool stopped_early = false;

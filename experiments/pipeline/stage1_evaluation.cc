@@ -53,9 +53,9 @@ void ScoreGrouping(const View& view, const Stage1Image& image, const fs::path& i
       distinct.insert(labels.back());
     }
     if (distinct.size() < 2 || static_cast<int>(members.size()) < o.min_object_pixels) continue;
-    const double ari = AdjustedRandIndex(
-        labels, GroupByCosine(image.hierarchical.data(), image.hierarchical_dim, plane, members,
-                              o.tau_hier));
+    const double ari =
+        AdjustedRandIndex(labels, GroupByCosine(image.hierarchical.data(), image.hierarchical_dim,
+                                                plane, members, o.tau_hier));
     m->part_ari_of_object[object] = ari;
     sum += ari;
     ++counted;
@@ -107,12 +107,13 @@ void WritePreviews(const Dataset& d, const std::vector<int>& views,
   for (size_t i = 0; i < images.size(); ++i) {
     const Stage1Image& im = images[i];
     const View& view = d.views[views[i]];
-    WritePng(previews / (view.FileStem() + ".png"),
-             TileImages({im.rgb, view.rgb,
-                         ColorizeFeatures(instance_pca, im.instance.data(), im.rgb.rows, im.rgb.cols),
-                         ColorizeFeatures(hierarchical_pca, im.hierarchical.data(), im.rgb.rows,
-                                          im.rgb.cols)},
-                        4));
+    WritePng(
+        previews / (view.FileStem() + ".png"),
+        TileImages(
+            {im.rgb, view.rgb,
+             ColorizeFeatures(instance_pca, im.instance.data(), im.rgb.rows, im.rgb.cols),
+             ColorizeFeatures(hierarchical_pca, im.hierarchical.data(), im.rgb.rows, im.rgb.cols)},
+            4));
   }
 }
 
@@ -142,8 +143,8 @@ Stage1Evaluation EvaluateStage1(const Dataset& d, const ParameterStore& store,
   std::vector<Stage1Image> images;
   for (int v : views) {
     const View& view = d.views[v];
-    Stage1Image image = RenderStage1Image(store, ToRasterCamera(view.camera, view.pose),
-                                          d.background.data(), true);
+    Stage1Image image =
+        RenderStage1Image(store, ToRasterCamera(view.camera, view.pose), d.background.data(), true);
     Stage1ViewMetrics m;
     m.view = view.name;
     m.psnr = ImagePsnr(image.rgb, view.rgb);

@@ -161,10 +161,10 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
   summary.Text("`" + result.clustering + "` clustering of " + std::to_string(result.anchors) +
                " anchors into " + std::to_string(result.superg) + " SuperGs (" +
                Fixed(result.clustering_seconds, 1) + " s), grouped into " +
-               std::to_string(result.instances) + " instances and " +
-               std::to_string(result.parts) + " parts (SuperG graph, k = " +
-               std::to_string(grouping.graph_k) + ", " + grouping.linkage + " linkage, tau_Ins = " +
-               Fixed(grouping.tau_ins, 1) + ", tau_Hier = " + Fixed(grouping.tau_hier, 1) + ").");
+               std::to_string(result.instances) + " instances and " + std::to_string(result.parts) +
+               " parts (SuperG graph, k = " + std::to_string(grouping.graph_k) + ", " +
+               grouping.linkage + " linkage, tau_Ins = " + Fixed(grouping.tau_ins, 1) +
+               ", tau_Hier = " + Fixed(grouping.tau_hier, 1) + ").");
   summary.Table({"metric", "value"},
                 {{"SuperG purity", Score(result.purity)},
                  {"instance ARI over anchors", Score(result.instance_ari)},

@@ -170,11 +170,10 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
                std::to_string(result.supervised_pixels) + " supervised pixels, " +
                Fixed(result.entries_per_pixel, 2) + " SuperGs per pixel, weights " +
                Fixed(result.weights_bytes / 1e6, 2) + " MB).");
-  summary.Table({"metric", "value"},
-                {{"mean 1 - cos over training views", Fixed(result.loss, 4)},
-                 {"weights rendering (s)", Fixed(result.weights_seconds, 1)},
-                 {"fitting (s)", Fixed(result.fit_seconds, 1)},
-                 {"stage total (s)", Fixed(result.seconds, 1)}});
+  summary.Table({"metric", "value"}, {{"mean 1 - cos over training views", Fixed(result.loss, 4)},
+                                      {"weights rendering (s)", Fixed(result.weights_seconds, 1)},
+                                      {"fitting (s)", Fixed(result.fit_seconds, 1)},
+                                      {"stage total (s)", Fixed(result.seconds, 1)}});
   summary.Text(
       "Previews: image and the language field (first three principal components of the SuperG "
       "features).");

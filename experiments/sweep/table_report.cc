@@ -16,7 +16,6 @@ namespace fs = std::filesystem;
 namespace sg::sweep {
 namespace {
 
-
 std::string Csv(const std::string& s) {
   if (s.find_first_of(",\"\n") == std::string::npos) return s;
   std::string q = "\"";
@@ -172,7 +171,8 @@ TableResults WriteTableResults(const TablePlan& plan) {
     variants.push_back({v.name, sets.empty() ? "(base)" : sets});
   }
   md.Heading("Variants").Table({"variant", "overrides"}, variants);
-  std::string base = "Base config `" + fs::relative(spec.base, spec.file.parent_path()).string() + "`";
+  std::string base =
+      "Base config `" + fs::relative(spec.base, spec.file.parent_path()).string() + "`";
   if (!spec.overrides.empty()) {
     base += ", with";
     for (const std::string& kv : spec.overrides) base += " `" + kv + "`";

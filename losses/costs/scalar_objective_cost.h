@@ -1,7 +1,7 @@
-// The "scalar objective" form of a loss (docs/architecture.md, "How Ceres is used"): a per-view objective
-// L >= 0 with its gradient, exposed to Ceres as one residual r = sqrt(2 L + eps) whose Jacobian
-// rows are dL/dθ / r. Ceres' cost ½r² is then L + eps/2 and its gradient Jᵀr is exactly ∇L, so
-// line-search solvers and the stochastic driver see the objective itself.
+// The "scalar objective" form of a loss (docs/architecture.md, "How Ceres is used"): a per-view
+// objective L >= 0 with its gradient, exposed to Ceres as one residual r = sqrt(2 L + eps) whose
+// Jacobian rows are dL/dθ / r. Ceres' cost ½r² is then L + eps/2 and its gradient Jᵀr is exactly
+// ∇L, so line-search solvers and the stochastic driver see the objective itself.
 #pragma once
 
 #include <ceres/cost_function.h>

@@ -1,5 +1,4 @@
 #include "core/optim/stochastic_driver.h"
-#include "core/optim/training_loop.h"
 
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/loss_function.h>
@@ -10,6 +9,7 @@
 #include <cmath>
 #include <memory>
 
+#include "core/optim/training_loop.h"
 #include "tests/expect_error.h"
 
 namespace sg {
@@ -75,7 +75,8 @@ QuietRun Quiet(int iterations, uint64_t seed) {
   q.seed = seed;
   return q;
 }
-TrainingResult RunQuiet(StochasticDriver& driver, const QuietRun& q, const TrainingHooks& hooks = {}) {
+TrainingResult RunQuiet(StochasticDriver& driver, const QuietRun& q,
+                        const TrainingHooks& hooks = {}) {
   return Train(driver, q.seed, q.options, hooks);
 }
 

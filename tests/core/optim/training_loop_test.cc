@@ -34,9 +34,10 @@ struct Fit {
   std::unique_ptr<StochasticDriver> driver;
   Fit() : adam(store, Rate()) {
     store.AddFilled("x", 1, 1, 0.0);
-    driver = std::make_unique<StochasticDriver>(store, adam, [](ceres::Problem&, StochasticDriver& d) {
-      for (int v = 0; v < 3; ++v) d.AddResidualBlock(v, new Pull(v), nullptr, {"x"});
-    });
+    driver =
+        std::make_unique<StochasticDriver>(store, adam, [](ceres::Problem&, StochasticDriver& d) {
+          for (int v = 0; v < 3; ++v) d.AddResidualBlock(v, new Pull(v), nullptr, {"x"});
+        });
   }
   static AdamSettings Rate() {
     AdamSettings s;

@@ -40,8 +40,7 @@ class RunFolder : public ::testing::Test {
     return to;
   }
   static std::string Train(const fs::path& scene, const fs::path& run) {
-    return "train --stage 1 --data " + Q(scene) + " --out " + Q(run) +
-           " --set stage1.iterations=4";
+    return "train --stage 1 --data " + Q(scene) + " --out " + Q(run) + " --set stage1.iterations=4";
   }
   // The command fails with one line naming `fragment`, and neither RUN nor its lock file exists.
   static void ExpectNothingWritten(const std::string& args, const fs::path& run,

@@ -50,7 +50,7 @@ TEST_F(Stage1Test, TrainsWritesOutputsAndGrowsAnchors) {
   const Stage1Evaluation& r = result.evaluation;
   EXPECT_EQ(result.iterations, 40);
   EXPECT_EQ(result.losses, (std::vector<std::string>{"photometric", "instance_contrastive",
-                                                "hierarchical_contrastive"}));
+                                                     "hierarchical_contrastive"}));
   ASSERT_EQ(r.views.size(), d.test.size());
   EXPECT_GT(r.mean_psnr, 12.0);
   EXPECT_GE(r.mean_instance_ari, -1.0);  // measured (the tiny scene has ground truth)
@@ -109,7 +109,8 @@ TEST_F(Stage1Test, ResumingGivesTheUninterruptedResult) {
   EXPECT_EQ(second.resume.filename(), "stage1_00000013.ckpt");
   TrainStage1(d, ShortRun(24), split, second);
   // The whole file: tensors, Adam moments and counters, RNG states, the config.
-  testing::ExpectIdenticalCheckpointFiles(Stage1CheckpointPath(straight), Stage1CheckpointPath(split));
+  testing::ExpectIdenticalCheckpointFiles(Stage1CheckpointPath(straight),
+                                          Stage1CheckpointPath(split));
 }
 
 TEST_F(Stage1Test, SceneWithoutMasksTrainsRgbOnly) {

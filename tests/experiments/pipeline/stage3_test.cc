@@ -57,8 +57,8 @@ class Stage3Test : public ::testing::Test {
 };
 fs::path Stage3Test::root_;
 
-// The frozen weights give the loss that re-rendering the 512 channels gives (paper section 3.4), and
-// each pixel's weights sum to its rendered alpha.
+// The frozen weights give the loss that re-rendering the 512 channels gives (paper section 3.4),
+// and each pixel's weights sum to its rendered alpha.
 TEST_F(Stage3Test, WeightsGiveTheLossOfTheRenderedLanguageMap) {
   const Dataset d = LoadDataset(root_ / "scene");
   SuperGRun run;
