@@ -7,7 +7,7 @@
 #include <random>
 
 #include "core/model/stage1_renderer.h"
-#include "tests/core/model/model_test_support.h"
+#include "tests/small_stage1_model.h"
 #include "tests/gradient_check.h"
 
 namespace sg {

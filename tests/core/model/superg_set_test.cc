@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "core/model/anchor_model.h"
-#include "tests/core/model/model_test_support.h"
+#include "tests/small_stage1_model.h"
 #include "tests/expect_error.h"
 
 namespace sg {

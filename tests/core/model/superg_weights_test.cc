@@ -5,7 +5,7 @@
 #include <opencv2/core.hpp>
 
 #include "core/model/stage1_renderer.h"
-#include "tests/core/model/model_test_support.h"
+#include "tests/small_stage1_model.h"
 #include "tests/expect_error.h"
 
 namespace sg {

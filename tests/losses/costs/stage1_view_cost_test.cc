@@ -11,6 +11,7 @@
 #include "losses/plugins/contrastive_losses.h"
 #include "losses/plugins/photometric_loss.h"
 #include "tests/gradient_check.h"
+#include "tests/small_stage1_model.h"
 
 namespace sg {
 namespace {
@@ -18,43 +19,12 @@ namespace {
 // A handful of anchors in front of a 34x21 camera (3 x 2 tiles, partial ones included) with small
 // decoders, random features and offsets, a random target and a mask hierarchy built from four
 // overlapping rectangles (two objects, each with a part).
-struct SmallStage1Scene {
-  raster::RasterCamera camera;
-  AnchorModelOptions sizes;
-  ParameterStore store;
+struct SmallStage1Scene : testing::SmallStage1Model {
   std::vector<float> target;
   MaskHierarchy masks;
 
-  explicit SmallStage1Scene(unsigned seed) {
-    camera.width = 34;
-    camera.height = 21;
-    camera.fx = camera.fy = 30;
-    camera.cx = 17;
-    camera.cy = 10.5f;
-    sizes.num_offsets = 3;
-    sizes.feature_dim = 4;
-    sizes.segmentation_dim = 3;
-    sizes.instance_dim = 3;
-    sizes.hierarchical_dim = 2;
-    sizes.hidden = 5;
-    sizes.voxel_size = 0.01;
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(-1, 1), unit(0, 1);
-    std::normal_distribution<double> n(0, 1);
-    std::vector<Eigen::Vector3f> points;
-    for (int i = 0; i < 6; ++i)
-      points.emplace_back(float(0.7 * u(rng)), float(0.45 * u(rng)), float(2.5 + unit(rng)));
-    AnchorModel::Initialize(&store, points, sizes, rng);
-    auto randomise = [&](const char* name, double mean, double spread) {
-      const TensorView t = store.Get(name);
-      for (int64_t k = 0; k < t.size(); ++k) t.data[k] = mean + spread * n(rng);
-    };
-    randomise(AnchorModel::kOffsets, 0.0, 1.0);
-    randomise(AnchorModel::kFeature, 0.0, 0.7);
-    randomise(AnchorModel::kScaling, std::log(0.12), 0.2);
-    randomise(AnchorModel::kSegmentation, 0.0, 0.7);
-    // Push the opacity decoder's bias up so that most Gaussians are drawn.
-    for (int j = 0; j < sizes.num_offsets; ++j) store.Get("mlp_opacity.b2").data[j] += 0.8;
+  explicit SmallStage1Scene(unsigned seed) : SmallStage1Model(seed) {
+    std::uniform_real_distribution<double> unit(0, 1);
     for (int k = 0; k < 3 * camera.width * camera.height; ++k) target.push_back(float(unit(rng)));
     std::vector<cv::Mat> rects;
     for (const cv::Rect& r : {cv::Rect(0, 0, 17, 21), cv::Rect(2, 2, 8, 8), cv::Rect(17, 0, 17, 21),

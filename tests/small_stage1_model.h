@@ -1,4 +1,5 @@
-// Shared by the core/model tests: a small random stage-1 model in front of a small camera.
+// Shared by the model and stage-1 cost tests: a small random stage-1 model in front of a small
+// camera.
 #pragma once
 
 #include <cmath>
@@ -17,8 +18,9 @@ struct SmallStage1Model {
   raster::RasterCamera camera;
   AnchorModelOptions sizes;
   ParameterStore store;
+  std::mt19937_64 rng;  // left where the model's draws end, for what a test draws next
 
-  explicit SmallStage1Model(unsigned seed, int anchors = 6) {
+  explicit SmallStage1Model(unsigned seed, int anchors = 6) : rng(seed) {
     camera.width = 34;
     camera.height = 21;
     camera.fx = camera.fy = 30;
@@ -31,7 +33,6 @@ struct SmallStage1Model {
     sizes.hierarchical_dim = 2;
     sizes.hidden = 5;
     sizes.voxel_size = 0.01;
-    std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> u(-1, 1), unit(0, 1);
     std::normal_distribution<double> n(0, 1);
     std::vector<Eigen::Vector3f> points;
