@@ -11,47 +11,53 @@
 
 namespace sg {
 
+LearnedClusteringOptions LearnedClusteringOptions::FromConfig(const Config& c) {
+  LearnedClusteringOptions o;
+  o.network.k = static_cast<int>(c.GetInt("stage2.k"));
+  o.network.unrolled = static_cast<int>(c.GetInt("stage2.unrolled_iterations"));
+  o.network.hidden = static_cast<int>(c.GetInt("stage2.mlp_hidden"));
+  o.network.use_f_phi = c.GetBool("stage2.use_f_phi");
+  o.network.use_f_varphi = c.GetBool("stage2.use_f_varphi");
+  o.network.use_f_psi = c.GetBool("stage2.use_f_psi");
+  o.weights.recon_x = c.GetDouble("stage2.lambda_recon_x");
+  o.weights.recon_geometry = c.GetDouble("stage2.lambda_recon_geometry");
+  o.weights.recon_segmentation = c.GetDouble("stage2.lambda_recon_segmentation");
+  o.weights.compact = c.GetDouble("stage2.lambda_compact");
+  o.iterations = static_cast<int>(c.GetInt("stage2.iterations"));
+  o.lr = c.GetDouble("stage2.lr");
+  o.lr_final_factor = c.GetDouble("stage2.lr_final_factor");
+  o.anchor_batch = static_cast<int>(c.GetInt("stage2.anchor_batch"));
+  o.seed = static_cast<uint64_t>(c.GetInt("stage2.seed"));
+  return o;
+}
+
 SuperGAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int target_superg) {
   CheckClusteringInput(anchors, target_superg, "learned");
-  const Config& c = config_;
-  ClusteringNetworkOptions o;
-  o.k = static_cast<int>(c.GetInt("stage2.k"));
-  o.unrolled = static_cast<int>(c.GetInt("stage2.unrolled_iterations"));
-  o.hidden = static_cast<int>(c.GetInt("stage2.mlp_hidden"));
-  o.use_f_phi = c.GetBool("stage2.use_f_phi");
-  o.use_f_varphi = c.GetBool("stage2.use_f_varphi");
-  o.use_f_psi = c.GetBool("stage2.use_f_psi");
-  const ClusteringData data = PrepareClusteringData(anchors, target_superg, o.k);
-  const ClusteringNetwork network(o, static_cast<int>(data.g.cols()),
+  const LearnedClusteringOptions& o = options_;
+  const ClusteringData data = PrepareClusteringData(anchors, target_superg, o.network.k);
+  const ClusteringNetwork network(o.network, static_cast<int>(data.g.cols()),
                                   static_cast<int>(data.s.cols()));
-  std::mt19937_64 rng(static_cast<uint64_t>(c.GetInt("stage2.seed")));
+  std::mt19937_64 rng(o.seed);
   store_ = std::make_unique<ParameterStore>();
   ParameterStore& store = *store_;
   network.AddTensors(&store, rng);
 
-  const int iterations = static_cast<int>(c.GetInt("stage2.iterations"));
+  const int iterations = o.iterations;
   AdamSettings settings;
-  const double lr = c.GetDouble("stage2.lr");
-  settings.lr = {lr, lr * c.GetDouble("stage2.lr_final_factor"), 0, 1.0, iterations};
+  settings.lr = {o.lr, o.lr * o.lr_final_factor, 0, 1.0, iterations};
   Adam adam(store, settings);
 
   // Anchor batches: a seeded permutation cut into pieces of stage2.anchor_batch (0: all anchors),
   // one residual block ("view") each; the driver samples one per step.
   const int n = data.anchors();
-  const int batch = c.GetInt("stage2.anchor_batch") > 0
-                        ? std::min<int>(n, static_cast<int>(c.GetInt("stage2.anchor_batch")))
-                        : n;
+  const int batch = o.anchor_batch > 0 ? std::min(n, o.anchor_batch) : n;
   std::vector<int> order(n);
   std::iota(order.begin(), order.end(), 0);
   std::shuffle(order.begin(), order.end(), rng);
   std::vector<std::vector<int>> batches;
   for (int at = 0; at < n; at += batch)
     batches.emplace_back(order.begin() + at, order.begin() + std::min(n, at + batch));
-  ClusteringLossWeights weights;
-  weights.recon_x = c.GetDouble("stage2.lambda_recon_x");
-  weights.recon_geometry = c.GetDouble("stage2.lambda_recon_geometry");
-  weights.recon_segmentation = c.GetDouble("stage2.lambda_recon_segmentation");
-  weights.compact = c.GetDouble("stage2.lambda_compact");
+  const ClusteringLossWeights& weights = o.weights;
   std::vector<ClusteringCost*> costs(batches.size());
   StochasticDriver driver(store, adam, [&](ceres::Problem&, StochasticDriver& drv) {
     for (size_t b = 0; b < batches.size(); ++b) {
@@ -76,7 +82,7 @@ SuperGAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int t
       << sum.recon_geometry << " f^s " << sum.recon_segmentation << " compact " << sum.compact;
     return s.str();
   };
-  Train(driver, static_cast<uint64_t>(c.GetInt("stage2.seed")), run, hooks);
+  Train(driver, o.seed, run, hooks);
 
   std::vector<const double*> parameters;
   for (const std::string& name : network.TensorNames()) parameters.push_back(store.Get(name).data);

@@ -1,11 +1,11 @@
 // The `learned` clustering plugin: the paper's clustering network (clustering_network.h) trained
 // with the Adam driver on L_recon + L_compact (clustering_cost.h), then its hard assignment.
-// Config: stage2.k, unrolled_iterations, iterations, lr, lr_final_factor, mlp_hidden, use_f_phi,
-// use_f_varphi, use_f_psi, lambda_*, anchor_batch, seed.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 
+#include "clustering/clustering_cost.h"
 #include "clustering/clustering_method.h"
 #include "clustering/clustering_network.h"
 #include "core/config/config.h"
@@ -13,15 +13,26 @@
 
 namespace sg {
 
+struct LearnedClusteringOptions {
+  ClusteringNetworkOptions network;    // stage2.k, unrolled_iterations, mlp_hidden, use_f_*
+  ClusteringLossWeights weights;       // stage2.lambda_*
+  int iterations = 0;                  // stage2.iterations
+  double lr = 0, lr_final_factor = 1;  // stage2.lr, lr_final_factor
+  int anchor_batch = 0;                // stage2.anchor_batch (0: all anchors)
+  uint64_t seed = 0;                   // stage2.seed
+  static LearnedClusteringOptions FromConfig(const Config& config);
+};
+
 class LearnedClustering : public ClusteringMethod {
  public:
-  explicit LearnedClustering(const Config& config) : config_(config) {}
+  explicit LearnedClustering(const Config& config)
+      : options_(LearnedClusteringOptions::FromConfig(config)) {}
   SuperGAssignment Cluster(const AnchorFeatures& anchors, int target_superg) override;
   // The trained network's tensors, for checkpoint 2.
   const ParameterStore* parameters() const override { return store_.get(); }
 
  private:
-  Config config_;
+  LearnedClusteringOptions options_;
   std::unique_ptr<ParameterStore> store_;
 };
 

@@ -22,7 +22,7 @@ void LanguageField::AddTensors(const RowMatrix<float>& centres, const LanguageFi
   std::normal_distribution<double> n(0.0, 0.1);
   std::vector<double> latent(static_cast<size_t>(S) * shape.latent);
   for (double& v : latent) v = n(rng);
-  store->Add(kLatent, S, shape.latent, std::move(latent));
+  store->Add(kLatent, S, shape.latent, latent);
   AddMlp(store, kDecoder, {shape.latent + 3, shape.hidden, shape.out}, rng);
   const RowMatrix<float> p = NormalisedPositions(centres);
   store->Add(kPosition, S, 3, std::vector<double>(p.data(), p.data() + p.size()));

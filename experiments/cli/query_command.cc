@@ -44,13 +44,13 @@ int RunQuery(const Invocation& invocation) {
   const int row = texts.Require(FLAGS_text, "--text");
   const Eigen::VectorXf query = texts.embeddings.row(row).transpose().cast<float>();
   const RowMatrix<float> negatives = RelevanceNegatives(texts, rs.config);
-  const double threshold = rs.config.GetDouble("query.alpha_threshold");
+  const QueryOptions options = QueryOptions::FromConfig(rs.config);
+  const double threshold = options.alpha_threshold;
 
   const auto start = std::chrono::steady_clock::now();
   const std::vector<float> relevance =
-      Relevance(scene.language, query, negatives,
-                static_cast<float>(rs.config.GetDouble("query.relevance_temperature")));
-  const TextSelection s = SelectByRelevance(scene, relevance, SelectionOptionsFrom(rs.config));
+      Relevance(scene.language, query, negatives, options.relevance_temperature);
+  const TextSelection s = SelectByRelevance(scene, relevance, options.selection);
   const double select_ms =
       1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 

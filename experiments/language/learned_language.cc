@@ -14,38 +14,47 @@
 
 namespace sg {
 
-LearnedLanguage::LearnedLanguage(const Config& config) : config_(config) {
-  if (config.GetString("stage3.init") == "registration")
-    RegistrationLambda(config);  // fail before rendering
+LearnedLanguageOptions LearnedLanguageOptions::FromConfig(const Config& c) {
+  LearnedLanguageOptions o;
+  o.latent_dim = static_cast<int>(c.GetInt("stage3.latent_dim"));
+  o.hidden = static_cast<int>(c.GetInt("stage3.mlp_hidden"));
+  o.iterations = static_cast<int>(c.GetInt("stage3.iterations"));
+  o.lr = c.GetDouble("stage3.lr");
+  o.lr_final_factor = c.GetDouble("stage3.lr_final_factor");
+  o.seed = static_cast<uint64_t>(c.GetInt("stage3.seed"));
+  o.init = c.GetString("stage3.init");
+  if (o.init == "registration") o.registration_lambda = RegistrationLambda(c);
+  o.init_iterations = static_cast<int>(c.GetInt("stage3.init_iterations"));
+  o.init_lr = c.GetDouble("stage3.init_lr");
+  return o;
 }
 
 double LearnedLanguage::Fit(const LanguageProblem& problem, ParameterStore* out) {
-  const Config& c = config_;
+  const LearnedLanguageOptions& o = options_;
   if (problem.views.empty()) throw Error("stage 3", "no training view has supervised pixels");
   LanguageFieldShape shape;
-  shape.latent = static_cast<int>(c.GetInt("stage3.latent_dim"));
-  shape.hidden = static_cast<int>(c.GetInt("stage3.mlp_hidden"));
+  shape.latent = o.latent_dim;
+  shape.hidden = o.hidden;
   shape.out = problem.feature_dim;
-  const uint64_t seed = static_cast<uint64_t>(c.GetInt("stage3.seed"));
+  const uint64_t seed = o.seed;
   std::mt19937_64 rng(seed);
   ParameterStore store;
   LanguageField::AddTensors(problem.centres, shape, rng, &store);
 
-  const int iterations = static_cast<int>(c.GetInt("stage3.iterations"));
+  const int iterations = o.iterations;
   AdamSettings settings;
-  const double lr = c.GetDouble("stage3.lr");
-  settings.lr = {lr, lr * c.GetDouble("stage3.lr_final_factor"), 0, 1.0, iterations};
+  settings.lr = {o.lr, o.lr * o.lr_final_factor, 0, 1.0, iterations};
   Adam adam(store, settings);
   const double* position = store.Get(LanguageField::kPosition).data;
-  const std::string init = c.GetString("stage3.init");
+  const std::string& init = o.init;
   if (init != "random") {
     // Fit the field to the features of a training-free method first (one full-batch cost), then
     // train as usual.
     const RowMatrix<double> initial = init == "average"
                                           ? AverageFeatures(problem)
-                                          : RegisterFeatures(problem, RegistrationLambda(c));
+                                          : RegisterFeatures(problem, o.registration_lambda);
     AdamSettings fit_settings;
-    fit_settings.lr = ExponentialSchedule::Constant(c.GetDouble("stage3.init_lr"));
+    fit_settings.lr = ExponentialSchedule::Constant(o.init_lr);
     Adam fit_adam(store, fit_settings);
     StochasticDriver fit(store, fit_adam, [&](ceres::Problem&, StochasticDriver& drv) {
       drv.AddResidualBlock(0, new LanguageFeatureFitCost(initial, shape, position), nullptr,
@@ -53,7 +62,7 @@ double LearnedLanguage::Fit(const LanguageProblem& problem, ParameterStore* out)
     });
     fit.SetConstant(LanguageField::kPosition);
     TrainingLoopOptions run;
-    run.iterations = c.GetInt("stage3.init_iterations");
+    run.iterations = o.init_iterations;
     run.stage = "stage 3 init (fit to the " + init + " features)";
     Train(fit, seed, run);
     for (int t = 0; t < store.NumTensors(); ++t)  // the main run starts with fresh moments

@@ -10,6 +10,7 @@
 #include "core/model/stage1_renderer.h"
 #include "core/raster_camera.h"
 #include "core/visualize.h"
+#include "experiments/pipeline/query.h"
 
 namespace fs = std::filesystem;
 
@@ -93,7 +94,7 @@ ClickResult Click(const Dataset& d, const SuperGRun& run, const Config& config, 
   if (const cv::Mat ids = TrueIds(d, clicked, kind); !ids.empty()) result.truth = ids.at<int>(y, x);
 
   const float* background = d.background.data();
-  const double threshold = config.GetDouble("query.alpha_threshold");
+  const double threshold = QueryOptions::FromConfig(config).alpha_threshold;
   std::vector<cv::Vec3f> by_part(s.superg_of_anchor.size());
   for (size_t i = 0; i < by_part.size(); ++i)
     by_part[i] = IdColor(s.part_of_superg[s.superg_of_anchor[i]]);

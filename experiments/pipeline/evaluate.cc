@@ -72,11 +72,12 @@ void AddResultsTable(const EvalResult& r, Document* doc) {
 
 void EvaluateLerfOvs(const Dataset& d, const LanguageScene& scene, const Config& config,
                      const TextFeatures& texts, const fs::path& out, EvalResult* r) {
-  const double threshold = config.GetDouble("query.alpha_threshold"),
+  const QueryOptions options = QueryOptions::FromConfig(config);
+  const double threshold = options.alpha_threshold,
                acc = config.GetDouble("eval.acc_iou_threshold");
   const RowMatrix<float> negatives = RelevanceNegatives(texts, config);
-  const float temperature = static_cast<float>(config.GetDouble("query.relevance_temperature"));
-  const SelectionOptions selection_options = SelectionOptionsFrom(config);
+  const float temperature = options.relevance_temperature;
+  const SelectionOptions& selection_options = options.selection;
   // The partly hidden object, when the scene describes one with amodal ground truth.
   std::string hidden_category;
   int hidden_object = -1;

@@ -88,10 +88,18 @@ RowMatrix<float> RelevanceNegatives(const TextFeatures& texts, const Config& con
   return n;
 }
 
-SelectionOptions SelectionOptionsFrom(const Config& config) {
+SelectionOptions SelectionOptions::FromConfig(const Config& config) {
   SelectionOptions o;
   o.mode = config.GetString("query.selection");
   o.prior_support = config.GetDouble("query.selection_prior_support");
+  return o;
+}
+
+QueryOptions QueryOptions::FromConfig(const Config& config) {
+  QueryOptions o;
+  o.alpha_threshold = config.GetDouble("query.alpha_threshold");
+  o.relevance_temperature = static_cast<float>(config.GetDouble("query.relevance_temperature"));
+  o.selection = SelectionOptions::FromConfig(config);
   return o;
 }
 

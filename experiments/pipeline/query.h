@@ -56,8 +56,16 @@ struct SelectionOptions {
   // decoder's guess, then cannot carry a query alone, while a small object seen in many pixels can.
   std::string mode = "superg";
   double prior_support = 1.0;
+  static SelectionOptions FromConfig(const Config& config);  // query.selection*
 };
-SelectionOptions SelectionOptionsFrom(const Config& config);
+
+// The settings a text query or a click is answered with.
+struct QueryOptions {
+  double alpha_threshold = 0.7;      // query.alpha_threshold: a rendered mask's pixels
+  float relevance_temperature = 10;  // query.relevance_temperature
+  SelectionOptions selection;
+  static QueryOptions FromConfig(const Config& config);
+};
 
 // The chosen instance group; `superg` is its most relevant SuperG.
 TextSelection SelectByRelevance(const LanguageScene& scene, const std::vector<float>& relevance,

@@ -8,6 +8,7 @@
 #include "core/io/image.h"
 #include "core/io/json_file.h"
 #include "core/model/stage1_renderer.h"
+#include "core/model/superg_set.h"
 #include "core/raster_camera.h"
 #include "core/visualize.h"
 #include "experiments/pipeline/fit_gaussians.h"
@@ -121,8 +122,9 @@ void WritePreviews(const Dataset& d, const std::vector<int>& views,
 
 Stage1EvaluationOptions Stage1EvaluationOptions::FromConfig(const Config& config) {
   Stage1EvaluationOptions o;
-  o.tau_ins = config.GetDouble("query.tau_ins");
-  o.tau_hier = config.GetDouble("query.tau_hier");
+  const GroupingOptions grouping = GroupingOptions::FromConfig(config);
+  o.tau_ins = grouping.tau_ins;
+  o.tau_hier = grouping.tau_hier;
   o.min_object_pixels = static_cast<int>(config.GetInt("stage1.eval_min_object_pixels"));
   return o;
 }

@@ -47,7 +47,7 @@ struct Fit {
   Fit(std::set<int> nan_calls, int nan_from) : adam(store, Settings()) {
     store.AddFilled("x", 1, 3, 0.0);
     driver = std::make_unique<StochasticDriver>(
-        store, adam, [=, this](ceres::Problem&, StochasticDriver& d) {
+        store, adam, [this, nan_calls, nan_from](ceres::Problem&, StochasticDriver& d) {
           d.AddResidualBlock(0, new FlakyPull(nan_calls, nan_from, &calls), nullptr, {"x"});
         });
   }
