@@ -28,7 +28,7 @@ F MinQuadratic(S A, S B, S C, S b_a, S b_c, F x0, F x1, F y0, F y1) {
   best = MinOf<F>(best, q(clamp(-b_a * y0, x0, x1), y0));
   best = MinOf<F>(best, q(clamp(-b_a * y1, x0, x1), y1));
   const F zero{};
-  return (x0 <= zero) & (zero <= x1) & (y0 <= zero) & (zero <= y1) ? zero : best;
+  return ((x0 <= zero) & (zero <= x1) & (y0 <= zero) & (zero <= y1)) ? zero : best;
 }
 
 // Column and row of lane l when a Gaussian's tiles, n columns wide (at most 16 tiles), are laid

@@ -94,7 +94,7 @@ inline float Sum(vf v) {
 // e 2^n for SIMD lanes; with AVX-512 one vscalefps instead of four instructions.
 template <typename F>
 inline F TimesPow2V(F e, F n) {
-  using I = decltype(e < e);
+  using I = decltype(e < e);  // NOLINT(misc-redundant-expression): the mask type of F
   return TimesPow2ByBits(e, n, [](F v) { return __builtin_convertvector(v, I); });
 }
 #if defined(__AVX512F__) && defined(__AVX512VL__)

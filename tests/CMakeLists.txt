@@ -28,8 +28,7 @@ function(sg_test_folder folder label)
   set_tests_properties(${folder} PROPERTIES LABELS ${label})
 endfunction()
 
-# The reference renderer differentiates with Ceres' Jet type.
-sg_test_folder(rasterizer unit sg_rasterizer Ceres::ceres)
+sg_test_folder(rasterizer unit sg_rasterizer)
 sg_test_folder(core unit sg_core)
 sg_test_folder(core/config unit sg_core)
 sg_test_folder(core/eval unit sg_core)
