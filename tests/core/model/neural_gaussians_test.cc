@@ -7,8 +7,8 @@
 #include <random>
 
 #include "core/model/stage1_renderer.h"
-#include "tests/small_stage1_model.h"
 #include "tests/gradient_check.h"
+#include "tests/small_stage1_model.h"
 
 namespace sg {
 namespace {

@@ -5,8 +5,8 @@
 #include <cmath>
 
 #include "core/model/anchor_model.h"
-#include "tests/small_stage1_model.h"
 #include "tests/expect_error.h"
+#include "tests/small_stage1_model.h"
 
 namespace sg {
 namespace {

@@ -5,8 +5,8 @@
 #include <opencv2/core.hpp>
 
 #include "core/model/stage1_renderer.h"
-#include "tests/small_stage1_model.h"
 #include "tests/expect_error.h"
+#include "tests/small_stage1_model.h"
 
 namespace sg {
 namespace {
