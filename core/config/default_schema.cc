@@ -195,6 +195,9 @@ void AddStage1(SchemaBuilder& b) {
 
   b.Int("stage1.checkpoint_every", 5000, 0, kMaxIterations,
         "iterations between intermediate checkpoints; 0: final checkpoint only (project choice)");
+  b.Int("stage1.keep_checkpoints", 3, 0, 1e6,
+        "intermediate checkpoints kept, the newest; 0: all (project choice: a real scene's "
+        "checkpoint holds every anchor with its Adam moments, hundreds of MB)");
   b.Int(
       "stage1.random_init_points", 10000, 1, 1e8,
       "scenes without seed points (NeRF-synthetic): anchors start from this many random points in "

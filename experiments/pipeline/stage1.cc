@@ -250,9 +250,15 @@ Stage1Result TrainStage1(const Stage1Inputs& in, const Config& config, const fs:
            std::to_string(drawn);
   };
   fs::create_directories(run / "checkpoints");
+  const int keep = static_cast<int>(config.GetInt("stage1.keep_checkpoints"));
   hooks.checkpoint = [&](int64_t it, bool final) {
-    SaveStage1Checkpoint(final ? Stage1CheckpointPath(run) : Stage1CheckpointPath(run, it), it,
-                         config, state, adam);
+    const fs::path path = final ? Stage1CheckpointPath(run) : Stage1CheckpointPath(run, it);
+    SaveStage1Checkpoint(path, it, config, state, adam);
+    if (final) return;
+    PruneStage1Checkpoints(run, keep);
+    if (opt.show_progress)
+      std::cerr << "stage 1: checkpoint " << path.filename().string() << " ("
+                << Fixed(static_cast<double>(fs::file_size(path)) / 1e6, 1) << " MB)\n";
   };
   const TrainingResult trained = Train(driver, state.sampler, loop, hooks);
 

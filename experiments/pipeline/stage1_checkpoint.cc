@@ -1,7 +1,9 @@
 #include "experiments/pipeline/stage1_checkpoint.h"
 
+#include <algorithm>
 #include <iomanip>
 #include <sstream>
+#include <vector>
 
 #include "core/error.h"
 #include "experiments/pipeline/run_folder.h"
@@ -38,6 +40,18 @@ fs::path LatestStage1Checkpoint(const fs::path& run) {
       latest = e.path();
   }
   return latest;
+}
+
+void PruneStage1Checkpoints(const fs::path& run, int keep) {
+  if (keep <= 0 || !fs::is_directory(run / "checkpoints")) return;
+  std::vector<fs::path> intermediate;
+  for (const auto& e : fs::directory_iterator(run / "checkpoints")) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("stage1_", 0) == 0 && e.path().extension() == ".ckpt")
+      intermediate.push_back(e.path());
+  }
+  std::sort(intermediate.begin(), intermediate.end());  // zero-padded iterations sort by name
+  for (size_t i = 0; i + keep < intermediate.size(); ++i) fs::remove(intermediate[i]);
 }
 
 void SaveStage1Checkpoint(const fs::path& path, int64_t iteration, const Config& config,

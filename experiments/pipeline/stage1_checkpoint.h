@@ -23,6 +23,8 @@ std::filesystem::path Stage1CheckpointPath(const std::filesystem::path& run);  /
 std::filesystem::path Stage1CheckpointPath(const std::filesystem::path& run, int64_t iteration);
 // The latest intermediate or final stage-1 checkpoint in a run, or empty.
 std::filesystem::path LatestStage1Checkpoint(const std::filesystem::path& run);
+// Removes all but the newest `keep` intermediate checkpoints (keep = 0: removes none).
+void PruneStage1Checkpoints(const std::filesystem::path& run, int keep);
 
 // What a stage-1 run carries from one iteration to the next besides Adam.
 struct Stage1State {

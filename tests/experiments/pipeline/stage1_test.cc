@@ -3,6 +3,7 @@
 #include <ceres/gradient_checker.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
 
 #include "core/io/checkpoint.h"
@@ -111,6 +112,20 @@ TEST_F(Stage1Test, ResumingGivesTheUninterruptedResult) {
   // The whole file: tensors, Adam moments and counters, RNG states, the config.
   testing::ExpectIdenticalCheckpointFiles(Stage1CheckpointPath(straight),
                                           Stage1CheckpointPath(split));
+}
+
+TEST_F(Stage1Test, KeepsOnlyTheNewestIntermediateCheckpoints) {
+  const Dataset d = LoadDataset(root_ / "scene");
+  const fs::path run = root_ / "run_keep";
+  Config config = ShortRun(40);  // intermediate checkpoints at 10, 20 and 30
+  config.Set("stage1.keep_checkpoints", "2", "test");
+  TrainStage1(d, config, run, Quiet());
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(run / "checkpoints"))
+    names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, (std::vector<std::string>{"stage1.ckpt", "stage1_00000020.ckpt",
+                                             "stage1_00000030.ckpt"}));
 }
 
 TEST_F(Stage1Test, SceneWithoutMasksTrainsRgbOnly) {
