@@ -1,11 +1,14 @@
 #include "clustering/learned_clustering.h"
 
 #include <iomanip>
+#include <iostream>
 #include <numeric>
 #include <sstream>
 
 #include "clustering/clustering_cost.h"
+#include "core/error.h"
 #include "core/optim/adam.h"
+#include "core/optim/full_batch.h"
 #include "core/optim/stochastic_driver.h"
 #include "core/optim/training_loop.h"
 
@@ -28,6 +31,10 @@ LearnedClusteringOptions LearnedClusteringOptions::FromConfig(const Config& c) {
   o.lr_final_factor = c.GetDouble("stage2.lr_final_factor");
   o.anchor_batch = static_cast<int>(c.GetInt("stage2.anchor_batch"));
   o.seed = static_cast<uint64_t>(c.GetInt("stage2.seed"));
+  o.optimizer = c.GetString("stage2.optimizer");
+  if (o.optimizer == "lbfgs" && o.anchor_batch > 0)
+    throw Error("stage2.anchor_batch",
+                "must be 0 with stage2.optimizer lbfgs (a full-batch solve)");
   return o;
 }
 
@@ -46,6 +53,25 @@ SuperGAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int t
   AdamSettings settings;
   settings.lr = {o.lr, o.lr * o.lr_final_factor, 0, 1.0, iterations};
   Adam adam(store, settings);
+  auto assign = [&] {
+    std::vector<const double*> parameters;
+    for (const std::string& name : network.TensorNames())
+      parameters.push_back(store.Get(name).data);
+    return network.Assign(data, parameters.data());
+  };
+  if (o.optimizer == "lbfgs") {
+    std::vector<int> all(data.anchors());
+    std::iota(all.begin(), all.end(), 0);
+    const ClusteringCost cost(data, network, all, o.weights);
+    FullBatchOptions solve;
+    solve.max_iterations = iterations;
+    solve.stage = "stage 2 (L-BFGS)";
+    const FullBatchResult r = MinimizeFullBatch(cost, network.TensorNames(), &store, solve);
+    std::cerr << "stage 2: L-BFGS " << r.iterations << " iterations, " << r.evaluations
+              << " evaluations, loss " << r.initial_cost << " -> " << r.final_cost << " ("
+              << r.termination << ")\n";
+    return assign();
+  }
 
   // Anchor batches: a seeded permutation cut into pieces of stage2.anchor_batch (0: all anchors),
   // one residual block ("view") each; the driver samples one per step.
@@ -84,9 +110,7 @@ SuperGAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int t
   };
   Train(driver, o.seed, run, hooks);
 
-  std::vector<const double*> parameters;
-  for (const std::string& name : network.TensorNames()) parameters.push_back(store.Get(name).data);
-  return network.Assign(data, parameters.data());
+  return assign();
 }
 
 }  // namespace sg

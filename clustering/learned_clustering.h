@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 
 #include "clustering/clustering_cost.h"
 #include "clustering/clustering_method.h"
@@ -20,6 +21,7 @@ struct LearnedClusteringOptions {
   double lr = 0, lr_final_factor = 1;  // stage2.lr, lr_final_factor
   int anchor_batch = 0;                // stage2.anchor_batch (0: all anchors)
   uint64_t seed = 0;                   // stage2.seed
+  std::string optimizer = "adam";      // stage2.optimizer: adam | lbfgs (full batch)
   static LearnedClusteringOptions FromConfig(const Config& config);
 };
 

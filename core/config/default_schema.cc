@@ -249,6 +249,9 @@ void AddStage2(SchemaBuilder& b) {
            "weight of L_recon on geometry features f^g (paper eq. 5; no value given, 1)");
   b.Double("stage2.lambda_recon_segmentation", "1.0", 0.0, 1e6,
            "weight of L_recon on segmentation features f^s (paper eq. 5; no value given, 1)");
+  b.Choice("stage2.optimizer", "adam", {"adam", "lbfgs"},
+           "adam: stage2.iterations Adam steps (the paper); lbfgs: up to stage2.iterations "
+           "line-search L-BFGS iterations on all anchors (Ceres GradientProblemSolver)");
   b.Int("stage2.anchor_batch", 0, 0, 1e9,
         "anchors sampled per Adam step; 0: all anchors (project choice)");
   b.Int("stage2.seed", 0, 0, 4294967295.0, "random seed of sampling and initialisation");
