@@ -62,7 +62,8 @@ SuperGAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int t
   if (o.optimizer == "lbfgs") {
     std::vector<int> all(data.anchors());
     std::iota(all.begin(), all.end(), 0);
-    const ClusteringCost cost(data, network, all, o.weights);
+    // In double: the line search compares objectives that differ in their last float digits.
+    const ClusteringCost cost(data, network, all, o.weights, /*double_precision=*/true);
     FullBatchOptions solve;
     solve.max_iterations = iterations;
     solve.stage = "stage 2 (L-BFGS)";

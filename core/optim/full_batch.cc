@@ -98,15 +98,31 @@ FullBatchResult MinimizeFullBatch(const ceres::CostFunction& cost,
   solver.logging_type = ceres::SILENT;
   ProgressCallback progress(options.stage, options.max_iterations);
   if (options.show_progress) solver.callbacks.push_back(&progress);
+  // A line search that finds no decrease (the objective has kinks, e.g. where an anchor's nearest
+  // candidates change) ends a solve early; it is restarted from where it stopped with a fresh
+  // curvature memory, until the iterations are spent or a restart makes no progress.
   ceres::GradientProblemSolver::Summary summary;
-  ceres::Solve(solver, problem, x.data(), &summary);
-  if (!summary.IsSolutionUsable()) throw Error(options.stage, "L-BFGS failed: " + summary.message);
+  result.initial_cost = -1;
+  int done = 0;
+  for (int restart = 0; done < options.max_iterations; ++restart) {
+    solver.max_num_iterations = options.max_iterations - done;
+    ceres::Solve(solver, problem, x.data(), &summary);
+    if (!summary.IsSolutionUsable())
+      throw Error(options.stage, "L-BFGS failed: " + summary.message);
+    if (result.initial_cost < 0) result.initial_cost = summary.initial_cost;
+    const int taken = static_cast<int>(summary.iterations.size()) - 1;
+    done += taken;
+    result.restarts = restart;
+    if (summary.termination_type != ceres::CONVERGENCE || taken == 0 ||
+        summary.final_cost >= summary.initial_cost)
+      break;
+    if (summary.message.find("Parameter tolerance") == std::string::npos) break;  // converged
+  }
   for (size_t b = 0; b < tensors.size(); ++b) {
     const TensorView t = store->Get(tensors[b]);
     std::copy(x.begin() + offsets[b], x.begin() + offsets[b] + t.size(), t.data);
   }
-  result.iterations = static_cast<int>(summary.iterations.size()) - 1;
-  result.initial_cost = summary.initial_cost;
+  result.iterations = done;
   result.final_cost = summary.final_cost;
   result.termination = summary.message;
   return result;

@@ -27,6 +27,7 @@ struct FullBatchOptions {
 struct FullBatchResult {
   int iterations = 0;
   int evaluations = 0;      // cost and gradient evaluations, line searches included
+  int restarts = 0;         // solves restarted after a line search found no decrease
   double initial_cost = 0;  // r^2 / 2
   double final_cost = 0;
   std::string termination;  // Ceres' message
