@@ -128,9 +128,9 @@ const std::vector<Command>& Commands() {
        &RunClick},
       {"query",
        "open-vocabulary text query in 3D, overlay PNGs",
-       "--run RUN --text \"...\" [--text-features FILE] [--size WxH] [--out DIR] [--set "
-       "query.KEY=VALUE]...",
-       {"run", "text", "text_features", "size", "out", "set"},
+       "--run RUN --text \"...\" [--all-above R] [--text-features FILE] [--size WxH] [--out DIR] "
+       "[--set query.KEY=VALUE]...",
+       {"run", "text", "all_above", "text_features", "size", "out", "set"},
        &RunQuery},
       {"eval",
        "LERF-OVS or semantic-segmentation evaluation (JSON + Markdown)",

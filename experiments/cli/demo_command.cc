@@ -36,8 +36,6 @@ namespace fs = std::filesystem;
 namespace sg::cli {
 namespace {
 
-bool FlagGiven(const char* name) { return !gflags::GetCommandLineFlagInfoOrDie(name).is_default; }
-
 // One mask level as an id image (level ids are global rows; colours only need them distinct).
 cv::Mat LevelImage(const LanguageMasks& masks, int level) {
   return ColorizeIds(masks.levels[level]);

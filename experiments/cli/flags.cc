@@ -12,6 +12,8 @@ DEFINE_string(text, "", "text query");
 DEFINE_string(text_features, "", "text_features.json with the query embeddings");
 DEFINE_int32(view, 0, "view index");
 DEFINE_string(size, "", "render size WxH (default: the views' own)");
+DEFINE_double(all_above, 0.5,
+              "query: every instance group whose relevance passes this, not only the best");
 DEFINE_string(pixel, "", "pixel as X,Y");
 DEFINE_string(level, "instance", "click level: instance or part");
 DEFINE_string(protocol, "lerf-ovs", "evaluation protocol: lerf-ovs or semantic");

@@ -16,6 +16,7 @@ DECLARE_string(text);
 DECLARE_string(text_features);
 DECLARE_int32(view);
 DECLARE_string(size);
+DECLARE_double(all_above);
 DECLARE_string(pixel);
 DECLARE_string(level);
 DECLARE_string(protocol);
@@ -31,3 +32,12 @@ DECLARE_int32(cpus);
 DECLARE_string(mem);
 DECLARE_string(step);
 DECLARE_bool(merge);
+
+namespace sg::cli {
+
+// Whether the command line set the flag (rather than its default applying).
+inline bool FlagGiven(const char* name) {
+  return !gflags::GetCommandLineFlagInfoOrDie(name).is_default;
+}
+
+}  // namespace sg::cli

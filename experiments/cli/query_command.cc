@@ -50,7 +50,15 @@ int RunQuery(const Invocation& invocation) {
   const auto start = std::chrono::steady_clock::now();
   const std::vector<float> relevance =
       Relevance(scene.language, query, negatives, options.relevance_temperature);
-  const TextSelection s = SelectByRelevance(scene, relevance, options.selection);
+  // --all-above R: every group passing R (several objects for one description), else the one
+  // group query.selection picks.
+  const bool all_above = FlagGiven("all_above");
+  if (all_above && !(FLAGS_all_above >= 0 && FLAGS_all_above <= 1))
+    throw Error("--all-above", "a relevance in [0, 1], got " + std::to_string(FLAGS_all_above));
+  const std::vector<TextSelection> selections =
+      all_above
+          ? SelectAllAbove(scene, relevance, static_cast<float>(FLAGS_all_above))
+          : std::vector<TextSelection>{SelectByRelevance(scene, relevance, options.selection)};
   const double select_ms =
       1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
@@ -67,13 +75,24 @@ int RunQuery(const Invocation& invocation) {
   StagedDirectory staged(out, true);
   const Dataset& d = rs.dataset;
   const std::vector<int>& views = d.EvaluationViews();
-  nlohmann::json j{{"text", FLAGS_text},
-                   {"superg", s.superg},
-                   {"instance", s.instance},
-                   {"relevance", s.relevance},
-                   {"support", scene.support[s.superg]},
-                   {"selected_superg", s.superg_count},
-                   {"views", nlohmann::json::array()}};
+  nlohmann::json j{{"text", FLAGS_text}, {"views", nlohmann::json::array()}};
+  if (!all_above) {
+    const TextSelection& s = selections[0];
+    j["superg"] = s.superg;
+    j["instance"] = s.instance;
+    j["relevance"] = s.relevance;
+    j["support"] = scene.support[s.superg];
+    j["selected_superg"] = s.superg_count;
+  } else {
+    j["all_above"] = FLAGS_all_above;
+    j["groups"] = nlohmann::json::array();
+    for (const TextSelection& s : selections)
+      j["groups"].push_back({{"superg", s.superg},
+                             {"instance", s.instance},
+                             {"relevance", s.relevance},
+                             {"support", scene.support[s.superg]},
+                             {"selected_superg", s.superg_count}});
+  }
   double mask_ms = 0;
   for (int v : views) {
     const View& view = d.views[v];
@@ -85,18 +104,27 @@ int RunQuery(const Invocation& invocation) {
       camera.fx *= sx, camera.cx *= sx, camera.fy *= sy, camera.cy *= sy;
       cv::resize(view.rgb, image, cv::Size(width, height), 0, 0, cv::INTER_LINEAR);
     }
-    const auto t = std::chrono::steady_clock::now();
-    const cv::Mat amodal = SelectionMask(scene, s.keep_anchor, camera, threshold);
-    mask_ms += 1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-    const cv::Mat visible = VisibleSelectionMask(scene, s.keep_anchor, camera, threshold);
-    // Red: visible pixels of the selection; orange: what the rest of the scene hides.
-    const cv::Mat hidden = amodal & ~visible;
-    WritePng(staged.path() / (Slug(view.name) + ".png"),
-             OverlayMask(OverlayMask(image * 0.7, hidden, {1.0f, 0.6f, 0.1f}, 0.45f), visible,
-                         {0.95f, 0.1f, 0.1f}));
-    j["views"].push_back({{"view", view.name},
-                          {"pixels", cv::countNonZero(amodal)},
-                          {"visible_pixels", cv::countNonZero(visible)}});
+    // Red (one selection) or a colour per group: visible pixels; orange: what the rest of the
+    // scene hides.
+    cv::Mat shown = image * 0.7;
+    nlohmann::json record{{"view", view.name}};
+    for (size_t k = 0; k < selections.size(); ++k) {
+      const auto t = std::chrono::steady_clock::now();
+      const cv::Mat amodal = SelectionMask(scene, selections[k].keep_anchor, camera, threshold);
+      mask_ms += 1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+      const cv::Mat visible =
+          VisibleSelectionMask(scene, selections[k].keep_anchor, camera, threshold);
+      shown = OverlayMask(OverlayMask(shown, amodal & ~visible, {1.0f, 0.6f, 0.1f}, 0.45f), visible,
+                          all_above ? IdColor(static_cast<int>(k)) : cv::Vec3f(0.95f, 0.1f, 0.1f));
+      const nlohmann::json counts{{"pixels", cv::countNonZero(amodal)},
+                                  {"visible_pixels", cv::countNonZero(visible)}};
+      if (all_above)
+        record["groups"].push_back(counts);
+      else
+        record.update(counts);
+    }
+    WritePng(staged.path() / (Slug(view.name) + ".png"), shown);
+    j["views"].push_back(record);
   }
   mask_ms /= views.size();
   j["select_ms"] = select_ms;
@@ -108,14 +136,19 @@ int RunQuery(const Invocation& invocation) {
   j["peak_rss_mb"] = PeakResidentMb();
   WriteFileAtomic(staged.path() / "query.json", j.dump(2) + "\n");
   staged.Commit();
-  std::cout << std::fixed << std::setprecision(3) << "query \"" << FLAGS_text << "\": SuperG "
-            << s.superg << " (relevance " << s.relevance << "), instance " << s.instance << " of "
-            << s.superg_count << " SuperGs\n"
-            << std::setprecision(1) << "  text to mask " << select_ms + mask_ms << " ms per view ("
-            << select_ms << " ms selection, " << mask_ms << " ms mask at " << j["mask_size"][0]
-            << "x" << j["mask_size"][1] << "); scene state " << scene.bytes() / 1e6
-            << " MB, peak memory " << PeakResidentMb() << " MB\n  wrote " << out.string()
-            << "/ (a PNG per " << (d.test.empty() ? "training" : "test") << " view, query.json)\n";
+  for (const TextSelection& s : selections)
+    std::cout << std::fixed << std::setprecision(3) << "query \"" << FLAGS_text << "\": SuperG "
+              << s.superg << " (relevance " << s.relevance << "), instance " << s.instance << " of "
+              << s.superg_count << " SuperGs\n";
+  if (all_above && selections.empty())
+    std::cout << "query \"" << FLAGS_text << "\": no instance group has relevance above "
+              << FLAGS_all_above << "\n";
+  std::cout << std::fixed << std::setprecision(1) << "  text to mask " << select_ms + mask_ms
+            << " ms per view (" << select_ms << " ms selection, " << mask_ms << " ms mask at "
+            << j["mask_size"][0] << "x" << j["mask_size"][1] << "); scene state "
+            << scene.bytes() / 1e6 << " MB, peak memory " << PeakResidentMb() << " MB\n  wrote "
+            << out.string() << "/ (a PNG per " << (d.test.empty() ? "training" : "test")
+            << " view, query.json)\n";
   return 0;
 }
 

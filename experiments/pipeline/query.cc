@@ -130,34 +130,69 @@ int MostRelevantInstance(const LanguageScene& scene, const std::vector<float>& r
 
 }  // namespace
 
-TextSelection SelectByRelevance(const LanguageScene& scene, const std::vector<float>& relevance,
-                                const SelectionOptions& options) {
-  const SuperGSet& g = scene.run.superg;
-  if (static_cast<int>(relevance.size()) != g.num_superg || relevance.empty())
-    throw Error("query", "one relevance per SuperG expected");
-  if (options.mode != "superg" && options.mode != "instance")
-    throw Error("query.selection", "must be superg or instance, got '" + options.mode + "'");
-  if (!(options.prior_support > 0)) throw Error("query.selection_prior_support", "must be > 0");
+namespace {
+
+// The selection of instance group `instance` with its most relevant SuperG `superg`.
+TextSelection GroupSelection(const SuperGSet& g, const std::vector<float>& relevance, int instance,
+                             int superg) {
   TextSelection s;
-  if (options.mode == "superg") {
-    s.superg =
-        static_cast<int>(std::max_element(relevance.begin(), relevance.end()) - relevance.begin());
-    s.instance = g.instance_of_superg[s.superg];
-  } else {
-    s.instance = MostRelevantInstance(scene, relevance, options.prior_support);
-    for (int j = 0; j < g.num_superg; ++j)
-      if (g.instance_of_superg[j] == s.instance &&
-          (s.superg < 0 || relevance[j] > relevance[s.superg]))
-        s.superg = j;
-  }
-  s.relevance = relevance[s.superg];
+  s.instance = instance;
+  s.superg = superg;
+  s.relevance = relevance[superg];
   std::vector<uint8_t> chosen(g.num_superg, 0);
   for (int j = 0; j < g.num_superg; ++j)
-    if (g.instance_of_superg[j] == s.instance) chosen[j] = 1, ++s.superg_count;
+    if (g.instance_of_superg[j] == instance) chosen[j] = 1, ++s.superg_count;
   s.keep_anchor.resize(g.superg_of_anchor.size());
   for (size_t a = 0; a < g.superg_of_anchor.size(); ++a)
     s.keep_anchor[a] = chosen[g.superg_of_anchor[a]];
   return s;
+}
+
+void CheckRelevance(const SuperGSet& g, const std::vector<float>& relevance) {
+  if (static_cast<int>(relevance.size()) != g.num_superg || relevance.empty())
+    throw Error("query", "one relevance per SuperG expected");
+}
+
+}  // namespace
+
+std::vector<TextSelection> SelectAllAbove(const LanguageScene& scene,
+                                          const std::vector<float>& relevance, float threshold) {
+  const SuperGSet& g = scene.run.superg;
+  CheckRelevance(g, relevance);
+  std::vector<int> best(g.num_instances, -1);  // per instance, its most relevant SuperG
+  for (int j = 0; j < g.num_superg; ++j) {
+    int& b = best[g.instance_of_superg[j]];
+    if (b < 0 || relevance[j] > relevance[b]) b = j;
+  }
+  std::vector<int> passing;
+  for (int i = 0; i < g.num_instances; ++i)
+    if (best[i] >= 0 && relevance[best[i]] > threshold) passing.push_back(i);
+  std::stable_sort(passing.begin(), passing.end(),
+                   [&](int a, int b) { return relevance[best[a]] > relevance[best[b]]; });
+  std::vector<TextSelection> out;
+  for (const int i : passing) out.push_back(GroupSelection(g, relevance, i, best[i]));
+  return out;
+}
+
+TextSelection SelectByRelevance(const LanguageScene& scene, const std::vector<float>& relevance,
+                                const SelectionOptions& options) {
+  const SuperGSet& g = scene.run.superg;
+  CheckRelevance(g, relevance);
+  if (options.mode != "superg" && options.mode != "instance")
+    throw Error("query.selection", "must be superg or instance, got '" + options.mode + "'");
+  if (!(options.prior_support > 0)) throw Error("query.selection_prior_support", "must be > 0");
+  int superg = -1, instance = -1;
+  if (options.mode == "superg") {
+    superg =
+        static_cast<int>(std::max_element(relevance.begin(), relevance.end()) - relevance.begin());
+    instance = g.instance_of_superg[superg];
+  } else {
+    instance = MostRelevantInstance(scene, relevance, options.prior_support);
+    for (int j = 0; j < g.num_superg; ++j)
+      if (g.instance_of_superg[j] == instance && (superg < 0 || relevance[j] > relevance[superg]))
+        superg = j;
+  }
+  return GroupSelection(g, relevance, instance, superg);
 }
 
 cv::Mat SelectionMask(const LanguageScene& scene, const std::vector<uint8_t>& keep,

@@ -71,6 +71,12 @@ struct QueryOptions {
 TextSelection SelectByRelevance(const LanguageScene& scene, const std::vector<float>& relevance,
                                 const SelectionOptions& options = {});
 
+// Every instance group whose most relevant SuperG has relevance above `threshold`, most relevant
+// first, each as the "superg" mode selects it (its most relevant SuperG and the whole group): the
+// paper appendix's semantic-level retrieval, several objects for one description.
+std::vector<TextSelection> SelectAllAbove(const LanguageScene& scene,
+                                          const std::vector<float>& relevance, float threshold);
+
 // CV_8U 0/1 masks: the selection rendered alone (the protocol's mask, amodal), and its visible
 // pixels in the whole scene.
 cv::Mat SelectionMask(const LanguageScene& scene, const std::vector<uint8_t>& keep_anchor,

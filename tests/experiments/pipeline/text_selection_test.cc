@@ -51,6 +51,25 @@ TEST(TextSelection, InstanceModeWeighsRelevanceBySupport) {
   EXPECT_EQ(SelectByRelevance(unsupported, {0.9f, 0.7f, 0.72f, 0.7f, 0.3f}, o).instance, 0);
 }
 
+TEST(TextSelection, AllAboveListsEveryPassingGroupMostRelevantFirst) {
+  const std::vector<float> relevance = {0.9f, 0.7f, 0.72f, 0.7f, 0.3f};
+  const std::vector<TextSelection> groups = SelectAllAbove(Scene(), relevance, 0.6f);
+  ASSERT_EQ(groups.size(), 2u);  // instance 2's best is 0.3
+  EXPECT_EQ(groups[0].instance, 0);
+  EXPECT_EQ(groups[0].superg, 0);
+  EXPECT_EQ(groups[0].keep_anchor, (std::vector<uint8_t>{1, 0, 0, 0, 0, 0, 0}));
+  EXPECT_EQ(groups[1].instance, 1);
+  EXPECT_EQ(groups[1].superg, 2);  // the group's most relevant SuperG
+  EXPECT_FLOAT_EQ(groups[1].relevance, 0.72f);
+  EXPECT_EQ(groups[1].superg_count, 3);
+  EXPECT_EQ(groups[1].keep_anchor, (std::vector<uint8_t>{0, 1, 1, 1, 1, 0, 0}));
+  // The first group is what the superg mode selects.
+  EXPECT_EQ(groups[0].keep_anchor, SelectByRelevance(Scene(), relevance).keep_anchor);
+  EXPECT_EQ(SelectAllAbove(Scene(), relevance, 0.2f).size(), 3u);
+  EXPECT_TRUE(SelectAllAbove(Scene(), relevance, 0.9f).empty());  // strictly above
+  EXPECT_THROW(SelectAllAbove(Scene(), {0.9f}, 0.5f), Error);
+}
+
 TEST(TextSelection, RejectsBadOptions) {
   SelectionOptions o;
   o.mode = "best";
