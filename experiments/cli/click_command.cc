@@ -31,6 +31,7 @@ int RunClick(const Invocation& invocation) {
   const Dataset& d = scene.dataset;
   SuperGRun loaded;
   LoadSuperGRun(run, &loaded);
+  RegroupFromFlags(config, &loaded.superg);
   const fs::path out = FLAGS_out.empty()
                            ? run / "clicks" /
                                  ("view" + std::to_string(FLAGS_view) + "_" + std::to_string(x) +

@@ -12,6 +12,8 @@ DEFINE_string(text, "", "text query");
 DEFINE_string(text_features, "", "text_features.json with the query embeddings");
 DEFINE_int32(view, 0, "view index");
 DEFINE_string(size, "", "render size WxH (default: the views' own)");
+DEFINE_double(tau_ins, 0.8, "click, query: regroup the instances at this cosine (query.tau_ins)");
+DEFINE_double(tau_hier, 0.9, "click, query: regroup the parts at this cosine (query.tau_hier)");
 DEFINE_double(all_above, 0.5,
               "query: every instance group whose relevance passes this, not only the best");
 DEFINE_string(pixel, "", "pixel as X,Y");

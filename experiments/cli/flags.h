@@ -17,6 +17,8 @@ DECLARE_string(text_features);
 DECLARE_int32(view);
 DECLARE_string(size);
 DECLARE_double(all_above);
+DECLARE_double(tau_ins);
+DECLARE_double(tau_hier);
 DECLARE_string(pixel);
 DECLARE_string(level);
 DECLARE_string(protocol);

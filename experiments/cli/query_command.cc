@@ -40,6 +40,7 @@ int RunQuery(const Invocation& invocation) {
   const RunScene rs = LoadRunScene(run, invocation);
   LanguageScene scene;
   LoadLanguageScene(run, &scene);
+  RegroupFromFlags(rs.config, &scene.run.superg);
   const TextFeatures texts = QueryTextFeatures(rs.dataset, FLAGS_text_features);
   const int row = texts.Require(FLAGS_text, "--text");
   const Eigen::VectorXf query = texts.embeddings.row(row).transpose().cast<float>();

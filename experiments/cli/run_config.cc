@@ -2,7 +2,11 @@
 
 #include <gflags/gflags.h>
 
+#include <chrono>
 #include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <tuple>
 
 #include "clustering/clustering_method.h"
 #include "core/error.h"
@@ -42,6 +46,28 @@ RunScene LoadRunScene(const std::filesystem::path& run, const Invocation& invoca
   r.dataset = LoadDataset(path.empty() ? run / "scene" : std::filesystem::path(path),
                           DatasetOptions::FromConfig(r.config));
   return r;
+}
+
+void RegroupFromFlags(const Config& config, SuperGSet* superg) {
+  if (!FlagGiven("tau_ins") && !FlagGiven("tau_hier")) return;
+  GroupingOptions o = GroupingOptions::FromConfig(config);
+  for (const auto& [name, flag, value, tau] :
+       {std::tuple{"tau_ins", "--tau-ins", FLAGS_tau_ins, &o.tau_ins},
+        std::tuple{"tau_hier", "--tau-hier", FLAGS_tau_hier, &o.tau_hier}}) {
+    if (!FlagGiven(name)) continue;
+    if (!(value >= -1 && value <= 1))
+      throw Error(flag, "a cosine in [-1, 1], got " + std::to_string(value));
+    *tau = value;
+  }
+  const int instances = superg->num_instances, parts = superg->num_parts;
+  const auto start = std::chrono::steady_clock::now();
+  GroupSuperGs(superg, o);
+  const double ms =
+      1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::cout << std::fixed << std::setprecision(2) << "regrouped at tau_Ins " << o.tau_ins
+            << ", tau_Hier " << o.tau_hier << ": " << instances << " -> " << superg->num_instances
+            << " instances, " << parts << " -> " << superg->num_parts << " parts in "
+            << std::setprecision(1) << ms << " ms\n";
 }
 
 }  // namespace sg::cli

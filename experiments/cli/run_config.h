@@ -7,6 +7,7 @@
 
 #include "core/config/config.h"
 #include "core/dataset.h"
+#include "core/model/superg_set.h"
 #include "experiments/cli/command.h"
 
 namespace sg::cli {
@@ -23,5 +24,9 @@ struct RunScene {
   Dataset dataset;
 };
 RunScene LoadRunScene(const std::filesystem::path& run, const Invocation& invocation);
+
+// --tau-ins / --tau-hier: regroups the SuperG graph with other thresholds (checkpoint 2 holds the
+// graph's inputs, so no stage reruns); without them the stage-2 groups stay. Prints what changed.
+void RegroupFromFlags(const Config& config, SuperGSet* superg);
 
 }  // namespace sg::cli

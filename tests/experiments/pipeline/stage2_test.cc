@@ -130,6 +130,18 @@ TEST_P(Stage2Test, ClustersGroupsAndWritesCheckpointTwo) {
   EXPECT_EQ(loaded.superg.num_superg, r.superg);
   EXPECT_EQ(loaded.superg.num_instances, r.instances);
   EXPECT_EQ(static_cast<int>(loaded.superg.superg_of_anchor.size()), r.anchors);
+  // Checkpoint 2 holds what grouping needs: regrouping at the stage's thresholds gives its groups
+  // again, and a lower tau_Hier (more edges between SuperGs, single linkage) fewer parts.
+  SuperGSet regrouped = loaded.superg;
+  GroupingOptions grouping = GroupingOptions::FromConfig(c);
+  GroupSuperGs(&regrouped, grouping);
+  EXPECT_EQ(regrouped.instance_of_superg, loaded.superg.instance_of_superg);
+  EXPECT_EQ(regrouped.part_of_superg, loaded.superg.part_of_superg);
+  grouping.tau_hier = -1;
+  GroupSuperGs(&regrouped, grouping);
+  EXPECT_EQ(regrouped.instance_of_superg, loaded.superg.instance_of_superg);
+  EXPECT_LE(regrouped.num_parts, loaded.superg.num_parts);
+  EXPECT_GE(regrouped.num_parts, regrouped.num_instances);
   const fs::path out = root_ / "run" / "stage2";
   for (const char* f :
        {"metrics.json", "summary.md", "config.yaml", "superg.ply", "instances.ply", "parts.ply"})
