@@ -113,10 +113,10 @@ FullBatchResult MinimizeFullBatch(const ceres::CostFunction& cost,
     const int taken = static_cast<int>(summary.iterations.size()) - 1;
     done += taken;
     result.restarts = restart;
+    // Out of iterations, failed, or a restart that gained nothing: a true minimum ends here too.
     if (summary.termination_type != ceres::CONVERGENCE || taken == 0 ||
         summary.final_cost >= summary.initial_cost)
       break;
-    if (summary.message.find("Parameter tolerance") == std::string::npos) break;  // converged
   }
   for (size_t b = 0; b < tensors.size(); ++b) {
     const TensorView t = store->Get(tensors[b]);

@@ -246,12 +246,11 @@ int RunDemo(const Invocation& invocation) {
       amodal_line = line.str();
     }
   }
-  Document results("Evaluation");
-  results.Table({"protocol", "mIoU", "mAcc", "ms per query"}, table);
+  const Document::Row header{"protocol", "mIoU", "mAcc", "ms per query"};
   std::cout << "\n"
-            << results.ToMarkdown().substr(results.title().size() + 4)
-            << (amodal_line.empty() ? "" : amodal_line + "\n");
-  md.Heading("Evaluation").Table({"protocol", "mIoU", "mAcc", "ms per query"}, table);
+            << MarkdownTable(header, table)
+            << (amodal_line.empty() ? "" : "\n" + amodal_line + "\n");
+  md.Heading("Evaluation").Table(header, table);
   if (!amodal_line.empty()) md.Text(amodal_line + ".");
   md.Text(
       "Per query and class: `eval/lerf-ovs/results.md`, `eval/semantic/results.md`, with "

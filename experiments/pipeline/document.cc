@@ -106,17 +106,7 @@ std::string Document::ToMarkdown() const {
         md << b.text << "\n\n";
         break;
       case Block::kTable:
-        for (size_t r = 0; r < b.rows.size(); ++r) {
-          md << "|";
-          for (const std::string& c : b.rows[r]) md << " " << c << " |";
-          md << "\n";
-          if (r == 0) {
-            md << "|";
-            for (size_t c = 0; c < b.rows[r].size(); ++c) md << "---|";
-            md << "\n";
-          }
-        }
-        md << "\n";
+        md << MarkdownTable(b.rows[0], {b.rows.begin() + 1, b.rows.end()}) << "\n";
         break;
       case Block::kImages:
         for (const auto& [path, caption] : b.images)
@@ -183,6 +173,21 @@ std::string Document::ToHtml(const fs::path& folder) const {
   }
   h << "</body></html>\n";
   return h.str();
+}
+
+std::string MarkdownTable(const Document::Row& header, const std::vector<Document::Row>& rows) {
+  std::ostringstream md;
+  auto row = [&](const Document::Row& cells) {
+    md << "|";
+    for (const std::string& c : cells) md << " " << c << " |";
+    md << "\n";
+  };
+  row(header);
+  md << "|";
+  for (size_t c = 0; c < header.size(); ++c) md << "---|";
+  md << "\n";
+  for (const Document::Row& r : rows) row(r);
+  return md.str();
 }
 
 std::string Fixed(double value, int decimals) {

@@ -40,6 +40,9 @@ class Document {
   std::vector<Block> blocks_;
 };
 
+// A Markdown table (header row, separator, rows), as Document writes its tables.
+std::string MarkdownTable(const Document::Row& header, const std::vector<Document::Row>& rows);
+
 // A score with `decimals` digits, or "n/a" when it is negative (the metrics' mark for "none").
 std::string Score(double value, int decimals = 3);
 // A number with `decimals` fixed digits.
