@@ -193,7 +193,14 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
   }
   if (d.views.empty()) throw Error(root, "scene has no views");
 
-  const fs::path labels_dir = options.labels.empty() ? root / "label" : Under(root, options.labels);
+  fs::path labels_dir = options.labels.empty() ? root / "label" : Under(root, options.labels);
+  if (options.labels.empty() && !fs::is_directory(labels_dir)) {
+    // The LERF-OVS release keeps labels beside the scenes: <release>/label/<scene>/.
+    fs::path scene = root.lexically_normal();
+    if (scene.filename().empty()) scene = scene.parent_path();
+    const fs::path release_labels = scene.parent_path() / "label" / scene.filename();
+    if (fs::is_directory(release_labels)) labels_dir = release_labels;
+  }
   if (!options.labels.empty() && !fs::is_directory(labels_dir))
     throw Error(labels_dir, "label folder not found");
   if (fs::is_directory(labels_dir)) {

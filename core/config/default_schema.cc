@@ -76,8 +76,8 @@ void AddScene(SchemaBuilder& b) {
   b.String("scene.text_features", "text_features.json",
            "text query embeddings, OpenGaussian text_features.json style; relative to the scene");
   b.String("scene.labels", "",
-           "LERF-OVS label JSON folder (the real dataset keeps them in label/<scene>/); empty: "
-           "<scene>/label when present");
+           "LERF-OVS label JSON folder; empty: <scene>/label, or else the release layout's "
+           "../label/<scene name> when present");
   b.String("scene.semantic", "semantic",
            "folder of per-pixel semantic label PNGs and classes.json inside the scene (ScanNet "
            "protocol); absent folder: no semantic ground truth");
@@ -188,6 +188,9 @@ void AddStage1(SchemaBuilder& b) {
            "upper clip of the per-patch temperature of L_Hier (OmniSeg3D)");
   b.Double("stage1.hier_level_weight_base", "5.0", 1.0, 1e6,
            "L_Hier level l weighted base^-l (paper appendix lambda^(d-1); OmniSeg3D 5^-l)");
+  b.Int("stage1.contrastive_pixels", 0, 0, 1e9,
+        "pixels of each view sampled afresh every step for L_Ins and L_Hier (prototypes, "
+        "temperatures and averages over them); 0: every pixel, as the paper");
   b.Int("stage1.hier_min_patch_pixels", 20, 0, 1e9,
         "part patches with fewer pixels are ignored (OmniSeg3D Gaussian port: 20)");
   b.Double("stage1.mask_merge_coverage", "0.9", 0.0, 1.0,

@@ -72,8 +72,11 @@ cv::Mat ReadLabelImage(const std::filesystem::path& path) {
   return labels;
 }
 
-void WritePng(const std::filesystem::path& path, const cv::Mat& image) {
+namespace {
+
+void EncodeAndWrite(const std::filesystem::path& path, const cv::Mat& image, bool jpeg) {
   if (image.empty()) throw Error(path, "refusing to write an empty image");
+  const std::string format = jpeg ? "JPEG" : "PNG";
   cv::Mat out;
   const int depth = image.depth(), channels = image.channels();
   if (depth == CV_32F) {
@@ -88,18 +91,38 @@ void WritePng(const std::filesystem::path& path, const cv::Mat& image) {
   } else if (depth == CV_8U || depth == CV_16U) {
     out = image;
   } else {
-    throw Error(path, "unsupported image type for PNG");
+    throw Error(path, "unsupported image type for " + format);
   }
+  if (jpeg && (out.depth() != CV_8U || out.channels() == 4))
+    throw Error(path, "JPEG holds 8-bit grey or RGB images only");
   if (out.channels() == 3)
     cv::cvtColor(out, out, cv::COLOR_RGB2BGR);
   else if (out.channels() == 4)
     cv::cvtColor(out, out, cv::COLOR_RGBA2BGRA);
   else if (out.channels() != 1)
-    throw Error(path, "unsupported channel count for PNG");
+    throw Error(path, "unsupported channel count for " + format);
   std::vector<uint8_t> encoded;
-  if (!cv::imencode(".png", out, encoded)) throw Error(path, "PNG encoding failed");
+  // Quality 95: close to what capture pipelines store, artefacts below the photometric loss's
+  // noise.
+  const std::vector<int> params =
+      jpeg ? std::vector<int>{cv::IMWRITE_JPEG_QUALITY, 95} : std::vector<int>{};
+  if (!cv::imencode(jpeg ? ".jpg" : ".png", out, encoded, params))
+    throw Error(path, "image encoding failed");
   WriteFileAtomic(path,
                   std::string_view(reinterpret_cast<const char*>(encoded.data()), encoded.size()));
+}
+
+}  // namespace
+
+void WritePng(const std::filesystem::path& path, const cv::Mat& image) {
+  EncodeAndWrite(path, image, false);
+}
+
+void WriteImage(const std::filesystem::path& path, const cv::Mat& image) {
+  const std::string ext = path.extension().string();
+  const bool jpeg = ext == ".jpg" || ext == ".jpeg";
+  if (!jpeg && ext != ".png") throw Error(path, "unsupported image extension (use .png or .jpg)");
+  EncodeAndWrite(path, image, jpeg);
 }
 
 std::vector<float> PlanarFromImage(const cv::Mat& rgb) {

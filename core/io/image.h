@@ -29,5 +29,7 @@ cv::Mat ImageFromPlanar(const float* planar, int height, int width);
 // Writes a PNG atomically. Accepts CV_8U/CV_16U with 1, 3 or 4 channels (3 and 4 taken as RGB(A)),
 // CV_32FC1 and CV_32FC3 in [0, 1] (RGB), and CV_32S labels in [0, 65535] (written as 16-bit).
 void WritePng(const std::filesystem::path& path, const cv::Mat& image);
+// PNG or JPEG (quality 95, 8-bit grey or RGB only) by the file's extension.
+void WriteImage(const std::filesystem::path& path, const cv::Mat& image);
 
 }  // namespace sg

@@ -7,6 +7,7 @@
 #include "core/io/image.h"
 #include "core/model/anchor_model.h"
 #include "core/model/superg_set.h"
+#include "core/phase_profile.h"
 
 namespace sg {
 
@@ -14,7 +15,10 @@ template <typename S>
 void RenderStage1(const AnchorModelOptions& sizes, int num_anchors, const double* const* parameters,
                   const raster::RasterCamera& camera, const float background[3], bool segmentation,
                   Stage1Render<S>* r) {
+  ScopedPhase decode("decode (anchor selection, MLPs)");
   r->decoder.Decode(sizes, num_anchors, parameters, camera, segmentation, &r->gaussians);
+  decode.Stop();
+  ScopedPhase forward("rasterize forward");
   r->background.assign(static_cast<size_t>(r->gaussians.channels), S(0));
   for (int c = 0; c < 3; ++c) r->background[c] = S(background[c]);
   r->rasterizer.Forward(camera, r->gaussians.Inputs(), {r->background.data(), false}, &r->output);

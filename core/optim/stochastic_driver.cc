@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "core/error.h"
+#include "core/phase_profile.h"
 
 namespace sg {
 namespace {
@@ -298,6 +299,7 @@ double StochasticDriver::EvaluateView(int view) {
 
 double StochasticDriver::Step(int view) {
   const double cost = EvaluateView(view);
+  ScopedPhase phase("Adam");
   adam_.Step(step_gradients_);
   return cost;
 }

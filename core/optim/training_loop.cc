@@ -5,12 +5,17 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/phase_profile.h"
 #include "core/progress.h"
 
 namespace sg {
 namespace {
 
 constexpr const char* kWhere = "training loop";
+// What a step spends outside its named phases: the Ceres evaluation around the cost, gathering
+// the gradients, the sampler, the divergence guard's snapshot, smoothing and the progress line.
+constexpr const char* kStepPhase = "other (Ceres evaluation, loop)";
+constexpr const char* kAfterStepPhase = "after step (growing, densification)";
 
 std::string ProgressDetail(const TrainingHooks& hooks, const TrainingResult& r) {
   std::ostringstream line;
@@ -57,7 +62,9 @@ TrainingResult Train(StochasticDriver& driver, ViewSampler& sampler,
 
   TrainingResult result;
   result.ema_values.assign(hooks.tracked.size(), 0.0);
+  const ActivePhaseProfile profile(&result.phases);
   for (int64_t it = options.first_iteration; it <= options.iterations; ++it) {
+    ScopedPhase step(kStepPhase);
     if (hooks.before_step) hooks.before_step(it);
     const int view = sampler.Next(views);
     if (options.divergence_guard) guard.BeforeStep(it);
@@ -79,8 +86,11 @@ TrainingResult Train(StochasticDriver& driver, ViewSampler& sampler,
       for (size_t t = 0; t < values.size(); ++t)
         result.ema_values[t] = fresh ? values[t] : a * values[t] + b * result.ema_values[t];
     }
+    ScopedPhase after(kAfterStepPhase);
     if (hooks.after_step) hooks.after_step(it, view);
+    after.Stop();
     if (store.layout_version() != built) {
+      ScopedPhase rebuild("problem rebuild");
       driver.Rebuild();
       views = driver.Views();
       built = store.layout_version();
@@ -92,9 +102,13 @@ TrainingResult Train(StochasticDriver& driver, ViewSampler& sampler,
       progress.Update(static_cast<int>(it), static_cast<int>(options.iterations),
                       ProgressDetail(hooks, result));
     const bool stop = it == options.stop_after && !last;
+    step.Stop();
+    ++result.profiled_steps;
     if (hooks.checkpoint &&
-        (last || stop || (options.checkpoint_every > 0 && it % options.checkpoint_every == 0)))
+        (last || stop || (options.checkpoint_every > 0 && it % options.checkpoint_every == 0))) {
+      ScopedPhase checkpoint("checkpoint");
       hooks.checkpoint(it, last);
+    }
     if (stop) {
       result.stopped_early = true;
       return result;

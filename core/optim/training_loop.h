@@ -19,6 +19,7 @@
 
 #include "core/optim/divergence_guard.h"
 #include "core/optim/stochastic_driver.h"
+#include "core/phase_profile.h"
 
 namespace sg {
 
@@ -61,6 +62,10 @@ struct TrainingResult {
   double ema_loss = 0.0;
   std::vector<double> ema_values;  // per tracked value
   bool stopped_early = false;      // left at stop_after
+  // Wall time of the steps by phase (core/phase_profile.h) over `profiled_steps` steps; the
+  // checkpoints' time is in it but not in the steps.
+  PhaseProfile phases;
+  int64_t profiled_steps = 0;
 };
 
 // Trains with views drawn by `sampler` (its state is the caller's, so checkpoints can store it).

@@ -51,6 +51,39 @@ double ValueNoise(const Eigen::Vector3d& p) {
   return v;
 }
 
+double Fract(double v) { return v - std::floor(v); }
+
+double WoodGrain(const Eigen::Vector3d& p) {
+  const double bend = 1.6 * ValueNoise(Eigen::Vector3d(0.15 * p.x(), 0.8 * p.y(), 0.8 * p.z()));
+  const double ring = Fract(std::hypot(p.y() + 3.7, p.z() + 9.1) + bend);
+  const double fibre = ValueNoise(Eigen::Vector3d(0.4 * p.x(), 9.0 * p.y(), 9.0 * p.z()));
+  return 0.6 * std::pow(ring, 4) + 0.4 * fibre;
+}
+
+double Cloth(const Eigen::Vector3d& p) {
+  const auto band = [](double v) {
+    return static_cast<double>(static_cast<int64_t>(std::floor(v / 4)) & 1);
+  };
+  const double plaid = 0.5 * (band(p.x()) + band(p.y()));
+  // Over-under weave: in alternate thread cells the warp or the weft is on top.
+  const bool warp_on_top = (static_cast<int64_t>(std::floor(p.x()) + std::floor(p.y())) & 1) != 0;
+  const double thread = warp_on_top ? std::pow(std::sin(3.141592653589793 * p.x()), 2)
+                                    : std::pow(std::sin(3.141592653589793 * p.y()), 2);
+  return 0.75 * plaid + 0.25 * thread;
+}
+
+// Glyph cells of 3x5 strokes in text rows with line gaps; u runs along a row, v across rows.
+double PrintedLabel(double u, double v) {
+  const auto row = static_cast<int64_t>(std::floor(v / 1.6));
+  const double in_row = Fract(v / 1.6) * 1.6;
+  if (in_row > 1.0) return 0.0;  // line spacing
+  const auto cell = static_cast<int64_t>(std::floor(u));
+  if (Hash(cell, row, 17) < 0.18) return 0.0;  // word gaps
+  const auto sx = static_cast<int64_t>(Fract(u) * 3.6), sy = static_cast<int64_t>(in_row * 5);
+  if (sx >= 3) return 0.0;  // letter spacing
+  return Hash(cell * 3 + sx, row * 5 + sy, 29) < 0.55 ? 1.0 : 0.0;
+}
+
 }  // namespace
 
 bool Primitive::Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
@@ -141,8 +174,23 @@ Eigen::Vector3f Primitive::Albedo(const Eigen::Vector3d& world_point) const {
     case Pattern::kStripes:
       mix = 0.5 + 0.5 * std::sin(6.283185307179586 * p.x());
       break;
+    case Pattern::kWoodGrain:
+      mix = WoodGrain(p);
+      break;
+    case Pattern::kCloth:
+      mix = Cloth(p);
+      break;
+    case Pattern::kPrintedLabel:
+      // Around a cylinder's axis (arc length), or across a box's local x-z face.
+      mix = shape == Shape::kCylinder
+                ? PrintedLabel(std::atan2(p.y(), p.x()) * half.x() * pattern_frequency, p.z())
+                : PrintedLabel(p.x(), p.z());
+      break;
   }
-  return color_a + static_cast<float>(mix) * (color_b - color_a);
+  const Eigen::Vector3f albedo = color_a + static_cast<float>(mix) * (color_b - color_a);
+  if (fine_detail <= 0) return albedo;
+  const double grain = ValueNoise(7.3 * p + Eigen::Vector3d(2.9, 8.3, 4.4)) - 0.5;
+  return (albedo * static_cast<float>(1.0 + fine_detail * grain)).cwiseMin(1.0f);
 }
 
 }  // namespace sg::synthetic

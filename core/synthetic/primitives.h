@@ -6,7 +6,11 @@
 namespace sg::synthetic {
 
 enum class Shape { kEllipsoid, kBox, kCylinder };
-enum class Pattern { kNoise, kChecker, kStripes };
+// kWoodGrain: growth rings around the local x axis, bent by noise, with fine fibres.
+// kCloth: a woven plaid (bands of two colours, threads crossing over and under).
+// kPrintedLabel: rows of glyph-like ink marks, as on a printed label; on a cylinder the rows run
+// around its axis.
+enum class Pattern { kNoise, kChecker, kStripes, kWoodGrain, kCloth, kPrintedLabel };
 
 struct Primitive {
   Shape shape = Shape::kEllipsoid;
@@ -18,8 +22,11 @@ struct Primitive {
   Eigen::Vector3f color_b{0.5f, 0.5f, 0.5f};
   Pattern pattern = Pattern::kNoise;
   double pattern_frequency = 10.0;  // pattern cells per scene unit
-  int object = -1;                  // index of the scene object
-  int part = -1;                    // global part index
+  // Relative brightness amplitude of a fine noise octave (7.3x the pattern frequency) over the
+  // pattern: the texture detail of a real capture, which Scaffold-GS must grow anchors to fit.
+  double fine_detail = 0.0;
+  int object = -1;  // index of the scene object
+  int part = -1;    // global part index
 
   // Nearest hit in front of the ray origin (t > 0); `normal` is the world-space outward normal.
   bool Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double* t,

@@ -15,8 +15,9 @@ struct Segment {
   std::map<std::string, double> names;  // name -> pixel weight
 };
 
-// Relabels each boundary pixel with a random 4-neighbour's label with probability p.
-cv::Mat JitterBoundaries(const cv::Mat& labels, double p, std::mt19937_64& rng) {
+// Relabels each pixel within `reach` of a boundary with the label `reach` pixels away in a random
+// axis direction, with probability p.
+cv::Mat JitterBoundaries(const cv::Mat& labels, double p, int reach, std::mt19937_64& rng) {
   cv::Mat out = labels.clone();
   std::uniform_real_distribution<double> u(0, 1);
   std::uniform_int_distribution<int> pick(0, 3);
@@ -24,7 +25,7 @@ cv::Mat JitterBoundaries(const cv::Mat& labels, double p, std::mt19937_64& rng) 
   for (int y = 0; y < labels.rows; ++y)
     for (int x = 0; x < labels.cols; ++x) {
       const int k = pick(rng);
-      const int nx = x + dx[k], ny = y + dy[k];
+      const int nx = x + reach * dx[k], ny = y + reach * dy[k];
       const bool roll = u(rng) < p;
       if (nx < 0 || ny < 0 || nx >= labels.cols || ny >= labels.rows) continue;
       const int other = labels.at<int>(ny, nx);
@@ -77,6 +78,8 @@ LanguageMasks SimulateSam(const SceneLayout& layout, const RenderedView& render,
   std::uniform_real_distribution<double> u(0, 1);
   const int H = render.object_ids.rows, W = render.object_ids.cols;
   const double small = faults.small_fraction * H * W;
+  // SAM's boundary errors grow with the image: about one pixel at 320 pixels across.
+  const int reach = std::max(1, static_cast<int>(std::lround(W / 320.0)));
   const int num_objects = static_cast<int>(layout.objects.size());
 
   // Base label maps: whole objects (levels default and l) and parts (levels s and m). A label
@@ -152,7 +155,7 @@ LanguageMasks SimulateSam(const SceneLayout& layout, const RenderedView& render,
   const int dim = static_cast<int>(vocabulary.embeddings.cols());
   std::normal_distribution<float> normal(0, 1);
   for (int level = 0; level < kMaskLevels; ++level) {
-    cv::Mat labels = JitterBoundaries(levels[level], faults.boundary_jitter, rng);
+    cv::Mat labels = JitterBoundaries(levels[level], faults.boundary_jitter, reach, rng);
     std::map<int, int> area;
     for (int k = 0; k < H * W; ++k)
       if (labels.ptr<int>()[k] >= 0) ++area[labels.ptr<int>()[k]];

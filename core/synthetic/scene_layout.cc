@@ -18,7 +18,9 @@ Eigen::Matrix3d RotZ(double a) {
 
 class Builder {
  public:
-  Builder(SceneLayout* layout, uint64_t seed) : s_(layout), rng_(seed) {}
+  Builder(SceneLayout* layout, uint64_t seed, bool detail)
+      : s_(layout), rng_(seed), detail_(detail) {}
+  bool detail() const { return detail_; }
 
   double Uniform(double lo, double hi) {
     return std::uniform_real_distribution<double>(lo, hi)(rng_);
@@ -54,12 +56,14 @@ class Builder {
     p.pattern_frequency = frequency;
     p.part = part;
     p.object = s_->parts[part].object;
+    p.fine_detail = detail_ ? 0.3 : 0.0;
     s_->primitives.push_back(p);
   }
 
  private:
   SceneLayout* s_;
   std::mt19937_64 rng_;
+  bool detail_;
 };
 
 // Placement frame of a table-top object: position on the top and a heading.
@@ -69,16 +73,37 @@ struct Spot {
   Vector3d At(double x, double y, double z) const { return base + R * Vector3d(x, y, z); }
 };
 
+Preset Sized(int width, int height, int train_views, int test_views, int supersampling,
+             int seed_points) {
+  Preset p;
+  p.width = width;
+  p.height = height;
+  p.train_views = train_views;
+  p.test_views = test_views;
+  p.supersampling = supersampling;
+  p.seed_points = seed_points;
+  return p;
+}
+
 }  // namespace
 
 const PresetRegistry& Presets() {
   static const PresetRegistry registry = [] {
     PresetRegistry r("scene preset");
-    r.Add("tiny", "64x48, 8 train + 2 test views: unit tests", Preset{64, 48, 8, 2, 2, 800});
+    r.Add("tiny", "64x48, 8 train + 2 test views: unit tests", Sized(64, 48, 8, 2, 2, 800));
     r.Add("default", "160x120, 40 train + 8 test views: the demo, trains in minutes",
-          Preset{160, 120, 40, 8, 3, 4000});
+          Sized(160, 120, 40, 8, 3, 4000));
     r.Add("large", "400x300, 100 train + 20 test views: benchmarks",
-          Preset{400, 300, 100, 20, 2, 20000});
+          Sized(400, 300, 100, 20, 2, 20000));
+    Preset lerf = Sized(986, 728, 150, 6, 2, 120000);
+    lerf.detail = true;
+    lerf.image_extension = ".jpg";
+    lerf.release_scene = "tabletop";
+    lerf.ground_truth_every = 5;
+    r.Add("lerf",
+          "986x728, 150 train views + 6 labelled frames, textured, in the LERF-OVS release "
+          "layout: paper scale",
+          lerf);
     return r;
   }();
   return registry;
@@ -86,13 +111,15 @@ const PresetRegistry& Presets() {
 
 SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
   SceneLayout s;
-  Builder b(&s, seed);
+  Builder b(&s, seed, preset.detail);
   const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
 
   // Room: floor and two walls (stuff classes of the ScanNet protocol).
   const int floor = b.Object("floor", true);
+  // With detail the floor is a woven carpet.
   b.Add(b.Part(floor, "floor"), Shape::kBox, {0, 0, -0.05}, {4, 4, 0.05}, I,
-        b.Jitter({0.62f, 0.55f, 0.45f}), b.Jitter({0.45f, 0.40f, 0.33f}), Pattern::kChecker, 2.0);
+        b.Jitter({0.62f, 0.55f, 0.45f}), b.Jitter({0.45f, 0.40f, 0.33f}),
+        b.detail() ? Pattern::kCloth : Pattern::kChecker, b.detail() ? 40.0 : 2.0);
   const int wall = b.Object("wall", true);
   const int wall_part = b.Part(wall, "wall");
   const Vector3f wall_a = b.Jitter({0.80f, 0.80f, 0.74f}), wall_b = b.Jitter({0.68f, 0.70f, 0.66f});
@@ -106,12 +133,12 @@ SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
   const double top_z = 0.58, top_h = 0.03, tx = 0.8, ty = 0.5;
   const Vector3f wood_a = b.Jitter({0.55f, 0.35f, 0.18f}), wood_b = b.Jitter({0.40f, 0.24f, 0.12f});
   b.Add(b.Part(table, "table"), Shape::kBox, {0, 0, top_z - top_h}, {tx, ty, top_h}, I, wood_a,
-        wood_b, Pattern::kStripes, 9.0);
+        wood_b, b.detail() ? Pattern::kWoodGrain : Pattern::kStripes, b.detail() ? 24.0 : 9.0);
   for (int k = 0; k < 4; ++k) {
     const double lx = (k & 1 ? 1 : -1) * (tx - 0.08), ly = (k & 2 ? 1 : -1) * (ty - 0.08);
     const double leg_h = (top_z - 2 * top_h) / 2;
     b.Add(b.Part(table, "table"), Shape::kCylinder, {lx, ly, leg_h}, {0.04, 0.04, leg_h}, I, wood_b,
-          wood_a, Pattern::kNoise, 12.0);
+          wood_a, b.detail() ? Pattern::kWoodGrain : Pattern::kNoise, b.detail() ? 20.0 : 12.0);
   }
 
   // Sheep on the floor, partly under the table's front edge: the table top hides its back from
@@ -194,10 +221,14 @@ SceneLayout MakeSceneLayout(const Preset& preset, uint64_t seed) {
     const Spot sp = place(0.09);
     const Vector3f glaze = b.Jitter({0.15f, 0.30f, 0.60f}),
                    glaze2 = b.Jitter({0.90f, 0.90f, 0.88f});
-    b.Add(b.Part(mug, "coffee mug"), Shape::kCylinder, sp.At(0, 0, 0.07), {0.06, 0.06, 0.07}, sp.R,
-          glaze, glaze2, Pattern::kStripes, 18.0);
+    const int body = b.Part(mug, "coffee mug");
+    b.Add(body, Shape::kCylinder, sp.At(0, 0, 0.07), {0.06, 0.06, 0.07}, sp.R, glaze, glaze2,
+          Pattern::kStripes, 18.0);
     b.Add(b.Part(mug, "coffee mug"), Shape::kBox, sp.At(0.075, 0, 0.075), {0.02, 0.012, 0.045},
           sp.R, glaze, glaze, Pattern::kNoise, 10.0);
+    if (b.detail())  // a printed paper label around the mug (no random draws: layouts stay put)
+      b.Add(body, Shape::kCylinder, sp.At(0, 0, 0.07), {0.0606, 0.0606, 0.035}, sp.R,
+            {0.93f, 0.91f, 0.84f}, {0.08f, 0.08f, 0.12f}, Pattern::kPrintedLabel, 60.0);
   }
   {
     // A plate with the red apple on it: the apple hides part of the plate.

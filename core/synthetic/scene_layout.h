@@ -17,9 +17,19 @@ struct Preset {
   int train_views = 40, test_views = 8;
   int supersampling = 3;   // rays per pixel side (anti-aliased edges, like a camera)
   int seed_points = 4000;  // COLMAP points3D
+  // Surfaces textured like a real capture (wood grain, woven cloth, printed labels, a fine noise
+  // octave everywhere), so that stage 1 must grow anchors to fit them.
+  bool detail = false;
+  std::string image_extension = ".png";
+  // Non-empty: the LERF-OVS release layout, the scene in OUT/<release_scene>/ and its labels in
+  // OUT/label/<release_scene>/.
+  std::string release_scene;
+  // Per-view ground truth (gt/) on every k-th training view and every test view: at high
+  // resolution it is most of the folder's size, and purity voting needs only some views.
+  int ground_truth_every = 1;
 };
 using PresetRegistry = Registry<Preset>;
-const PresetRegistry& Presets();  // tiny, default, large
+const PresetRegistry& Presets();  // tiny, default, large, lerf
 
 struct Part {
   std::string name;  // vocabulary name of the part ("bear nose"), or the object's category

@@ -29,9 +29,9 @@ NpyArray StackMasks(const std::vector<cv::Mat>& masks, int H, int W) {
 
 // LERF-style polygons of each visible object (stuff excluded): one polygon per outer contour.
 LerfFrameLabel MakeLerfLabel(const SceneLayout& layout, const CameraView& view,
-                             const RenderedView& render) {
+                             const RenderedView& render, const std::string& image_extension) {
   LerfFrameLabel label;
-  label.image_name = view.name + ".png";
+  label.image_name = view.name + image_extension;
   label.width = view.camera.width;
   label.height = view.camera.height;
   for (size_t o = 0; o < layout.objects.size(); ++o) {
@@ -68,6 +68,9 @@ nlohmann::json SceneJson(const SceneLayout& layout, const SynthOptions& options,
   j["seed"] = options.seed;
   j["width"] = preset.width;
   j["height"] = preset.height;
+  j["textured_detail"] = preset.detail;
+  j["layout"] = preset.release_scene.empty() ? "scene folder" : "LERF-OVS release";
+  j["ground_truth_every"] = preset.ground_truth_every;
   j["partly_hidden_object"] = layout.partly_hidden_object;
   j["objects"] = nlohmann::json::array();
   for (size_t o = 0; o < layout.objects.size(); ++o) {
@@ -83,7 +86,8 @@ nlohmann::json SceneJson(const SceneLayout& layout, const SynthOptions& options,
       {"instance", "gt/<view>_instance.png: object id + 1, 0 for none"},
       {"part", "gt/<view>_part.png: global part id + 1, 0 for none"},
       {"visible", "gt/<view>_visible.npy: uint8 (objects, H, W) visible masks"},
-      {"amodal", "gt/<view>_amodal.npy: uint8 (objects, H, W) unoccluded masks"}};
+      {"amodal", "gt/<view>_amodal.npy: uint8 (objects, H, W) unoccluded masks"},
+      {"views", "every test view and every ground_truth_every-th training view"}};
   return j;
 }
 
@@ -139,15 +143,26 @@ void AddSeedPoints(const std::vector<CameraView>& views, const std::vector<Rende
 }  // namespace
 
 SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const SynthOptions& options) {
-  const Preset& preset = Presets().Require(options.preset, "--preset");
+  return GenerateSyntheticScene(out_dir, Presets().Require(options.preset, "--preset"), options);
+}
+
+SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const Preset& preset,
+                                    const SynthOptions& options) {
+  if (preset.ground_truth_every < 1) throw Error("scene preset", "ground_truth_every must be >= 1");
   const SceneLayout layout = MakeSceneLayout(preset, options.seed);
   const TextFeatures& vocabulary = ClipVocabulary();
   const Eigen::VectorXf gap = ModalityGapDirection(vocabulary, options.seed);
   const ClassMap classes = MakeClassMap(layout);
 
   StagedDirectory staged(out_dir, options.overwrite);
-  const fs::path dir = staged.path();
+  const bool release = !preset.release_scene.empty();
+  const fs::path dir = release ? staged.path() / preset.release_scene : staged.path();
+  const fs::path label_dir =
+      release ? staged.path() / "label" / preset.release_scene : dir / "label";
+  const std::string& ext = preset.image_extension;
   SynthSummary summary;
+  summary.scene = release ? out_dir / preset.release_scene : out_dir;
+  if (release) summary.labels = fs::path("..") / "label" / preset.release_scene;
   summary.width = preset.width;
   summary.height = preset.height;
   for (const SceneObject& o : layout.objects) (o.stuff ? summary.stuff : summary.objects)++;
@@ -164,6 +179,7 @@ SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const SynthOptions&
   model.cameras[1] = camera;
 
   std::vector<RenderedView> renders(layout.views.size());
+  int train_index = 0;
   nlohmann::json split{{"train", nlohmann::json::array()}, {"test", nlohmann::json::array()}};
   for (size_t v = 0; v < layout.views.size(); ++v) {
     const CameraView& view = layout.views[v];
@@ -171,7 +187,7 @@ SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const SynthOptions&
     r = RenderView(layout, view, preset.supersampling);
     const int H = preset.height, W = preset.width;
 
-    WritePng(dir / "images" / (view.name + ".png"), r.rgb);
+    WriteImage(dir / "images" / (view.name + ext), r.rgb);
     const LanguageMasks masks =
         SimulateSam(layout, r, vocabulary, gap, options.faults, options.seed * 7919 + v);
     WriteLangSplatFeatures(dir / "language_features", view.name, masks);
@@ -184,19 +200,27 @@ SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const SynthOptions&
     }
     WriteSemanticLabels(dir / "semantic" / (view.name + ".png"), semantic, classes);
 
-    WriteNpy(dir / "gt" / (view.name + "_depth.npy"),
-             NpyArray::FromVector(
-                 {H, W}, std::vector<float>(r.depth.begin<float>(), r.depth.end<float>())));
-    WritePng(dir / "gt" / (view.name + "_instance.png"), r.object_ids + 1);
-    WritePng(dir / "gt" / (view.name + "_part.png"), r.part_ids + 1);
-    std::vector<cv::Mat> visible(layout.objects.size());
-    for (size_t o = 0; o < visible.size(); ++o)
-      visible[o] = (r.object_ids == static_cast<int>(o)) / 255;
-    WriteNpy(dir / "gt" / (view.name + "_visible.npy"), StackMasks(visible, H, W));
-    WriteNpy(dir / "gt" / (view.name + "_amodal.npy"), StackMasks(r.amodal, H, W));
+    if (view.test || train_index++ % preset.ground_truth_every == 0) {
+      WriteNpy(dir / "gt" / (view.name + "_depth.npy"),
+               NpyArray::FromVector(
+                   {H, W}, std::vector<float>(r.depth.begin<float>(), r.depth.end<float>())));
+      WritePng(dir / "gt" / (view.name + "_instance.png"), r.object_ids + 1);
+      WritePng(dir / "gt" / (view.name + "_part.png"), r.part_ids + 1);
+      std::vector<cv::Mat> visible(layout.objects.size());
+      for (size_t o = 0; o < visible.size(); ++o)
+        visible[o] = (r.object_ids == static_cast<int>(o)) / 255;
+      WriteNpy(dir / "gt" / (view.name + "_visible.npy"), StackMasks(visible, H, W));
+      WriteNpy(dir / "gt" / (view.name + "_amodal.npy"), StackMasks(r.amodal, H, W));
+    }
 
-    if (view.test)
-      WriteLerfLabel(dir / "label" / (view.name + ".json"), MakeLerfLabel(layout, view, r));
+    if (view.test) {
+      WriteLerfLabel(label_dir / (view.name + ".json"), MakeLerfLabel(layout, view, r, ext));
+      if (release) WriteImage(label_dir / (view.name + ext), r.rgb);  // the release has a copy
+    }
+    // Seed points need only the colour, depth and surface points of each view.
+    r.amodal.clear();
+    r.object_ids.release();
+    r.part_ids.release();
     split[view.test ? "test" : "train"].push_back(view.name);
     (view.test ? summary.test_views : summary.train_views)++;
 
@@ -205,7 +229,7 @@ SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const SynthOptions&
     image.q = view.pose.Rotation();
     image.t = view.pose.t;
     image.camera_id = 1;
-    image.name = view.name + ".png";
+    image.name = view.name + ext;
     model.images[image.id] = image;
     if (options.progress)
       options.progress(static_cast<int>(v) + 1, static_cast<int>(layout.views.size()));
@@ -216,7 +240,8 @@ SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const SynthOptions&
 
   WriteTextFeaturesJson(dir / "text_features.json", vocabulary);
   WriteClassMap(dir / "semantic" / "classes.json", classes);
-  WriteFileAtomic(dir / "split.json", split.dump(2) + "\n");
+  // The release has no split file: its labelled frames are the evaluated ones.
+  if (!release) WriteFileAtomic(dir / "split.json", split.dump(2) + "\n");
   WriteFileAtomic(dir / "scene.json", SceneJson(layout, options, preset).dump(2) + "\n");
   staged.Commit();
   return summary;

@@ -18,10 +18,14 @@ int RunSynth(const Invocation&) {
   Progress progress("synth: rendering view");
   options.progress = [&](int done, int total) { progress.Update(done, total); };
   const synthetic::SynthSummary s = synthetic::GenerateSyntheticScene(FLAGS_out, options);
-  std::cout << "wrote " << FLAGS_out << ": " << s.train_views << " train + " << s.test_views
+  std::cout << "wrote " << s.scene.string() << ": " << s.train_views << " train + " << s.test_views
             << " test views at " << s.width << "x" << s.height << ", " << s.objects
             << " objects and " << s.stuff << " stuff classes (" << s.parts << " parts), " << s.masks
             << " SAM masks, " << s.points << " seed points\n";
+  if (!s.labels.empty())
+    std::cout << "LERF-OVS release layout: labels in "
+              << (s.scene / s.labels).lexically_normal().string() << "; train with --data "
+              << s.scene.string() << "\n";
   return 0;
 }
 

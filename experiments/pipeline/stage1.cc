@@ -17,6 +17,7 @@
 #include "core/optim/adam.h"
 #include "core/optim/training_loop.h"
 #include "core/raster_camera.h"
+#include "experiments/pipeline/phase_report.h"
 #include "experiments/pipeline/run_folder.h"
 #include "losses/plugins/loss_registry.h"
 
@@ -117,7 +118,8 @@ nlohmann::json Stage1Metrics(const Stage1Result& r) {
           {"mean_instance_ari", r.evaluation.mean_instance_ari},
           {"mean_part_ari", r.evaluation.mean_part_ari},
           {"views", per_view},
-          {"objects", per_object}};
+          {"objects", per_object},
+          {"phase_ms_per_step", PhaseMetrics(r.phases, r.profiled_steps)}};
 }
 
 Document Stage1Summary(const Stage1Result& r, const Stage1EvaluationOptions& eval) {
@@ -147,6 +149,7 @@ Document Stage1Summary(const Stage1Result& r, const Stage1EvaluationOptions& eva
                          std::to_string(o.views), Score(o.part_ari)});
     doc.Table({"object", "test views", "part ARI"}, objects);
   }
+  AddPhaseTable(r.phases, r.profiled_steps, &doc);
   return doc;
 }
 
@@ -264,6 +267,8 @@ Stage1Result TrainStage1(const Stage1Inputs& in, const Config& config, const fs:
 
   Stage1Result result;
   result.iterations = static_cast<int>(trained.iterations);
+  result.phases = trained.phases;
+  result.profiled_steps = trained.profiled_steps;
   for (const Stage1ViewCost::Term& t : in.terms) result.losses.push_back(t.loss->name());
   if (trained.stopped_early) {
     result.stopped_early = true;

@@ -17,6 +17,7 @@
 #include "core/config/config.h"
 #include "core/dataset.h"
 #include "core/mask_hierarchy.h"
+#include "core/phase_profile.h"
 #include "experiments/pipeline/stage1_checkpoint.h"
 #include "experiments/pipeline/stage1_evaluation.h"
 #include "losses/costs/stage1_view_cost.h"
@@ -52,6 +53,8 @@ struct Stage1Result {
   std::map<std::string, double> final_terms;  // smoothed, unweighted, by loss name
   Stage1Evaluation evaluation;
   bool stopped_early = false;
+  PhaseProfile phases;  // of this session's steps
+  int64_t profiled_steps = 0;
 };
 
 Stage1Result TrainStage1(const Stage1Inputs& inputs, const Config& config,

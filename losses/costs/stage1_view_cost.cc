@@ -5,6 +5,7 @@
 #include "core/error.h"
 #include "core/model/mlp.h"
 #include "core/model/stage1_renderer.h"
+#include "core/phase_profile.h"
 #include "losses/kernels/image_losses.h"
 
 namespace sg {
@@ -33,6 +34,7 @@ Stage1ViewCost::Stage1ViewCost(const AnchorModelOptions& sizes, int num_anchors,
   if (!target_ || target_->size() != size_t(3) * camera.width * camera.height)
     throw Error("Stage1ViewCost", "target must be 3 x H x W for the camera's image size");
   for (const Term& t : terms_) {
+    phase_names_.push_back("loss " + t.loss->name());
     if (t.loss->needs_masks() && !masks_)
       throw Error(t.loss->name(), "needs SAM masks, and the view has none");
     segmentation_ = segmentation_ || t.loss->needs_segmentation_field();
@@ -82,7 +84,9 @@ bool Stage1ViewCost::EvaluateAs(double const* const* parameters, double* objecti
   }
   std::vector<double> values;
   double total = 0;
-  for (const Term& t : terms_) {
+  for (size_t k = 0; k < terms_.size(); ++k) {
+    const Term& t = terms_[k];
+    ScopedPhase phase(phase_names_[k].c_str());
     const double v =
         t.loss->Evaluate(render, supervision, t.weight, gradients ? &d_render : nullptr);
     if (!std::isfinite(v)) return false;
@@ -92,13 +96,18 @@ bool Stage1ViewCost::EvaluateAs(double const* const* parameters, double* objecti
   *objective = std::max(total, 0.0);
   if (!gradients) return true;
 
+  ScopedPhase backward("rasterize backward");
   raster::BasicGaussianGradients<S> g;
   r.rasterizer.Backward(d_image.data(), nullptr, nullptr, &g);
+  backward.Stop();
+  ScopedPhase decoder_backward("decoder backward");
   for (size_t k = 0; k < d_log_scales.size(); ++k) g.log_scales[k] += d_log_scales[k];
   r.decoder.Backward({g.means.data(), g.log_scales.data(), g.rotations.data(),
                       g.opacity_logits.data(), g.values.data()},
                      gradients);
+  decoder_backward.Stop();
 
+  ScopedPhase statistics("view statistics (PSNR, visibility)");
   const std::vector<S> target(target_->begin(), target_->end());
   last_.term_values = values;
   last_.psnr =

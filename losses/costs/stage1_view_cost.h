@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <string>
 #include <vector>
 
 #include "core/model/anchor_model.h"
@@ -60,6 +61,7 @@ class Stage1ViewCost : public ScalarObjectiveCost {
   const std::vector<float>* target_;
   const MaskHierarchy* masks_;
   std::vector<Term> terms_;
+  std::vector<std::string> phase_names_;  // per term, "loss <name>"
   Options options_;
   bool segmentation_ = false;
   mutable Evaluation last_;

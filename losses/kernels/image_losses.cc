@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/phase_profile.h"
 
 namespace sg {
 namespace {
@@ -419,6 +420,7 @@ double PhotometricLoss(const BasicPlanarImage<S>& rendered, const BasicPlanarIma
   if (lambda == 0.0) {
     l1 = L1Sum(rendered, target, 1.0 / n, g) / n;
   } else {
+    ScopedPhase phase("D-SSIM and L1");
     const SsimSums sums =
         SsimAndL1SumsAnyWindow(rendered, target, options.ssim, -lambda / n, (1.0 - lambda) / n, g);
     l1 = sums.l1 / n;

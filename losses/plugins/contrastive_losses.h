@@ -14,6 +14,7 @@ struct ContrastiveOptions {
   double weight = 1.0;  // lambda_Ins or lambda_Hier
   double temperature_min = 0.5, temperature_max = 1.0;
   double level_weight_base = 5.0;  // hierarchical only
+  int64_t pixels = 0;              // pixels sampled per view and step; 0: every pixel
 };
 
 class ContrastiveViewLoss : public ViewLossOf<ContrastiveViewLoss> {
@@ -22,7 +23,7 @@ class ContrastiveViewLoss : public ViewLossOf<ContrastiveViewLoss> {
   ContrastiveViewLoss(Field field, const ContrastiveOptions& options)
       : field_(field), options_(options) {}
   // stage1.lambda_ins and ins_temperature_*, or stage1.lambda_hier, hier_temperature_* and
-  // hier_level_weight_base.
+  // hier_level_weight_base; stage1.contrastive_pixels for both.
   static std::unique_ptr<ViewLoss> FromConfig(Field field, const Config& config);
 
   const std::string& name() const override;

@@ -46,6 +46,28 @@ TEST(Image, PngRoundTripsColourAndLabels) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Image, WriteImagePicksTheEncoderByExtension) {
+  const auto dir = testing::MakeTempDir("image_jpeg");
+  cv::Mat rgb(32, 48, CV_32FC3);
+  for (int y = 0; y < rgb.rows; ++y)
+    for (int x = 0; x < rgb.cols; ++x)
+      rgb.at<cv::Vec3f>(y, x) = cv::Vec3f(x / 48.0f, y / 32.0f, 0.5f);  // smooth: JPEG keeps it
+  WriteImage(dir / "rgb.jpg", rgb);
+  const std::string bytes = ReadFileBytes(dir / "rgb.jpg");
+  ASSERT_GE(bytes.size(), 3u);
+  EXPECT_EQ(static_cast<unsigned char>(bytes[0]), 0xFF);  // JPEG's SOI marker
+  EXPECT_EQ(static_cast<unsigned char>(bytes[1]), 0xD8);
+  const RgbImage back = ReadRgbImage(dir / "rgb.jpg");
+  EXPECT_LE(cv::norm(back.rgb, rgb, cv::NORM_INF), 0.04);  // quality 95
+  WriteImage(dir / "rgb.png", rgb);
+  EXPECT_LE(cv::norm(ReadRgbImage(dir / "rgb.png").rgb, rgb, cv::NORM_INF), 0.5 / 255 + 1e-6);
+  EXPECT_THROW(WriteImage(dir / "rgb.bmp", rgb), Error);
+  cv::Mat labels(3, 3, CV_32S, cv::Scalar(1000));  // 16-bit: no JPEG for it
+  EXPECT_THROW(WriteImage(dir / "labels.jpg", labels), Error);
+  EXPECT_FALSE(std::filesystem::exists(dir / "labels.jpg"));
+  std::filesystem::remove_all(dir);
+}
+
 TEST(File, StagedDirectoryAppearsOnlyOnCommit) {
   const auto dir = testing::MakeTempDir("staged");
   {

@@ -5,11 +5,14 @@
 
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "core/dataset.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
 #include "core/io/npy.h"
+#include "core/synthetic/primitives.h"
+#include "core/synthetic/scene_layout.h"
 #include "core/synthetic/scene_writer.h"
 #include "tests/test_paths.h"
 
@@ -223,6 +226,98 @@ TEST(SyntheticSceneSeeds, SameSeedSameBytesOtherSeedOtherLayout) {
   EXPECT_THROW(synthetic::GenerateSyntheticScene(root / "d", options), Error);
   EXPECT_FALSE(fs::exists(root / "d"));
   fs::remove_all(root);
+}
+
+TEST(SyntheticScenePresets, LerfIsPaperSizedAndInTheReleaseLayout) {
+  const synthetic::Preset& lerf = synthetic::Presets().Require("lerf", "test");
+  EXPECT_EQ(lerf.width, 986);
+  EXPECT_EQ(lerf.height, 728);
+  EXPECT_GE(lerf.train_views, 150);
+  EXPECT_EQ(lerf.test_views, 6);
+  EXPECT_TRUE(lerf.detail);
+  EXPECT_EQ(lerf.image_extension, ".jpg");
+  EXPECT_FALSE(lerf.release_scene.empty());
+}
+
+TEST(SyntheticScenePresets, DetailChangesTexturesNotTheLayout) {
+  synthetic::Preset plain = synthetic::Presets().Require("tiny", "test");
+  synthetic::Preset detailed = plain;
+  detailed.detail = true;
+  const synthetic::SceneLayout a = synthetic::MakeSceneLayout(plain, 5);
+  const synthetic::SceneLayout b = synthetic::MakeSceneLayout(detailed, 5);
+  ASSERT_EQ(a.objects.size(), b.objects.size());
+  ASSERT_EQ(a.parts.size(), b.parts.size());  // the mug's label belongs to its body
+  ASSERT_EQ(a.views.size(), b.views.size());
+  for (size_t v = 0; v < a.views.size(); ++v)
+    EXPECT_TRUE(a.views[v].pose.t.isApprox(b.views[v].pose.t)) << v;
+  // Same objects at the same places; the detailed scene adds one primitive (the label).
+  ASSERT_EQ(b.primitives.size(), a.primitives.size() + 1);
+  std::set<synthetic::Pattern> patterns;
+  for (const synthetic::Primitive& p : b.primitives) {
+    patterns.insert(p.pattern);
+    EXPECT_GT(p.fine_detail, 0);
+  }
+  for (const synthetic::Pattern p : {synthetic::Pattern::kWoodGrain, synthetic::Pattern::kCloth,
+                                     synthetic::Pattern::kPrintedLabel})
+    EXPECT_TRUE(patterns.count(p)) << static_cast<int>(p);
+}
+
+TEST(SyntheticScenePresets, TexturePatternsStayInRangeAndVary) {
+  for (const synthetic::Pattern pattern :
+       {synthetic::Pattern::kWoodGrain, synthetic::Pattern::kCloth,
+        synthetic::Pattern::kPrintedLabel}) {
+    synthetic::Primitive p;
+    p.shape = synthetic::Shape::kCylinder;
+    p.color_a = {0.9f, 0.9f, 0.8f};
+    p.color_b = {0.1f, 0.1f, 0.2f};
+    p.pattern = pattern;
+    p.pattern_frequency = 30;
+    p.fine_detail = 0.3;
+    float lo = 1, hi = 0;
+    for (int k = 0; k < 2000; ++k) {
+      const double a = 0.0031 * k, z = -0.9 + 0.0009 * k;
+      const Eigen::Vector3f c = p.Albedo({std::cos(a), std::sin(a), z});
+      EXPECT_TRUE((c.array() >= 0).all() && (c.array() <= 1).all());
+      lo = std::min(lo, c.x());
+      hi = std::max(hi, c.x());
+    }
+    EXPECT_GT(hi - lo, 0.3f) << static_cast<int>(pattern);  // both colours appear
+  }
+}
+
+TEST(SyntheticScenePresets, ReleaseLayoutIsFoundWithoutSettings) {
+  synthetic::Preset preset = synthetic::Presets().Require("tiny", "test");
+  preset.detail = true;
+  preset.image_extension = ".jpg";
+  preset.release_scene = "room";
+  preset.ground_truth_every = 3;
+  const fs::path root = testing::MakeTempDir("synth_release") / "release";
+  synthetic::SynthOptions options;
+  options.preset = "tiny-release";
+  const synthetic::SynthSummary summary = synthetic::GenerateSyntheticScene(root, preset, options);
+  EXPECT_EQ(summary.scene, root / "room");
+  EXPECT_TRUE(fs::exists(root / "room" / "images" / "frame_00001.jpg"));
+  EXPECT_TRUE(fs::is_directory(root / "room" / "sparse" / "0"));
+  EXPECT_FALSE(fs::exists(root / "room" / "split.json"));  // the release has none
+  EXPECT_FALSE(fs::exists(root / "room" / "label"));
+  // The labels sit beside the scenes, each frame's JSON with a copy of its image.
+  const Dataset d = LoadDataset(root / "room");
+  ASSERT_EQ(d.labels.size(), static_cast<size_t>(preset.test_views));
+  for (const auto& [name, label] : d.labels) {
+    EXPECT_TRUE(fs::exists(root / "label" / "room" / (name + ".jpg"))) << name;
+    EXPECT_EQ(label.image_name, name + ".jpg");
+    EXPECT_EQ(label.width, preset.width);
+  }
+  EXPECT_EQ(d.test.size(), d.labels.size());  // labelled frames are the evaluated ones
+  EXPECT_EQ(d.views.front().rgb.cols, preset.width);
+  // Ground truth on every test view and every third training view.
+  int with_truth = 0;
+  for (int v : d.train)
+    with_truth += fs::exists(root / "room" / "gt" / (d.views[v].name + "_instance.png"));
+  EXPECT_EQ(with_truth, (preset.train_views + 2) / 3);
+  for (int v : d.test)
+    EXPECT_TRUE(fs::exists(root / "room" / "gt" / (d.views[v].name + "_amodal.npy")));
+  fs::remove_all(root.parent_path());
 }
 
 }  // namespace

@@ -195,6 +195,61 @@ TEST(ContrastiveLoss, BitIdenticalWithOneAndTwoThreads) {
   EXPECT_EQ(g1, g2);
 }
 
+// 2000 pixels of 4-d features in 9 groups (group of pixel t: t % 9, none for t % 10 == 9).
+struct ManyPixels {
+  int dim = 4, pixels = 2000;
+  std::vector<double> f;
+  std::vector<int32_t> groups;
+  ManyPixels() {
+    std::mt19937 rng(8);
+    std::normal_distribution<double> n(0, 1);
+    for (int t = 0; t < pixels; ++t) groups.push_back(t % 10 == 9 ? -1 : t % 9);
+    f.resize(static_cast<size_t>(dim) * pixels);
+    for (int t = 0; t < pixels; ++t)
+      for (int c = 0; c < dim; ++c) f[c * pixels + t] = n(rng) + (groups[t] % dim == c ? 1.0 : 0.0);
+  }
+  double Loss(const std::vector<int32_t>& group_of_pixel, double fraction, uint64_t seed,
+              std::vector<double>* gradient = nullptr) const {
+    ContrastiveGroups g;
+    g.group_of_pixel = group_of_pixel.data();
+    g.num_groups = 9;
+    g.levels = SingleLevels(9);
+    g.temperature_min = g.temperature_max = 0.7;
+    g.sample_fraction = fraction;
+    g.sample_seed = seed;
+    if (gradient) gradient->assign(f.size(), 0.0);
+    return ContrastiveLoss(f.data(), dim, pixels, g, 1.0, gradient ? gradient->data() : nullptr);
+  }
+};
+
+TEST(ContrastiveLoss, SampledPixelsAreTheLossOfTheSampleAlone) {
+  const ManyPixels m;
+  std::vector<double> gradient;
+  const double sampled = m.Loss(m.groups, 0.25, 42, &gradient);
+  // The pixels the sample took are those with a gradient; the full loss over only them agrees.
+  std::vector<int32_t> only_sampled = m.groups;
+  int taken = 0;
+  for (int t = 0; t < m.pixels; ++t) {
+    bool any = false;
+    for (int c = 0; c < m.dim; ++c) any = any || gradient[c * m.pixels + t] != 0.0;
+    if (!any) only_sampled[t] = -1;
+    taken += any;
+  }
+  EXPECT_NEAR(taken, 0.25 * 0.9 * m.pixels, 60);  // about a quarter of the labelled pixels
+  EXPECT_NEAR(sampled, m.Loss(only_sampled, 1.0, 0), 1e-12);
+  EXPECT_EQ(sampled, m.Loss(m.groups, 0.25, 42));  // the same seed, the same sample
+  EXPECT_NE(sampled, m.Loss(m.groups, 0.25, 43));
+}
+
+TEST(ContrastiveLoss, SampledLossEstimatesTheFullOne) {
+  const ManyPixels m;
+  const double full = m.Loss(m.groups, 1.0, 0);
+  double mean = 0;
+  const int seeds = 40;
+  for (int s = 0; s < seeds; ++s) mean += m.Loss(m.groups, 0.3, 1000 + s) / seeds;
+  EXPECT_NEAR(mean, full, 0.03 * full);
+}
+
 TEST(ContrastiveLoss, NoLabelledPixelOrOneGroupGivesZero) {
   const std::vector<double> f = {1, 2, 3, 4};
   const std::vector<int32_t> none = {-1, -1}, one = {0, 0};
