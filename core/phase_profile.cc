@@ -10,14 +10,24 @@ thread_local ScopedPhase* innermost = nullptr;
 
 }  // namespace
 
-void PhaseProfile::Add(const char* name, double milliseconds) {
+void PhaseProfile::Add(const char* name, double milliseconds, int64_t calls) {
   for (Phase& p : phases_)
     if (p.name == name) {
       p.milliseconds += milliseconds;
-      ++p.calls;
+      p.calls += calls;
       return;
     }
-  phases_.push_back({name, milliseconds, 1});
+  phases_.push_back({name, milliseconds, calls});
+}
+
+void PhaseProfile::Merge(const PhaseProfile& other) {
+  for (const Phase& p : other.phases_) Add(p.name.c_str(), p.milliseconds, p.calls);
+}
+
+int64_t PhaseProfile::Calls(const std::string& name) const {
+  for (const Phase& p : phases_)
+    if (p.name == name) return p.calls;
+  return 0;
 }
 
 double PhaseProfile::TotalMilliseconds() const {
@@ -30,7 +40,10 @@ ActivePhaseProfile::ActivePhaseProfile(PhaseProfile* profile) : previous_(active
   active = profile;
 }
 
-ActivePhaseProfile::~ActivePhaseProfile() { active = previous_; }
+ActivePhaseProfile::~ActivePhaseProfile() {
+  if (previous_ && active) previous_->Merge(*active);
+  active = previous_;
+}
 
 ScopedPhase::ScopedPhase(const char* name) : name_(name), profile_(active) {
   if (!profile_) return;

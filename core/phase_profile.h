@@ -19,7 +19,9 @@ class PhaseProfile {
     double milliseconds = 0;
     int64_t calls = 0;
   };
-  void Add(const char* name, double milliseconds);
+  void Add(const char* name, double milliseconds, int64_t calls = 1);
+  void Merge(const PhaseProfile& other);
+  int64_t Calls(const std::string& name) const;  // 0 for a phase never timed
   // In order of first completion.
   const std::vector<Phase>& phases() const { return phases_; }
   double TotalMilliseconds() const;
@@ -29,7 +31,8 @@ class PhaseProfile {
   std::vector<Phase> phases_;
 };
 
-// Makes `profile` the active one for its lifetime (restoring the previous one after).
+// Makes `profile` the active one for its lifetime, then restores the previous one and adds the
+// phases to it: a stage's profile holds those of the training loops it ran.
 class ActivePhaseProfile {
  public:
   explicit ActivePhaseProfile(PhaseProfile* profile);

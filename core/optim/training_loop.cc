@@ -14,7 +14,7 @@ namespace {
 constexpr const char* kWhere = "training loop";
 // What a step spends outside its named phases: the Ceres evaluation around the cost, gathering
 // the gradients, the sampler, the divergence guard's snapshot, smoothing and the progress line.
-constexpr const char* kStepPhase = "other (Ceres evaluation, loop)";
+constexpr const char* kStepPhase = kTrainingStepPhase;
 constexpr const char* kAfterStepPhase = "after step (growing, densification)";
 
 std::string ProgressDetail(const TrainingHooks& hooks, const TrainingResult& r) {

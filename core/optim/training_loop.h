@@ -23,6 +23,9 @@
 
 namespace sg {
 
+// The phase that holds a step's time outside its named phases; one call per step.
+inline constexpr const char* kTrainingStepPhase = "other (Ceres evaluation, loop)";
+
 struct TrainingLoopOptions {
   std::string stage = "train";  // labels the progress line and the divergence guard's messages
   int64_t iterations = 0;       // the last iteration

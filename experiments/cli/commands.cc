@@ -1,10 +1,12 @@
 #include "experiments/cli/commands.h"
 
 #include <glog/logging.h>
+#include <tbb/global_control.h>
 
 #include <algorithm>
 #include <cstring>
 #include <iostream>
+#include <optional>
 #include <set>
 
 #include "core/error.h"
@@ -48,6 +50,8 @@ void PrintCommandHelp(const Command& c) {
               << " (default: " << (info.default_value.empty() ? "none" : info.default_value)
               << ")\n";
   }
+  std::cout << "  --threads N  worker threads of all parallel loops, any command (default: every "
+               "hardware thread)\n";
 }
 
 // Pulls out --set values (repeatable, which gflags flags are not) and spells --a-b as --a_b.
@@ -197,13 +201,18 @@ int Main(int argc, char** argv) {
     std::vector<gflags::CommandLineFlagInfo> all;
     gflags::GetAllFlags(&all);
     for (const auto& f : all)
-      if (!f.is_default && f.filename == ours && !allowed.count(f.name))
+      if (!f.is_default && f.filename == ours && !allowed.count(f.name) && f.name != "threads")
         throw Error("--" + f.name, "not an option of `supergseg " + command->name + "`");
     if (!inv.overrides.empty() && !allowed.count("set"))
       throw Error("--set", "not an option of `supergseg " + command->name + "`");
     if (!inv.positional.empty() && command->name != "table")
       throw Error(inv.positional.front(),
                   "unexpected argument to `supergseg " + command->name + "`");
+    if (FLAGS_threads < 0) throw Error("--threads", "must be 0 (all) or a positive count");
+    std::optional<tbb::global_control> thread_limit;
+    if (FLAGS_threads > 0)
+      thread_limit.emplace(tbb::global_control::max_allowed_parallelism,
+                           static_cast<size_t>(FLAGS_threads));
     return command->run(inv);
   } catch (const Error& e) {
     std::cerr << "error: " << e.what() << "\n";

@@ -7,6 +7,9 @@ DEFINE_string(config, "", "YAML config (default: experiments/configs/default.yam
 DEFINE_string(preset, "default", "synthetic scene preset (see `supergseg plugins`)");
 DEFINE_int64(seed, 0, "random seed of the synthetic scene layout");
 DEFINE_bool(overwrite, false, "replace a non-empty output folder");
+DEFINE_int32(threads, 0,
+             "every command: worker threads of all parallel loops (0: every hardware thread); "
+             "results do not depend on it");
 DEFINE_int32(stage, 1, "training stage: 1, 2 or 3");
 DEFINE_string(text, "", "text query");
 DEFINE_string(text_features, "", "text_features.json with the query embeddings");

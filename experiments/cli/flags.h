@@ -11,6 +11,7 @@ DECLARE_string(config);
 DECLARE_string(preset);
 DECLARE_int64(seed);
 DECLARE_bool(overwrite);
+DECLARE_int32(threads);
 DECLARE_int32(stage);
 DECLARE_string(text);
 DECLARE_string(text_features);

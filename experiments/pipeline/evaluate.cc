@@ -1,7 +1,5 @@
 #include "experiments/pipeline/evaluate.h"
 
-#include <sys/resource.h>
-
 #include <chrono>
 #include <iomanip>
 #include <iostream>
@@ -43,16 +41,18 @@ std::string FileName(std::string s) {
   return s;
 }
 
-// One object's mask of a synthetic-scene ground-truth stack (objects x H x W, uint8).
+// One object's mask of a synthetic-scene ground-truth stack (objects x H x W, uint8), at the
+// render's size (the stack is at the images' full size; a run may render them downscaled).
 cv::Mat ObjectMask(const fs::path& path, int object, int height, int width) {
   const NpyArray a = ReadNpy(path);
-  if (a.shape.size() != 3 || a.shape[1] != height || a.shape[2] != width || object >= a.shape[0])
-    throw Error(path, "expected (objects, " + std::to_string(height) + ", " +
-                          std::to_string(width) + ") masks");
-  const size_t plane = static_cast<size_t>(height) * width;
-  cv::Mat m(height, width, CV_8U);
+  if (a.shape.size() != 3 || object >= a.shape[0] ||
+      a.bytes.size() != size_t(a.shape[0]) * a.shape[1] * a.shape[2])
+    throw Error(path, "expected (objects, H, W) uint8 masks with object " + std::to_string(object));
+  const int H = static_cast<int>(a.shape[1]), W = static_cast<int>(a.shape[2]);
+  const size_t plane = static_cast<size_t>(H) * W;
+  cv::Mat m(H, W, CV_8U);
   std::memcpy(m.data, a.bytes.data() + object * plane, plane);
-  return m != 0;
+  return AtSize(m != 0, height, width);
 }
 
 // The per-query (LERF-OVS) or per-class (semantic) table with the means, in percent.
@@ -223,12 +223,6 @@ double MaskIoU(const cv::Mat& a, const cv::Mat& b) {
   const cv::Mat in_a = a != 0, in_b = b != 0;  // any non-zero value is in, whatever its bits
   const double inter = cv::countNonZero(in_a & in_b), uni = cv::countNonZero(in_a | in_b);
   return uni > 0 ? inter / uni : 0.0;
-}
-
-double PeakResidentMb() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return usage.ru_maxrss / 1024.0;  // kilobytes on Linux
 }
 
 EvalResult Evaluate(const Dataset& d, const LanguageScene& scene, const Config& config,

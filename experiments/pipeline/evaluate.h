@@ -22,6 +22,7 @@
 
 #include "core/config/config.h"
 #include "core/dataset.h"
+#include "experiments/pipeline/phase_report.h"
 #include "experiments/pipeline/query.h"
 
 namespace sg {
@@ -59,8 +60,5 @@ EvalResult Evaluate(const Dataset& dataset, const LanguageScene& scene, const Co
 
 // IoU of two CV_8U masks (non-zero = in); 0 when both are empty.
 double MaskIoU(const cv::Mat& a, const cv::Mat& b);
-
-// Peak resident memory of this process so far (MB).
-double PeakResidentMb();
 
 }  // namespace sg

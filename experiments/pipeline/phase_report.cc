@@ -1,5 +1,7 @@
 #include "experiments/pipeline/phase_report.h"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 
 namespace sg {
@@ -28,6 +30,12 @@ void AddPhaseTable(const PhaseProfile& phases, int64_t steps, Document* doc) {
             " steps of this run by phase, in milliseconds per step (nested phases are not "
             "counted in the phase around them).");
   doc->Table({"phase", "ms / step", "%"}, rows);
+}
+
+double PeakResidentMb() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_maxrss / 1024.0;  // kilobytes on Linux
 }
 
 }  // namespace sg

@@ -1,5 +1,6 @@
-// The phase times of a training run (core/phase_profile.h) as metrics.json entries and as a
-// Markdown table of each stage's summary: milliseconds per step and share of the step.
+// What a stage costs: the phase times of its training steps (core/phase_profile.h) as
+// metrics.json entries and as a Markdown table of its summary (milliseconds per step and share of
+// the step), and the process's peak memory.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -15,5 +16,8 @@ nlohmann::json PhaseMetrics(const PhaseProfile& phases, int64_t steps);
 
 // A "time per step" section, phases by decreasing time; nothing when no step was profiled.
 void AddPhaseTable(const PhaseProfile& phases, int64_t steps, Document* doc);
+
+// Peak resident memory of this process so far (MB).
+double PeakResidentMb();
 
 }  // namespace sg

@@ -119,7 +119,8 @@ nlohmann::json Stage1Metrics(const Stage1Result& r) {
           {"mean_part_ari", r.evaluation.mean_part_ari},
           {"views", per_view},
           {"objects", per_object},
-          {"phase_ms_per_step", PhaseMetrics(r.phases, r.profiled_steps)}};
+          {"phase_ms_per_step", PhaseMetrics(r.phases, r.profiled_steps)},
+          {"peak_rss_mb", PeakResidentMb()}};
 }
 
 Document Stage1Summary(const Stage1Result& r, const Stage1EvaluationOptions& eval) {

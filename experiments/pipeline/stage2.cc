@@ -4,6 +4,7 @@
 #include <iomanip>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "clustering/purity.h"
@@ -16,8 +17,10 @@
 #include "core/io/ply.h"
 #include "core/model/anchor_model.h"
 #include "core/model/stage1_renderer.h"
+#include "core/optim/training_loop.h"
 #include "core/visualize.h"
 #include "experiments/pipeline/fit_gaussians.h"
+#include "experiments/pipeline/phase_report.h"
 #include "experiments/pipeline/run_folder.h"
 #include "experiments/pipeline/stage1.h"
 
@@ -90,8 +93,12 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
   std::unique_ptr<ClusteringMethod> method =
       ClusteringMethods().Require(result.clustering, "stage2.clustering")(config);
   const auto cluster_start = std::chrono::steady_clock::now();
+  PhaseProfile phases;  // of the learned clustering's training steps
+  std::optional<ActivePhaseProfile> profiling(&phases);
   const SuperGAssignment assignment =
       method->Cluster(inputs, static_cast<int>(config.GetInt("stage2.num_superg")));
+  profiling.reset();
+  const int64_t steps = phases.Calls(kTrainingStepPhase);
   result.clustering_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - cluster_start).count();
 
@@ -175,6 +182,7 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
       reference.name +
       " as standard 3DGS PLYs coloured by SuperG, instance and part, with the three ids as extra "
       "properties.");
+  AddPhaseTable(phases, steps, &summary);
   const nlohmann::json metrics{{"clustering", result.clustering},
                                {"anchors", result.anchors},
                                {"superg", result.superg},
@@ -184,7 +192,9 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
                                {"seconds", result.seconds},
                                {"purity", result.purity},
                                {"instance_ari", result.instance_ari},
-                               {"labelled_anchors", result.labelled_anchors}};
+                               {"labelled_anchors", result.labelled_anchors},
+                               {"phase_ms_per_step", PhaseMetrics(phases, steps)},
+                               {"peak_rss_mb", PeakResidentMb()}};
   out.Commit(metrics, summary, "summary.md", config);
   return result;
 }

@@ -8,6 +8,7 @@
 #include <iostream>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 
 #include "core/error.h"
@@ -16,9 +17,11 @@
 #include "core/io/image.h"
 #include "core/mask_hierarchy.h"
 #include "core/model/language_field.h"
+#include "core/optim/training_loop.h"
 #include "core/progress.h"
 #include "core/raster_camera.h"
 #include "core/visualize.h"
+#include "experiments/pipeline/phase_report.h"
 #include "experiments/pipeline/run_folder.h"
 
 namespace fs = std::filesystem;
@@ -106,7 +109,11 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
 
   const auto fit_start = std::chrono::steady_clock::now();
   ParameterStore stage3;
+  PhaseProfile phases;  // of the training steps of a learned field
+  std::optional<ActivePhaseProfile> profiling(&phases);
   result.loss = method->Fit(problem, &stage3);
+  profiling.reset();
+  const int64_t steps = phases.Calls(kTrainingStepPhase);
   result.fit_seconds = Since(fit_start);
   for (const auto& [key, value] : method->Diagnostics()) result.method_details[key] = value;
   std::vector<double> support(problem.num_superg, 0.0);
@@ -163,7 +170,9 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
                                {"loss", result.loss},
                                {"method_details", result.method_details},
                                {"support_quartiles", result.support_quartiles},
-                               {"superg_below_one_pixel_of_support", result.unsupported}};
+                               {"superg_below_one_pixel_of_support", result.unsupported},
+                               {"phase_ms_per_step", PhaseMetrics(phases, steps)},
+                               {"peak_rss_mb", PeakResidentMb()}};
   Document summary("Stage 3");
   summary.Text("`" + result.method + "` language field on " + std::to_string(result.superg) +
                " SuperGs from " + std::to_string(result.views) + " training views (" +
@@ -177,6 +186,7 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
   summary.Text(
       "Previews: image and the language field (first three principal components of the SuperG "
       "features).");
+  AddPhaseTable(phases, steps, &summary);
   out.Commit(metrics, summary, "summary.md", config);
   return result;
 }

@@ -44,5 +44,22 @@ TEST(PhaseProfile, NestedPhasesAreExclusive) {
   EXPECT_NEAR(profile.TotalMilliseconds(), outer + inner + profile.phases()[1].milliseconds, 1e-9);
 }
 
+TEST(PhaseProfile, AnInnerProfileAddsItsPhasesToTheOuterOne) {
+  PhaseProfile outer, inner;
+  {
+    const ActivePhaseProfile a(&outer);
+    { ScopedPhase p("stage work"); }
+    {
+      const ActivePhaseProfile b(&inner);
+      for (int k = 0; k < 3; ++k) ScopedPhase p("step");
+    }
+    { ScopedPhase p("stage work"); }
+  }
+  EXPECT_EQ(inner.Calls("step"), 3);
+  EXPECT_EQ(inner.Calls("stage work"), 0);
+  EXPECT_EQ(outer.Calls("step"), 3);
+  EXPECT_EQ(outer.Calls("stage work"), 2);
+}
+
 }  // namespace
 }  // namespace sg
