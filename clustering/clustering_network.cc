@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
+#include "clustering/anchor_groups.h"
+#include "clustering/network_kernels.h"
 #include "core/error.h"
 #include "core/spatial/point_index.h"
 
@@ -143,78 +146,305 @@ void ClusteringNetwork::AddTensors(ParameterStore* store, std::mt19937_64& rng) 
   AddMlp(store, kAssociationName, shapes[next], rng);
 }
 
+namespace {
+
 template <typename S>
-struct ClusteringNetwork::Association {
-  RowMatrix<S> diff[kNumEncoders], hidden[kNumEncoders], encoded[kNumEncoders];
-  RowMatrix<S> concat, sg_hidden, logits;
-  MlpWeights<S> weights[kNumEncoders], sg;
-  std::vector<S> A;  // rows x k
+using Row = Eigen::Matrix<S, 1, Eigen::Dynamic>;
+template <typename S>
+using Col = Eigen::Matrix<S, Eigen::Dynamic, 1>;
+using ConstMap = Eigen::Map<const RowMatrix<double>>;
+
+// Anchors per chunk: a chunk's activations (k candidate rows per anchor) stay in the L2 cache.
+constexpr int kChunk = 256;
+
+// The network's weights rearranged for batched evaluation, by exact algebra:
+//  - every first layer that sees a difference (an encoder's, or F_sg's slice of a switched-off
+//    encoder) is linear in it, (e_i - ê_j) W = e_i W - ê_j W, so it is applied once per anchor
+//    and once per centre instead of once per candidate row;
+//  - an encoder's output layer feeds only F_sg's first layer, so the two fold into
+//    M_e = W2_e W1_sg,e and one bias c = b1_sg + sum_e b2_e W1_sg,e.
+// F_sg's pre-activation on row (i, j) is then, with P = e W per anchor and Q = ê W per centre,
+//   sum_(e on) relu(P_e,i - Q_e,j + b1_e) M_e + c + sum_(e off) (P_e,i - Q_e,j).
+template <typename S>
+struct Folded {
+  struct Projection {
+    int column, dim;  // the columns it reads of the stacked [x | f^s | f^g]
+    int slot;         // the encoder's block of hidden units, or -1: adds into F_sg's pre-activation
+    int concat;       // first row of the encoder's slice of W1_sg
+    int block;        // first parameter block of the encoder's MLP (slot >= 0)
+    RowMatrix<S> w;   // dim x hidden
+  };
+  std::vector<Projection> projections;
+  int hidden = 0, slots = 0, concat = 0, sg_block = 0;
+  RowMatrix<S> b1;     // slots x hidden: the encoders' first-layer biases
+  RowMatrix<S> M, Mt;  // (slots * hidden) x hidden, and its transpose
+  Row<S> c;
+  Col<S> w2;  // F_sg's output layer (its bias is common to an anchor's candidates: A ignores it)
 };
 
 template <typename S>
-void ClusteringNetwork::Associate(const ClusteringData& d, const std::vector<int>& batch,
-                                  const double* const* params, const RowMatrix<S>& cx,
-                                  const RowMatrix<S>& cs, const RowMatrix<S>& cg,
-                                  Association<S>* a) const {
-  const int B = static_cast<int>(batch.size()), k = d.k, rows = B * k;
-  const RowMatrix<double>* data[kNumEncoders] = {&d.x, &d.s, &d.g};
-  const RowMatrix<S>* centres[kNumEncoders] = {&cx, &cs, &cg};
-  int block = 0, concat = 0;
-  for (int e = 0; e < kNumEncoders; ++e) {
-    RowMatrix<S>& diff = a->diff[e];
-    diff.resize(rows, dims_[e]);
-    for (int b = 0; b < B; ++b)
-      for (int m = 0; m < k; ++m) {
-        const int i = batch[b], j = d.candidates[size_t(i) * k + m];
-        diff.row(b * k + m) = data[e]->row(i).template cast<S>() - centres[e]->row(j);
-      }
-    if (enabled(Encoder(e))) {
-      a->weights[e] = MlpWeights<S>({dims_[e], options_.hidden, options_.hidden}, params + block);
-      a->weights[e].Forward(diff, &a->encoded[e], &a->hidden[e]);
-      block += 4;
-    } else {
-      a->encoded[e] = diff;
-    }
-    concat += static_cast<int>(a->encoded[e].cols());
+Folded<S> Fold(const ClusteringNetwork& net, const double* const* params) {
+  Folded<S> f;
+  const int h = f.hidden = net.options().hidden;
+  const int column[ClusteringNetwork::kNumEncoders] = {0, 3,
+                                                       3 + net.dim(ClusteringNetwork::kVarphi)};
+  for (int e = 0; e < ClusteringNetwork::kNumEncoders; ++e) {
+    const bool on = net.enabled(ClusteringNetwork::Encoder(e));
+    f.concat += on ? h : net.dim(ClusteringNetwork::Encoder(e));
+    f.slots += on;
+    f.sg_block += on ? 4 : 0;
   }
-  a->concat.resize(rows, concat);
-  for (int e = 0, at = 0; e < kNumEncoders; at += static_cast<int>(a->encoded[e].cols()), ++e)
-    a->concat.middleCols(at, a->encoded[e].cols()) = a->encoded[e];
-  a->sg = MlpWeights<S>({concat, options_.hidden, 1}, params + block);
-  a->sg.Forward(a->concat, &a->logits, &a->sg_hidden);
-  a->A.resize(size_t(rows));
-  for (int b = 0; b < B; ++b) {
-    S top = a->logits(b * k, 0);
-    for (int m = 1; m < k; ++m) top = std::max(top, a->logits(b * k + m, 0));
-    S sum = 0;
-    for (int m = 0; m < k; ++m) sum += (a->A[b * k + m] = std::exp(a->logits(b * k + m, 0) - top));
-    for (int m = 0; m < k; ++m) a->A[b * k + m] /= sum;
+  const ConstMap w1_sg(params[f.sg_block], f.concat, h);
+  RowMatrix<double> M(f.slots * h, h);
+  Row<double> c = Eigen::Map<const Row<double>>(params[f.sg_block + 1], h);
+  f.b1.resize(f.slots, h);
+  for (int e = 0, block = 0, slot = 0, at = 0; e < ClusteringNetwork::kNumEncoders; ++e) {
+    const int dim = net.dim(ClusteringNetwork::Encoder(e));
+    if (net.enabled(ClusteringNetwork::Encoder(e))) {
+      const auto slice = w1_sg.middleRows(at, h);
+      f.projections.push_back(
+          {column[e], dim, slot, at, block, ConstMap(params[block], dim, h).template cast<S>()});
+      f.b1.row(slot) = Eigen::Map<const Row<double>>(params[block + 1], h).template cast<S>();
+      M.middleRows(slot * h, h).noalias() = ConstMap(params[block + 2], h, h) * slice;
+      c.noalias() += Eigen::Map<const Row<double>>(params[block + 3], h) * slice;
+      block += 4;
+      ++slot;
+      at += h;
+    } else {
+      if (dim > 0)
+        f.projections.push_back(
+            {column[e], dim, -1, at, -1, w1_sg.middleRows(at, dim).template cast<S>()});
+      at += dim;
+    }
+  }
+  f.M = M.cast<S>();
+  f.Mt = f.M.transpose();
+  f.c = c.cast<S>();
+  f.w2 = Eigen::Map<const Col<double>>(params[f.sg_block + 2], h).template cast<S>();
+  return f;
+}
+
+// Gradients with respect to the folded weights (w per projection), summed over rows.
+template <typename S>
+struct FoldedGradients {
+  RowMatrix<S> M, b1;
+  Row<S> c;
+  Col<S> w2;
+  S b2 = 0;
+  std::vector<RowMatrix<S>> w;
+
+  explicit FoldedGradients(const Folded<S>& f)
+      : M(RowMatrix<S>::Zero(f.M.rows(), f.M.cols())),
+        b1(RowMatrix<S>::Zero(f.b1.rows(), f.b1.cols())),
+        c(Row<S>::Zero(f.hidden)),
+        w2(Col<S>::Zero(f.hidden)) {
+    for (const auto& p : f.projections) w.push_back(RowMatrix<S>::Zero(p.w.rows(), p.w.cols()));
+  }
+  void Add(const FoldedGradients& o) {
+    M += o.M;
+    b1 += o.b1;
+    c += o.c;
+    w2 += o.w2;
+    b2 += o.b2;
+    for (size_t p = 0; p < w.size(); ++p) w[p] += o.w[p];
+  }
+};
+
+// Back to the parameter blocks, through M_e = W2_e W1_sg,e and c = b1_sg + sum_e b2_e W1_sg,e.
+template <typename S>
+void Unfold(const Folded<S>& f, const double* const* params, const FoldedGradients<S>& g,
+            double** gradients) {
+  const int h = f.hidden;
+  auto write = [&](int block, const RowMatrix<double>& value) {
+    if (gradients[block])
+      Eigen::Map<RowMatrix<double>>(gradients[block], value.rows(), value.cols()) = value;
+  };
+  const ConstMap w1_sg(params[f.sg_block], f.concat, h);
+  const RowMatrix<double> dc = g.c.template cast<double>();
+  RowMatrix<double> d_w1_sg = RowMatrix<double>::Zero(f.concat, h);
+  for (size_t p = 0; p < f.projections.size(); ++p) {
+    const auto& proj = f.projections[p];
+    if (proj.slot < 0) {
+      d_w1_sg.middleRows(proj.concat, proj.dim) = g.w[p].template cast<double>();
+      continue;
+    }
+    const auto slice = w1_sg.middleRows(proj.concat, h);
+    const RowMatrix<double> dM = g.M.middleRows(proj.slot * h, h).template cast<double>();
+    write(proj.block, g.w[p].template cast<double>());
+    write(proj.block + 1, g.b1.row(proj.slot).template cast<double>());
+    write(proj.block + 2, dM * slice.transpose());
+    write(proj.block + 3, dc * slice.transpose());
+    d_w1_sg.middleRows(proj.concat, h) = ConstMap(params[proj.block + 2], h, h).transpose() * dM +
+                                         ConstMap(params[proj.block + 3], 1, h).transpose() * dc;
+  }
+  write(f.sg_block, d_w1_sg);
+  write(f.sg_block + 1, dc);
+  write(f.sg_block + 2, g.w2.template cast<double>());
+  write(f.sg_block + 3, RowMatrix<double>::Constant(1, 1, double(g.b2)));
+}
+
+// C = A B, or C += A B, for row-major blocks (network_kernels.h).
+template <typename A, typename B, typename C>
+void Product(const A& a, const B& b, C&& c, bool accumulate) {
+  MultiplyAdd(static_cast<int>(c.rows()), static_cast<int>(c.cols()), static_cast<int>(a.cols()),
+              a.data(), a.outerStride(), 1, b.data(), b.outerStride(), c.data(), c.outerStride(),
+              accumulate);
+}
+// C += Aᵀ B for row-major blocks A and B.
+template <typename A, typename B, typename C>
+void TransposedProduct(const A& a, const B& b, C&& c) {
+  MultiplyAdd(static_cast<int>(c.rows()), static_cast<int>(c.cols()), static_cast<int>(a.rows()),
+              a.data(), 1, a.outerStride(), b.data(), b.outerStride(), c.data(), c.outerStride(),
+              true);
+}
+
+// Q = ê W for every projection: S x (projections * hidden).
+template <typename S>
+void ProjectCentres(const Folded<S>& f, const RowMatrix<S>& centres, RowMatrix<S>* Q) {
+  Q->resize(centres.rows(), Eigen::Index(f.projections.size()) * f.hidden);
+  for (size_t p = 0; p < f.projections.size(); ++p) {
+    const auto& proj = f.projections[p];
+    Product(centres.middleCols(proj.column, proj.dim), proj.w,
+            Q->middleCols(p * f.hidden, f.hidden), false);
   }
 }
 
-namespace {
+int BatchSize(const ClusteringData& d, const std::vector<int>& batch) {
+  return batch.empty() ? d.anchors() : static_cast<int>(batch.size());
+}
 
-// ê_j = sum A e_i / sum A over the rows pointing at j; centres no row points at keep `previous`.
+// One chunk of anchors with its k candidate rows each: the gathered inputs, the activations of
+// one association and what its backward needs, sized for kChunk anchors. One per thread, kept
+// between calls, so that the passes allocate nothing.
 template <typename S>
-void Refine(const ClusteringData& d, const std::vector<int>& batch, const std::vector<S>& A,
-            const RowMatrix<double>& e, const RowMatrix<S>& previous, RowMatrix<S>* next,
-            std::vector<S>* weight) {
-  const int k = d.k;
-  *next = RowMatrix<S>::Zero(previous.rows(), previous.cols());
-  weight->assign(size_t(previous.rows()), S(0));
-  for (size_t b = 0; b < batch.size(); ++b)
-    for (int m = 0; m < k; ++m) {
-      const int i = batch[b], j = d.candidates[size_t(i) * k + m];
-      const S w = A[b * k + m];
-      next->row(j) += w * e.row(i).template cast<S>();
-      (*weight)[j] += w;
-    }
-  for (int j = 0; j < previous.rows(); ++j) {
-    if ((*weight)[j] > S(0))
-      next->row(j) /= (*weight)[j];
-    else
-      next->row(j) = previous.row(j);
+struct Chunk {
+  int first = 0, count = 0;  // batch positions [first, first + count)
+  std::vector<int> superg;   // per row: the candidate j
+  RowMatrix<S> X;            // per anchor: e_i, stacked
+  RowMatrix<S> H;            // per row: the encoders' hidden units
+  RowMatrix<S> hidden;       // per row: F_sg's hidden units
+  Col<S> logits, d_logits;
+  std::vector<S> A, dA;
+  RowMatrix<S> d_pre, d_H, d_P;
+
+  static Chunk& ForThisThread(const Folded<S>& f, int k, int stacked) {
+    static thread_local Chunk c;
+    const int rows = kChunk * k, h = f.hidden, width = f.slots * f.hidden;
+    c.superg.resize(size_t(rows));
+    c.X.resize(kChunk, stacked);
+    c.H.resize(rows, width);
+    c.hidden.resize(rows, h);
+    c.logits.resize(rows);
+    c.d_logits.resize(rows);
+    c.A.resize(size_t(rows));
+    c.dA.resize(size_t(rows));
+    c.d_pre.resize(rows, h);
+    c.d_H.resize(rows, width);
+    c.d_P.resize(kChunk, h);
+    return c;
   }
+  int rows(int k) const { return count * k; }
+};
+
+template <typename S>
+void Gather(const ClusteringData& d, const std::vector<int>& batch, int first, int count,
+            Chunk<S>* c) {
+  const int k = d.k, ds = static_cast<int>(d.s.cols()), dg = static_cast<int>(d.g.cols());
+  c->first = first;
+  c->count = count;
+  for (int a = 0; a < count; ++a) {
+    const int i = batch.empty() ? first + a : batch[first + a];
+    S* e = c->X.row(a).data();
+    for (int col = 0; col < 3; ++col) e[col] = S(d.x(i, col));
+    for (int col = 0; col < ds; ++col) e[3 + col] = S(d.s(i, col));
+    for (int col = 0; col < dg; ++col) e[3 + ds + col] = S(d.g(i, col));
+    for (int m = 0; m < k; ++m) c->superg[size_t(a) * k + m] = d.candidates[size_t(i) * k + m];
+  }
+}
+
+// A over the chunk's rows from the anchors' projections P and the centres' Q.
+template <typename S>
+void Associate(const Folded<S>& f, int k, const RowMatrix<S>& projected, const RowMatrix<S>& Q,
+               Chunk<S>* c) {
+  const int R = c->rows(k), h = f.hidden;
+  const S* P = projected.row(c->first).data();
+  auto H = c->H.topRows(R);
+  auto hidden = c->hidden.topRows(R);
+  for (size_t p = 0; p < f.projections.size(); ++p) {
+    const int slot = f.projections[p].slot;
+    if (slot < 0) continue;
+    CandidateDifferences(R, k, h, P + p * h, projected.cols(), Q.data() + p * h, Q.cols(),
+                         c->superg.data(), f.b1.row(slot).data(), H.data() + slot * h, H.cols(),
+                         false);
+  }
+  if (f.slots > 0)
+    Product(H, f.M, hidden, false);
+  else
+    hidden.setZero();
+  for (size_t p = 0; p < f.projections.size(); ++p)
+    if (f.projections[p].slot < 0)
+      CandidateDifferences(R, k, h, P + p * h, projected.cols(), Q.data() + p * h, Q.cols(),
+                           c->superg.data(), static_cast<const S*>(nullptr), hidden.data(),
+                           hidden.cols(), true);
+  AddBiasRelu(R, h, f.c.data(), hidden.data(), hidden.cols());
+  c->logits.head(R).noalias() = hidden * f.w2;
+  // Softmax over each anchor's candidates.
+  for (int a = 0; a < c->count; ++a) {
+    const S* logit = c->logits.data() + a * k;
+    S* A = c->A.data() + size_t(a) * k;
+    S top = logit[0];
+    for (int m = 1; m < k; ++m) top = std::max(top, logit[m]);
+    S sum = 0;
+    for (int m = 0; m < k; ++m) sum += (A[m] = std::exp(logit[m] - top));
+    for (int m = 0; m < k; ++m) A[m] /= sum;
+  }
+}
+
+// From dL/dA over the chunk's rows (c->dA): the folded weights' gradients into g and dL/dQ into
+// dQ (both summed over the rows). Needs the chunk's Associate.
+template <typename S>
+void BackwardChunk(const Folded<S>& f, int k, Chunk<S>* c, FoldedGradients<S>* g,
+                   typename GroupPartials<S>::Map* dQ) {
+  const int R = c->rows(k), h = f.hidden;
+  for (int a = 0; a < c->count; ++a) {
+    const S* A = c->A.data() + size_t(a) * k;
+    const S* dA = c->dA.data() + size_t(a) * k;
+    S dot = 0;
+    for (int m = 0; m < k; ++m) dot += A[m] * dA[m];
+    for (int m = 0; m < k; ++m) c->d_logits[a * k + m] = A[m] * (dA[m] - dot);
+  }
+  const auto hidden = c->hidden.topRows(R);
+  const auto d_logits = c->d_logits.head(R);
+  g->w2.noalias() += hidden.transpose() * d_logits;
+  g->b2 += d_logits.sum();
+  auto d_pre = c->d_pre.topRows(R);
+  d_pre.noalias() = d_logits * f.w2.transpose();
+  KeepActive(R, h, hidden.data(), hidden.cols(), d_pre.data(), d_pre.cols());
+  g->c += d_pre.colwise().sum();
+  auto d_H = c->d_H.topRows(R);
+  if (f.slots > 0) {
+    const auto H = c->H.topRows(R);
+    TransposedProduct(H, d_pre, g->M);
+    Product(d_pre, f.Mt, d_H, false);
+    KeepActive(R, static_cast<int>(H.cols()), H.data(), H.cols(), d_H.data(), d_H.cols());
+  }
+  auto d_P = c->d_P.topRows(c->count);
+  for (size_t p = 0; p < f.projections.size(); ++p) {
+    const auto& proj = f.projections[p];
+    // dL/d(P_i - Q_j) per row: the encoder's first-layer pre-activation, or F_sg's.
+    const S* dZ = proj.slot >= 0 ? d_H.data() + proj.slot * h : d_pre.data();
+    ScatterDifferences(R, k, h, dZ, proj.slot >= 0 ? d_H.cols() : d_pre.cols(), d_P.data(),
+                       d_P.cols(), dQ->data() + p * h, dQ->cols(), c->superg.data());
+    if (proj.slot >= 0) g->b1.row(proj.slot) += d_P.colwise().sum();
+    TransposedProduct(c->X.topRows(c->count).middleCols(proj.column, proj.dim), d_P, g->w[p]);
+  }
+}
+
+template <typename S>
+RowMatrix<S> StackedInitialCentres(const ClusteringData& d) {
+  RowMatrix<double> c(d.superg(), d.stacked_dim());
+  c << d.x0, d.s0, d.g0;
+  return c.cast<S>();
 }
 
 }  // namespace
@@ -222,130 +452,175 @@ void Refine(const ClusteringData& d, const std::vector<int>& batch, const std::v
 template <typename S>
 void ClusteringNetwork::Forward(const ClusteringData& d, const std::vector<int>& batch,
                                 const double* const* params, Trace<S>* trace) const {
-  const int T = options_.unrolled;
-  trace->cx.assign(1, d.x0.cast<S>());
-  trace->cg.assign(1, d.g0.cast<S>());
-  trace->cs.assign(1, d.s0.cast<S>());
-  trace->A.clear();
-  std::vector<S> weight;
-  for (int t = 0; t <= T; ++t) {
-    Association<S> a;
-    Associate(d, batch, params, trace->cx[t], trace->cs[t], trace->cg[t], &a);
-    trace->A.push_back(a.A);
-    if (t == T) break;
-    RowMatrix<S> nx, ng, ns;
-    Refine(d, batch, a.A, d.x, trace->cx[t], &nx, &weight);
-    Refine(d, batch, a.A, d.g, trace->cg[t], &ng, &weight);
-    Refine(d, batch, a.A, d.s, trace->cs[t], &ns, &weight);
-    trace->cx.push_back(std::move(nx));
-    trace->cg.push_back(std::move(ng));
-    trace->cs.push_back(std::move(ns));
+  const Folded<S> f = Fold<S>(*this, params);
+  const int T = options_.unrolled, k = d.k, B = BatchSize(d, batch), D = d.stacked_dim(),
+            superg = d.superg(), h = f.hidden;
+  const AnchorGroups groups(B, int64_t(superg) * (D + 1));
+  trace->projected.resize(B, Eigen::Index(f.projections.size()) * h);
+  groups.ParallelFor([&](int, int begin, int end) {
+    Chunk<S>& c = Chunk<S>::ForThisThread(f, k, D);
+    for (int first = begin; first < end; first += kChunk) {
+      Gather(d, batch, first, std::min(kChunk, end - first), &c);
+      for (size_t p = 0; p < f.projections.size(); ++p)
+        Product(c.X.topRows(c.count).middleCols(f.projections[p].column, f.projections[p].dim),
+                f.projections[p].w, trace->projected.block(first, p * h, c.count, h), false);
+    }
+  });
+  trace->centres.assign(1, StackedInitialCentres<S>(d));
+  trace->weight.clear();
+  trace->A.resize(size_t(B) * k);
+  GroupPartials<S>& partials = trace->partials;  // per group: [sum A e_i | sum A] per centre
+  partials.Resize(groups.size(), superg, D + 1);
+  RowMatrix<S> Q, sums;
+  for (int t = 0;; ++t) {
+    const RowMatrix<S>& centres = trace->centres[t];
+    ProjectCentres(f, centres, &Q);
+    const bool last = t == T;
+    groups.ParallelFor([&](int g, int begin, int end) {
+      Chunk<S>& c = Chunk<S>::ForThisThread(f, k, D);
+      S* partial = last ? nullptr : partials.Zeroed(g).data();  // S x (D + 1)
+      for (int first = begin; first < end; first += kChunk) {
+        Gather(d, batch, first, std::min(kChunk, end - first), &c);
+        Associate(f, k, trace->projected, Q, &c);
+        if (last) {
+          std::copy(c.A.begin(), c.A.begin() + c.rows(k), trace->A.begin() + size_t(first) * k);
+          continue;
+        }
+        for (int r = 0; r < c.rows(k); ++r) {
+          S* sum = partial + size_t(c.superg[r]) * (D + 1);
+          const S* e = c.X.row(r / k).data();
+          const S w = c.A[r];
+          for (int col = 0; col < D; ++col) sum[col] += w * e[col];
+          sum[D] += w;
+        }
+      }
+    });
+    if (last) break;
+    // ê_j = sum A e_i / sum A over the rows pointing at j; centres no row points at keep theirs.
+    partials.Sum(&sums);
+    RowMatrix<S> next(superg, D);
+    std::vector<S> weight(superg);
+    for (int j = 0; j < superg; ++j) {
+      weight[j] = sums(j, D);
+      if (weight[j] > S(0))
+        next.row(j) = sums.row(j).head(D) / weight[j];
+      else
+        next.row(j) = centres.row(j);
+    }
+    trace->centres.push_back(std::move(next));
+    trace->weight.push_back(std::move(weight));
   }
 }
 
 template <typename S>
 void ClusteringNetwork::Backward(const ClusteringData& d, const std::vector<int>& batch,
-                                 const double* const* params, const Trace<S>& trace,
-                                 std::vector<S> dA, RowMatrix<S> dcx, RowMatrix<S> dcg,
-                                 RowMatrix<S> dcs, double** gradients) const {
-  const int T = options_.unrolled, k = d.k, B = static_cast<int>(batch.size());
-  const std::vector<std::string> names = TensorNames();
-  const int blocks = static_cast<int>(names.size());
-  std::vector<RowMatrix<S>> grad(blocks);  // accumulated over the unrolled iterations
+                                 const double* const* params, Trace<S>* scratch,
+                                 const std::vector<S>& dA, const RowMatrix<S>& d_centres,
+                                 double** gradients) const {
+  const Folded<S> f = Fold<S>(*this, params);
+  const int T = options_.unrolled, k = d.k, B = BatchSize(d, batch), D = d.stacked_dim(),
+            superg = d.superg(), h = f.hidden;
+  const int width = static_cast<int>(f.projections.size()) * h;
+  const AnchorGroups groups(B, int64_t(superg) * width);
+  std::vector<FoldedGradients<S>> sums(groups.size(), FoldedGradients<S>(f));  // over all t
+  const Trace<S>& trace = *scratch;
+  GroupPartials<S>& dQ_partials = scratch->partials;
+  dQ_partials.Resize(groups.size(), superg, width);
+  FoldedGradients<S> total(f);          // receives the centres' side of the first layers
+  RowMatrix<S> Q, dQ, grad, grad_next;  // dL/dê^(t), dL/dê^(t+1)
   for (int t = T; t >= 0; --t) {
-    Association<S> a;
-    Associate(d, batch, params, trace.cx[t], trace.cs[t], trace.cg[t], &a);
-    // Softmax over each anchor's candidates.
-    RowMatrix<S> d_logits(B * k, 1);
-    for (int b = 0; b < B; ++b) {
-      S dot = 0;
-      for (int m = 0; m < k; ++m) dot += a.A[b * k + m] * dA[b * k + m];
-      for (int m = 0; m < k; ++m) d_logits(b * k + m, 0) = a.A[b * k + m] * (dA[b * k + m] - dot);
+    ProjectCentres(f, trace.centres[t], &Q);
+    groups.ParallelFor([&](int g, int begin, int end) {
+      Chunk<S>& c = Chunk<S>::ForThisThread(f, k, D);
+      typename GroupPartials<S>::Map dQ_partial = dQ_partials.Zeroed(g);
+      for (int first = begin; first < end; first += kChunk) {
+        Gather(d, batch, first, std::min(kChunk, end - first), &c);
+        Associate(f, k, trace.projected, Q, &c);
+        if (t == T) {
+          std::copy(dA.begin() + size_t(first) * k, dA.begin() + size_t(first + c.count) * k,
+                    c.dA.begin());
+        } else {
+          // ê^(t+1)_j = sum A e_i / w_j: d ê_j / d A_row = (e_i - ê_j) / w_j.
+          for (int r = 0; r < c.rows(k); ++r) {
+            const int j = c.superg[r];
+            const S w = trace.weight[t][j];
+            const S* e = c.X.row(r / k).data();
+            const S* centre = trace.centres[t + 1].row(j).data();
+            const S* dc = grad_next.row(j).data();
+            S dot = 0;
+            for (int col = 0; col < D; ++col) dot += dc[col] * (e[col] - centre[col]);
+            c.dA[r] = w > S(0) ? dot / w : S(0);
+          }
+        }
+        BackwardChunk(f, k, &c, &sums[g], &dQ_partial);
+      }
+    });
+    dQ_partials.Sum(&dQ);
+    // dL/dê^(t): what ê^(t+1) passes through for centres without rows, plus the first layers'.
+    if (t == T) {
+      grad = d_centres;
+    } else {
+      grad = grad_next;
+      for (int j = 0; j < superg; ++j)
+        if (trace.weight[t][j] > S(0)) grad.row(j).setZero();
     }
-    MlpGradients<S> g_sg;
-    RowMatrix<S> d_concat;
-    MlpBackward(a.sg, a.concat, a.sg_hidden, d_logits, &g_sg, &d_concat);
-    int block = 0, at = 0;
-    auto accumulate = [&](int first, const MlpGradients<S>& g) {
-      const RowMatrix<S> parts[4] = {g.w1, g.b1, g.w2, g.b2};
-      for (int p = 0; p < 4; ++p) {
-        if (grad[first + p].size() == 0)
-          grad[first + p] = RowMatrix<S>::Zero(parts[p].rows(), parts[p].cols());
-        grad[first + p] += parts[p];
-      }
-    };
-    RowMatrix<S>* d_centres[kNumEncoders] = {&dcx, &dcs, &dcg};
-    for (int e = 0; e < kNumEncoders; ++e) {
-      const int width = static_cast<int>(a.encoded[e].cols());
-      RowMatrix<S> d_diff = d_concat.middleCols(at, width);
-      at += width;
-      if (enabled(Encoder(e))) {
-        MlpGradients<S> g;
-        RowMatrix<S> dx;
-        MlpBackward(a.weights[e], a.diff[e], a.hidden[e], d_diff, &g, &dx);
-        accumulate(block, g);
-        block += 4;
-        d_diff = dx;
-      }
-      // diff = e_i - ê_j: the centre gets minus the row's gradient.
-      for (int b = 0; b < B; ++b)
-        for (int m = 0; m < k; ++m)
-          d_centres[e]->row(d.candidates[size_t(batch[b]) * k + m]) -= d_diff.row(b * k + m);
+    for (size_t p = 0; p < f.projections.size(); ++p) {
+      const auto& proj = f.projections[p];
+      const auto dq = dQ.middleCols(p * h, h);
+      grad.middleCols(proj.column, proj.dim).noalias() += dq * proj.w.transpose();
+      total.w[p].noalias() += trace.centres[t].middleCols(proj.column, proj.dim).transpose() * dq;
     }
-    accumulate(block, g_sg);
-    if (t == 0) break;  // ê^(0) is data
-    // ê^(t) = Refine(A^(t-1)): d ê_j / d A_row = (e_i - ê_j) / w_j; centres without rows pass
-    // through.
-    std::vector<S> weight(size_t(d.superg()), S(0));
-    for (int b = 0; b < B; ++b)
-      for (int m = 0; m < k; ++m)
-        weight[d.candidates[size_t(batch[b]) * k + m]] += trace.A[t - 1][b * k + m];
-    std::vector<S> dA_prev(size_t(B) * k, S(0));
-    const RowMatrix<double>* data[kNumEncoders] = {&d.x, &d.s, &d.g};
-    const RowMatrix<S>* centres[kNumEncoders] = {&trace.cx[t], &trace.cs[t], &trace.cg[t]};
-    for (int b = 0; b < B; ++b)
-      for (int m = 0; m < k; ++m) {
-        const int i = batch[b], j = d.candidates[size_t(i) * k + m];
-        S sum = 0;
-        for (int e = 0; e < kNumEncoders; ++e)
-          sum += d_centres[e]->row(j).dot(data[e]->row(i).template cast<S>() - centres[e]->row(j));
-        dA_prev[b * k + m] = sum / weight[j];
-      }
-    for (int e = 0; e < kNumEncoders; ++e)
-      for (int j = 0; j < d.superg(); ++j)
-        if (weight[j] > S(0)) d_centres[e]->row(j).setZero();
-    dA = std::move(dA_prev);
+    grad_next.swap(grad);
   }
-  for (int b = 0; b < blocks; ++b)
-    if (gradients[b]) {
-      if (grad[b].size() == 0) continue;  // cannot happen: every block is used at every t
-      for (Eigen::Index e = 0; e < grad[b].size(); ++e) gradients[b][e] = double(grad[b].data()[e]);
-    }
+  for (const FoldedGradients<S>& s : sums) total.Add(s);
+  Unfold(f, params, total, gradients);
+}
+
+template <typename S>
+std::unique_ptr<ClusteringNetwork::Trace<S>> ClusteringNetwork::TakeTrace() const {
+  std::lock_guard<std::mutex> lock(traces_mutex_);
+  auto& pool = [this]() -> std::vector<std::unique_ptr<Trace<S>>>& {
+    if constexpr (std::is_same_v<S, float>)
+      return float_traces_;
+    else
+      return double_traces_;
+  }();
+  if (pool.empty()) return std::make_unique<Trace<S>>();
+  std::unique_ptr<Trace<S>> trace = std::move(pool.back());
+  pool.pop_back();
+  return trace;
+}
+
+template <typename S>
+void ClusteringNetwork::ReturnTrace(std::unique_ptr<Trace<S>> trace) const {
+  std::lock_guard<std::mutex> lock(traces_mutex_);
+  if constexpr (std::is_same_v<S, float>)
+    float_traces_.push_back(std::move(trace));
+  else
+    double_traces_.push_back(std::move(trace));
 }
 
 SuperGAssignment ClusteringNetwork::Assign(const ClusteringData& d,
                                            const double* const* params) const {
-  std::vector<int> all(static_cast<size_t>(d.anchors()));
-  for (int i = 0; i < d.anchors(); ++i) all[i] = i;
-  Trace<float> trace;
-  Forward(d, all, params, &trace);
-  const std::vector<float>& A = trace.A.back();
-  std::vector<int> raw(all.size());
+  std::unique_ptr<Trace<float>> trace = TakeTrace<float>();
+  Forward(d, {}, params, trace.get());
+  std::vector<int> raw(size_t(d.anchors()));
   for (int i = 0; i < d.anchors(); ++i) {
-    int best = 0;
-    for (int m = 1; m < d.k; ++m)
-      if (A[size_t(i) * d.k + m] > A[size_t(i) * d.k + best]) best = m;
-    raw[i] = d.candidates[size_t(i) * d.k + best];
+    const float* A = trace->A.data() + size_t(i) * d.k;
+    raw[i] = d.candidates[size_t(i) * d.k + (std::max_element(A, A + d.k) - A)];
   }
+  ReturnTrace(std::move(trace));
   return CompactAssignment(raw);
 }
 
-#define SG_INSTANTIATE(S)                                                                    \
-  template void ClusteringNetwork::Forward(const ClusteringData&, const std::vector<int>&,   \
-                                           const double* const*, Trace<S>*) const;           \
-  template void ClusteringNetwork::Backward(                                                 \
-      const ClusteringData&, const std::vector<int>&, const double* const*, const Trace<S>&, \
-      std::vector<S>, RowMatrix<S>, RowMatrix<S>, RowMatrix<S>, double**) const;
+#define SG_INSTANTIATE(S)                                                                     \
+  template void ClusteringNetwork::Forward(const ClusteringData&, const std::vector<int>&,    \
+                                           const double* const*, Trace<S>*) const;            \
+  template void ClusteringNetwork::Backward(                                                  \
+      const ClusteringData&, const std::vector<int>&, const double* const*, Trace<S>*,        \
+      const std::vector<S>&, const RowMatrix<S>&, double**) const;                            \
+  template std::unique_ptr<ClusteringNetwork::Trace<S>> ClusteringNetwork::TakeTrace() const; \
+  template void ClusteringNetwork::ReturnTrace(std::unique_ptr<Trace<S>>) const;
 SG_INSTANTIATE(float)
 SG_INSTANTIATE(double)
 #undef SG_INSTANTIATE

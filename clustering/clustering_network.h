@@ -9,12 +9,19 @@
 // through unchanged (the appendix's component ablation; with none, F_sg sees the raw differences).
 // Every encoder and F_sg is a one-hidden-layer ReLU MLP (core/model/mlp.h) whose four tensors live
 // in the parameter store as "clustering.<name>.*".
+// Forward and Backward run over chunks of anchors in parallel, on the weights rearranged into an
+// equivalent form that needs less arithmetic per candidate (clustering_network.cc); sums over
+// anchors are taken per fixed anchor group and added in group order (anchor_groups.h), so the
+// results do not depend on the number of threads.
 #pragma once
 
+#include <memory>
+#include <mutex>
 #include <random>
 #include <string>
 #include <vector>
 
+#include "clustering/anchor_groups.h"
 #include "clustering/clustering_method.h"
 #include "core/model/mlp.h"
 #include "core/optim/parameter_store.h"
@@ -38,6 +45,10 @@ struct ClusteringData {
   int k = 0;
   int anchors() const { return static_cast<int>(x.rows()); }
   int superg() const { return static_cast<int>(x0.rows()); }
+  // The features stacked in encoder order, [x | f^s | f^g], as the network's centres are kept.
+  int stacked_dim() const { return static_cast<int>(3 + s.cols() + g.cols()); }
+  int s_column() const { return 3; }
+  int g_column() const { return static_cast<int>(3 + s.cols()); }
 };
 
 // Each block scaled to unit RMS row norm, positions by their RMS distance to the mean, so that the
@@ -62,40 +73,49 @@ class ClusteringNetwork {
   std::vector<int32_t> BlockSizes() const;
   const ClusteringNetworkOptions& options() const { return options_; }
   bool enabled(Encoder e) const;
+  int dim(Encoder e) const { return dims_[e]; }  // the encoder's input size
 
-  // The unrolled forward over anchors `batch` (all anchors when empty): A^(t) and ê^(t) for
-  // t = 0..T (ê^(0) are the initial centres; centres no batch anchor points to keep theirs).
+  // The unrolled forward over anchors `batch` (all anchors when empty): ê^(t) for t = 0..T
+  // (ê^(0) are the initial centres; centres no batch anchor points to keep theirs) and A^(T).
   template <typename S>
   struct Trace {
-    std::vector<RowMatrix<S>> cx, cg, cs;  // per t: centres
-    std::vector<std::vector<S>> A;         // per t: |batch| x k
+    std::vector<RowMatrix<S>> centres;   // per t: S x stacked_dim, columns [x̂ | f̂^s | f̂^g]
+    std::vector<std::vector<S>> weight;  // per t < T: sum of A^(t)_ij over i, ê^(t+1)'s denominator
+    std::vector<S> A;                    // A^(T), |batch| x k
+    RowMatrix<S> projected;              // |batch| x (first layers * hidden): e_i W of each
+    GroupPartials<S> partials;           // scratch of the passes, reused by later evaluations
   };
   template <typename S>
   void Forward(const ClusteringData& data, const std::vector<int>& batch,
                const double* const* parameters, Trace<S>* trace) const;
 
-  // Backward through the T refinements, given dL/dA^(T) (|batch| x k) and dL/dê^(T); writes the
-  // gradient of every block (TensorNames order, overwritten) that is non-null.
+  // Backward through the T refinements of `trace` (whose scratch it uses), given dL/dA^(T)
+  // (|batch| x k) and dL/dê^(T) (S x stacked_dim); writes the gradient of every block
+  // (TensorNames order, overwritten) that is non-null. Recomputes the associations rather than
+  // keeping them, so memory stays O(N).
   template <typename S>
   void Backward(const ClusteringData& data, const std::vector<int>& batch,
-                const double* const* parameters, const Trace<S>& trace, std::vector<S> dA,
-                RowMatrix<S> dcx, RowMatrix<S> dcg, RowMatrix<S> dcs, double** gradients) const;
+                const double* const* parameters, Trace<S>* trace, const std::vector<S>& dA,
+                const RowMatrix<S>& d_centres, double** gradients) const;
+
+  // A trace to fill, and back when done: finished traces are reused by later evaluations (one per
+  // concurrent evaluation), so that their large buffers are not allocated and faulted in anew.
+  template <typename S>
+  std::unique_ptr<Trace<S>> TakeTrace() const;
+  template <typename S>
+  void ReturnTrace(std::unique_ptr<Trace<S>> trace) const;
 
   // Hard assignment: each anchor to its candidate of largest A^(T), over all anchors.
   SuperGAssignment Assign(const ClusteringData& data, const double* const* parameters) const;
 
  private:
-  template <typename S>
-  struct Association;  // one evaluation of A from centres, with what its backward needs
-  template <typename S>
-  void Associate(const ClusteringData& data, const std::vector<int>& batch,
-                 const double* const* parameters, const RowMatrix<S>& cx, const RowMatrix<S>& cs,
-                 const RowMatrix<S>& cg, Association<S>* out) const;
-
   std::vector<MlpShape> Shapes() const;  // per MLP, in block order
 
   ClusteringNetworkOptions options_;
   int dims_[kNumEncoders];  // input size of each encoder: 3, Ds, Dg
+  mutable std::mutex traces_mutex_;
+  mutable std::vector<std::unique_ptr<Trace<float>>> float_traces_;
+  mutable std::vector<std::unique_ptr<Trace<double>>> double_traces_;
 };
 
 }  // namespace sg

@@ -3,10 +3,14 @@
 #include <ceres/gradient_checker.h>
 #include <ceres/manifold.h>
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "clustering/clustering_cost.h"
+#include "core/model/mlp.h"
 #include "tests/gradient_check.h"
 
 namespace sg {
@@ -66,6 +70,8 @@ TEST(ClusteringNetwork, GradientCheckerPassesThroughTheUnrolledIterations) {
   o.unrolled = 3;
   o.hidden = 5;
   ExpectGradientsMatch(o, 3);
+  o.hidden = 16;  // the kernels' fixed-width loops
+  ExpectGradientsMatch(o, 3, 2);
 }
 
 TEST(ClusteringNetwork, GradientCheckerPassesWithoutEncodersAndSegmentation) {
@@ -77,6 +83,169 @@ TEST(ClusteringNetwork, GradientCheckerPassesWithoutEncodersAndSegmentation) {
   ExpectGradientsMatch(o, 3);
   o.use_f_phi = true;
   ExpectGradientsMatch(o, 0, 2);  // the appendix's "coordinates and geometry only"
+}
+
+// The objective's terms as the paper writes the network, one candidate row at a time with the
+// plain MLPs: what the batched evaluation must reproduce.
+ClusteringCost::Terms ReferenceTerms(const ClusteringData& d, const ClusteringNetwork& net,
+                                     const std::vector<int>& batch,
+                                     const std::vector<const double*>& params) {
+  const int k = d.k, h = net.options().hidden, B = static_cast<int>(batch.size());
+  const RowMatrix<double>* data[3] = {&d.x, &d.s, &d.g};  // encoder order: phi, varphi, psi
+  RowMatrix<double> centres[3] = {d.x0, d.s0, d.g0};
+  MlpWeights<double> encoders[3];
+  int block = 0, concat = 0;
+  for (int e = 0; e < 3; ++e) {
+    const auto encoder = ClusteringNetwork::Encoder(e);
+    if (net.enabled(encoder)) {
+      encoders[e] = MlpWeights<double>({net.dim(encoder), h, h}, params.data() + block);
+      block += 4;
+    }
+    concat += net.enabled(encoder) ? h : net.dim(encoder);
+  }
+  const MlpWeights<double> f_sg({concat, h, 1}, params.data() + block);
+  std::vector<double> A(size_t(B) * k);
+  for (int t = 0;; ++t) {
+    for (int b = 0; b < B; ++b) {
+      for (int m = 0; m < k; ++m) {
+        const int i = batch[b], j = d.candidates[size_t(i) * k + m];
+        RowMatrix<double> row(1, concat);
+        for (int e = 0, at = 0; e < 3; ++e) {
+          const RowMatrix<double> diff = data[e]->row(i) - centres[e].row(j);
+          if (net.enabled(ClusteringNetwork::Encoder(e))) {
+            RowMatrix<double> y, hidden;
+            encoders[e].Forward(diff, &y, &hidden);
+            row.middleCols(at, h) = y;
+            at += h;
+          } else {
+            row.middleCols(at, diff.cols()) = diff;
+            at += static_cast<int>(diff.cols());
+          }
+        }
+        RowMatrix<double> logit, hidden;
+        f_sg.Forward(row, &logit, &hidden);
+        A[b * k + m] = logit(0, 0);
+      }
+      const double top = *std::max_element(&A[b * k], &A[b * k] + k);
+      double sum = 0;
+      for (int m = 0; m < k; ++m) sum += (A[b * k + m] = std::exp(A[b * k + m] - top));
+      for (int m = 0; m < k; ++m) A[b * k + m] /= sum;
+    }
+    if (t == net.options().unrolled) break;
+    for (int e = 0; e < 3; ++e) {
+      RowMatrix<double> sums = RowMatrix<double>::Zero(d.superg(), data[e]->cols());
+      std::vector<double> weight(d.superg(), 0);
+      for (int b = 0; b < B; ++b)
+        for (int m = 0; m < k; ++m) {
+          const int i = batch[b], j = d.candidates[size_t(i) * k + m];
+          sums.row(j) += A[b * k + m] * data[e]->row(i);
+          weight[j] += A[b * k + m];
+        }
+      for (int j = 0; j < d.superg(); ++j)
+        if (weight[j] > 0) centres[e].row(j) = sums.row(j) / weight[j];
+    }
+  }
+  auto norm = [](const auto& r) { return std::sqrt(r.squaredNorm() + 1e-12); };
+  ClusteringCost::Terms terms;
+  double* recon[3] = {&terms.recon_x, &terms.recon_segmentation, &terms.recon_geometry};
+  for (int b = 0; b < B; ++b) {
+    const int i = batch[b];
+    for (int e = 0; e < 3; ++e) {
+      RowMatrix<double> r = data[e]->row(i);
+      for (int m = 0; m < k; ++m)
+        r -= A[b * k + m] * centres[e].row(d.candidates[size_t(i) * k + m]);
+      *recon[e] += norm(r) / B;
+    }
+    for (int m = 0; m < k; ++m)
+      terms.compact +=
+          A[b * k + m] * norm(d.x.row(i) - centres[0].row(d.candidates[size_t(i) * k + m])) / B;
+  }
+  return terms;
+}
+
+TEST(ClusteringNetwork, ObjectiveMatchesTheRowByRowNetwork) {
+  const AnchorFeatures anchors = Blobs(40, 5, 4, 7);
+  for (int variant = 0; variant < 3; ++variant) {
+    ClusteringNetworkOptions o;
+    o.k = 3;
+    o.unrolled = 3;
+    o.hidden = 6;
+    o.use_f_varphi = variant != 1;             // a switched-off encoder between two on
+    o.use_f_phi = o.use_f_psi = variant != 2;  // only F_varphi
+    const ClusteringData data = PrepareClusteringData(anchors, 8, o.k);
+    const ClusteringNetwork network(o, 5, 4);
+    ParameterStore store;
+    std::mt19937_64 rng(11 + variant);
+    network.AddTensors(&store, rng);
+    std::vector<const double*> params;
+    for (const std::string& name : network.TensorNames()) params.push_back(store.Get(name).data);
+    std::vector<int> batch;
+    for (int i = data.anchors() - 1; i >= 0; i -= 3) batch.push_back(i);
+    const ClusteringCost::Terms want = ReferenceTerms(data, network, batch, params);
+    for (const bool double_precision : {true, false}) {
+      const ClusteringCost cost(data, network, batch, ClusteringLossWeights(), double_precision);
+      double residual;
+      ASSERT_TRUE(cost.Evaluate(params.data(), &residual, nullptr));
+      const ClusteringCost::Terms got = cost.last();
+      const double tolerance = double_precision ? 1e-12 : 1e-5;
+      EXPECT_NEAR(got.recon_x, want.recon_x, tolerance * want.recon_x) << variant;
+      EXPECT_NEAR(got.recon_geometry, want.recon_geometry, tolerance * want.recon_geometry);
+      EXPECT_NEAR(got.recon_segmentation, want.recon_segmentation,
+                  tolerance * want.recon_segmentation);
+      EXPECT_NEAR(got.compact, want.compact, tolerance * want.compact);
+    }
+  }
+}
+
+// The residual and every Jacobian entry of one evaluation.
+std::vector<double> EvaluateAll(const ClusteringCost& cost, const ClusteringNetwork& network,
+                                const std::vector<const double*>& params) {
+  std::vector<std::vector<double>> jacobians;
+  for (const int32_t size : network.BlockSizes()) jacobians.emplace_back(size_t(size));
+  std::vector<double*> pointers;
+  for (std::vector<double>& j : jacobians) pointers.push_back(j.data());
+  std::vector<double> all(1);
+  EXPECT_TRUE(cost.Evaluate(params.data(), all.data(), pointers.data()));
+  for (const std::vector<double>& j : jacobians) all.insert(all.end(), j.begin(), j.end());
+  return all;
+}
+
+TEST(ClusteringNetwork, ThreadsDoNotChangeTheEvaluation) {
+  // Enough anchors for several anchor groups and chunks, a full-width hidden layer.
+  const AnchorFeatures anchors = Blobs(1100, 8, 5, 13);
+  ClusteringNetworkOptions o;
+  o.unrolled = 2;
+  const ClusteringData data = PrepareClusteringData(anchors, 60, o.k);
+  const ClusteringNetwork network(o, 8, 5);
+  ParameterStore store;
+  std::mt19937_64 rng(3);
+  network.AddTensors(&store, rng);
+  std::vector<const double*> params;
+  for (const std::string& name : network.TensorNames()) params.push_back(store.Get(name).data);
+  std::vector<int> batch(data.anchors());
+  for (int i = 0; i < data.anchors(); ++i) batch[i] = i;
+  std::shuffle(batch.begin(), batch.end(), std::mt19937(5));
+  for (const bool double_precision : {false, true}) {
+    const ClusteringCost cost(data, network, batch, ClusteringLossWeights(), double_precision);
+    const std::vector<double> threaded = EvaluateAll(cost, network, params);
+    std::vector<double> serial;
+    {
+      const tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+      serial = EvaluateAll(cost, network, params);
+    }
+    EXPECT_EQ(threaded, serial) << "double precision " << double_precision;
+    if (double_precision) continue;
+    // And float stays close to double.
+    const ClusteringCost exact(data, network, batch, ClusteringLossWeights(), true);
+    const std::vector<double> want = EvaluateAll(exact, network, params);
+    double error = 0, size = 0;
+    for (size_t e = 1; e < want.size(); ++e) {
+      error += (threaded[e] - want[e]) * (threaded[e] - want[e]);
+      size += want[e] * want[e];
+    }
+    EXPECT_NEAR(threaded[0], want[0], 1e-5 * want[0]);
+    EXPECT_LT(std::sqrt(error / size), 1e-4);
+  }
 }
 
 TEST(ClusteringNetwork, InitialisationCoversTheAnchors) {
