@@ -6,6 +6,7 @@
 
 #include "clustering/anchor_groups.h"
 #include "core/error.h"
+#include "core/phase_profile.h"
 
 namespace sg {
 
@@ -41,7 +42,10 @@ bool ClusteringCost::EvaluateAs(double const* const* parameters, double* objecti
     ~Lease() { network.ReturnTrace(std::move(trace)); }
   } lease{network_, network_.template TakeTrace<S>()};
   ClusteringNetwork::Trace<S>& trace = *lease.trace;
+  ScopedPhase forward("network forward (T refinements)");
   network_.Forward(d, batch_, parameters, &trace);
+  forward.Stop();
+  ScopedPhase loss("reconstruction and compactness losses");
   const std::vector<S>& A = trace.A;
   const RowMatrix<S>& centres = trace.centres.back();
   struct Block {
@@ -114,7 +118,9 @@ bool ClusteringCost::EvaluateAs(double const* const* parameters, double* objecti
                weights_.compact * sum[3];
   if (!std::isfinite(*objective)) return false;
   last_ = {sum[0], sum[1], sum[2], sum[3]};
+  loss.Stop();
   if (gradients) {
+    const ScopedPhase backward("network backward");
     RowMatrix<S> dc;
     d_centres.Sum(&dc);
     network_.Backward(d, batch_, parameters, &trace, dA, dc, gradients);

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/phase_profile.h"
 
 namespace sg {
 namespace {
@@ -159,8 +160,11 @@ template <typename S>
 bool LanguageCosineCost::EvaluateAs(double const* const* parameters, double* objective,
                                     double** gradients) const {
   const int S_count = view_.weights.num_superg;
+  ScopedPhase decode("decode SuperG features (MLP)");
   LanguageDecoding<S> decoding;
   DecodeLanguage<S>(shape_, S_count, parameters[0], parameters + 1, position_, &decoding);
+  decode.Stop();
+  ScopedPhase cosine("cosine loss through W");
   const RowMatrix<S>& F = decoding.features;
   const RowMatrix<S> T = view_.targets.template cast<S>();
   const RowMatrix<S> G = PairGram(pairs_, F), D = F * T.transpose();
@@ -176,6 +180,8 @@ bool LanguageCosineCost::EvaluateAs(double const* const* parameters, double* obj
       dF.row(j) += terms.B(j, pairs_.cols[k]) * F.row(pairs_.cols[k]);
   });
   dF /= S(R);
+  cosine.Stop();
+  const ScopedPhase backward("decoder backward");
   RowMatrix<S> d_latent;
   MlpGradients<S> d_decoder;
   DecodeLanguageBackward(decoding, dF, gradients[0] ? &d_latent : nullptr, &d_decoder);
