@@ -150,6 +150,9 @@ TEST_F(Cli, FailingCommandsLeaveNoOutputFolder) {
                 {"stage1.iterations"}, scratch_ / "run_bad_set");
   ExpectFailure("demo --preset huge --out " + Q(scratch_ / "demo_bad_preset"), {"huge"},
                 scratch_ / "demo_bad_preset");
+  ExpectFailure("train --stage 1 --threads -1 --data " + Q(scene) + " --out " +
+                    Q(scratch_ / "run_bad_threads"),
+                {"--threads"}, scratch_ / "run_bad_threads");
 }
 
 TEST_F(Cli, TrainStage1ResumesAndRefusesToOverwrite) {

@@ -72,6 +72,20 @@ TEST_F(Stage1Test, TrainsWritesOutputsAndGrowsAnchors) {
     EXPECT_GT(result.final_terms.at(loss), 0.0) << loss;
   }
   EXPECT_EQ(metrics["final_loss"]["total"].get<double>(), result.final_loss);
+  // Time per step by phase: every step profiled, the named phases of a stage-1 step present, and
+  // the total their sum.
+  const nlohmann::json& phases = metrics["phase_ms_per_step"];
+  EXPECT_EQ(phases["steps"].get<int>(), result.iterations);
+  double phase_sum = 0;
+  for (const char* phase : {"decode (anchor selection, MLPs)", "rasterize forward",
+                            "rasterize backward", "decoder backward", "Adam", "loss photometric"}) {
+    ASSERT_TRUE(phases.contains(phase)) << phase;
+    EXPECT_GT(phases[phase].get<double>(), 0.0) << phase;
+  }
+  for (const auto& [name, value] : phases.items())
+    if (name != "steps" && name != "total") phase_sum += value.get<double>();
+  EXPECT_NEAR(phases["total"].get<double>(), phase_sum, 1e-6 * phase_sum);
+  EXPECT_GT(metrics["peak_rss_mb"].get<double>(), 0.0);
   // Per object, the part ARI is the mean over the views that score it, named from scene.json.
   ASSERT_FALSE(r.objects.empty());
   ASSERT_EQ(metrics["objects"].size(), r.objects.size());

@@ -151,6 +151,13 @@ TEST_P(Stage2Test, ClustersGroupsAndWritesCheckpointTwo) {
   EXPECT_GT(cloud.size(), 0u);
   const nlohmann::json m = nlohmann::json::parse(ReadFileBytes(out / "metrics.json"));
   EXPECT_EQ(m["superg"].get<int>(), r.superg);
+  EXPECT_GT(m["peak_rss_mb"].get<double>(), 0.0);
+  // The learned clustering's steps are profiled; the others have no steps.
+  const bool learned = GetParam() == std::string("learned");
+  EXPECT_EQ(m["phase_ms_per_step"]["steps"].get<int64_t>() > 0, learned);
+  if (learned) {
+    EXPECT_TRUE(m["phase_ms_per_step"].contains("network backward"));
+  }
 }
 
 class Stage2ClickTest : public Stage2Test {};
