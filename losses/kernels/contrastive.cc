@@ -1,5 +1,6 @@
 #include "losses/kernels/contrastive.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -60,60 +61,75 @@ double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g
   if (M == 0 || G == 0) return 0.0;
   const size_t plane = static_cast<size_t>(pixels);
 
-  // Normalised features, prototypes and temperatures, in double.
-  Eigen::MatrixXd hat(M, D), u = Eigen::MatrixXd::Zero(G, D);
+  // Normalised features, prototypes and temperatures, in the render's precision (S); sums of
+  // the loss in double.
+  using Matrix = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  using Vector = Eigen::Matrix<S, Eigen::Dynamic, 1>;
+  Matrix hat(M, D);
+  Eigen::MatrixXd u_sum = Eigen::MatrixXd::Zero(G, D);
   std::vector<double> inv_norm(M);
   std::vector<int> count(G, 0);
-  for (int m = 0; m < M; ++m) {
-    const int t = members[m];
-    double n2 = 0;
-    for (int c = 0; c < D; ++c) n2 += double(f[c * plane + t]) * double(f[c * plane + t]);
-    inv_norm[m] = 1.0 / std::sqrt(n2 + 1e-12);
-    for (int c = 0; c < D; ++c) hat(m, c) = double(f[c * plane + t]) * inv_norm[m];
-    const int q = g.group_of_pixel[t];
-    u.row(q) += hat.row(m);
+  tbb::parallel_for(tbb::blocked_range<int>(0, M, 4096), [&](const tbb::blocked_range<int>& range) {
+    for (int m = range.begin(); m < range.end(); ++m) {
+      const int t = members[m];
+      double n2 = 0;
+      for (int c = 0; c < D; ++c) n2 += double(f[c * plane + t]) * double(f[c * plane + t]);
+      inv_norm[m] = 1.0 / std::sqrt(n2 + 1e-12);
+      for (int c = 0; c < D; ++c)
+        hat(m, c) = static_cast<S>(double(f[c * plane + t]) * inv_norm[m]);
+    }
+  });
+  for (int m = 0; m < M; ++m) {  // in pixel order: the sums do not depend on the threads
+    const int q = g.group_of_pixel[members[m]];
+    for (int c = 0; c < D; ++c) u_sum(q, c) += double(f[c * plane + members[m]]) * inv_norm[m];
     ++count[q];
   }
   int active = 0;
   for (int q = 0; q < G; ++q)
-    if (count[q] > 0) u.row(q) /= count[q], ++active;
-  std::vector<double> inv_tau(G, 0.0), spread(G, 0.0);
-  for (int m = 0; m < M; ++m) {
-    const int q = g.group_of_pixel[members[m]];
-    spread[q] += (hat.row(m) - u.row(q)).norm();
-  }
+    if (count[q] > 0) u_sum.row(q) /= count[q], ++active;
+  const Eigen::MatrixXd& u = u_sum;
+  std::vector<double> inv_tau(G, 0.0), spread(G, 0.0), distance(M);
+  tbb::parallel_for(tbb::blocked_range<int>(0, M, 4096), [&](const tbb::blocked_range<int>& range) {
+    for (int m = range.begin(); m < range.end(); ++m)
+      distance[m] =
+          (hat.row(m).template cast<double>() - u.row(g.group_of_pixel[members[m]])).norm();
+  });
+  for (int m = 0; m < M; ++m) spread[g.group_of_pixel[members[m]]] += distance[m];
   for (int q = 0; q < G; ++q) {
     if (count[q] == 0) continue;
     const double phi = 10.0 * spread[q] / (count[q] * std::log(count[q] + 10.0));
     inv_tau[q] = 1.0 / std::clamp(phi, g.temperature_min, g.temperature_max);
   }
-  std::vector<int> live;  // groups with pixels: the softmax runs over these
-  for (int q = 0; q < G; ++q)
-    if (count[q] > 0) live.push_back(q);
-  const Eigen::Map<const Eigen::VectorXd> inv_tau_vector(inv_tau.data(), G);
-  const Eigen::MatrixXd u_scaled = inv_tau_vector.asDiagonal() * u;  // row q: u_q / tau_q
+  // The softmax runs over the groups with pixels: the others get a logit far below any other
+  // (their exp is 0) through their bias.
+  Vector inv_tau_vector(G), bias(G);
+  for (int q = 0; q < G; ++q) {
+    inv_tau_vector[q] = static_cast<S>(inv_tau[q]);
+    bias[q] = count[q] > 0 ? S(0) : S(-1e30);
+  }
+  const Matrix u_scaled = (inv_tau_vector.asDiagonal() * u.cast<S>()).eval();  // row q: u_q / tau_q
 
   // Per pixel: l_t and the coefficients it puts on each L^t(r); chunks are reduced in order.
   constexpr int kChunk = 512;
   const int chunks = (M + kChunk - 1) / kChunk;
   std::vector<double> chunk_loss(chunks, 0.0);
-  std::vector<Eigen::MatrixXd> chunk_du(gradient ? chunks : 0);
-  Eigen::MatrixXd d_hat = gradient ? Eigen::MatrixXd::Zero(M, D) : Eigen::MatrixXd();
+  std::vector<Matrix> chunk_du(gradient ? chunks : 0);
+  Matrix d_hat = gradient ? Matrix::Zero(M, D) : Matrix();
   tbb::parallel_for(0, chunks, [&](int chunk) {
     const int begin = chunk * kChunk, n = std::min(M, begin + kChunk) - begin;
-    // Logits of every pixel of the chunk against every prototype, in one product.
-    const Eigen::MatrixXd z = hat.middleRows(begin, n) * u_scaled.transpose();  // n x G
-    Eigen::MatrixXd prob = Eigen::MatrixXd::Zero(n, G);  // becomes d l / d z, weighted
-    Eigen::VectorXd coefficient(G), e(G);
+    // Logits of every pixel of the chunk against every prototype, in one product; then the
+    // softmax's exponentials in one vectorised pass.
+    Matrix z = hat.middleRows(begin, n) * u_scaled.transpose();  // n x G
+    z.rowwise() += bias.transpose();
+    const Vector z_max = z.rowwise().maxCoeff();
+    Matrix e = (z.colwise() - z_max).array().exp().matrix();
+    const Vector sum = e.rowwise().sum();
+    std::vector<std::pair<int, double>> coefficients;  // (group, coefficient) of one pixel
     for (int row = 0; row < n; ++row) {
       const int p = g.group_of_pixel[members[begin + row]];
-      double z_max = -1e300;
-      for (int q : live) z_max = std::max(z_max, z(row, q));
-      double sum = 0;
-      for (int q : live) sum += (e[q] = std::exp(z(row, q) - z_max));
-      const double lse = z_max + std::log(sum);
-      auto loss_of = [&](int r) { return lse - z(row, r); };
-      coefficient.setZero();
+      const double lse = double(z_max[row]) + std::log(double(sum[row]));
+      auto loss_of = [&](int r) { return lse - double(z(row, r)); };
+      coefficients.clear();
       double l = 0, level_weight = 1;
       double previous_max = 0;
       int previous_arg = -1;
@@ -130,7 +146,7 @@ double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g
           if (v > level_max) level_max = v, level_arg = r;
           const bool clamped = previous_arg >= 0 && previous_max > v;
           l += w * (clamped ? previous_max : v);
-          coefficient[clamped ? previous_arg : r] += w;
+          coefficients.emplace_back(clamped ? previous_arg : r, w);
         }
         previous_max = level_max;
         previous_arg = level_arg;
@@ -139,30 +155,37 @@ double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g
       const double pixel_weight = 1.0 / (double(active) * count[p]);
       chunk_loss[chunk] += pixel_weight * l;
       if (!gradient) continue;
-      // d l / d z_q = (sum of coefficients) softmax_q - coefficient_q.
-      const double total = coefficient.sum();
-      for (int q : live) prob(row, q) = pixel_weight * (total * e[q] / sum - coefficient[q]);
+      // d l / d z_q = (sum of coefficients) softmax_q - coefficient_q: e becomes it, in place.
+      double total = 0;
+      for (const auto& [q, c] : coefficients) total += c;
+      e.row(row) *= static_cast<S>(pixel_weight * total / double(sum[row]));
+      for (const auto& [q, c] : coefficients) e(row, q) -= static_cast<S>(pixel_weight * c);
     }
     if (!gradient) return;
-    d_hat.middleRows(begin, n).noalias() = prob * u_scaled;
+    d_hat.middleRows(begin, n).noalias() = e * u_scaled;
     chunk_du[chunk].noalias() =
-        (prob * inv_tau_vector.asDiagonal()).transpose() * hat.middleRows(begin, n);
+        (e * inv_tau_vector.asDiagonal()).transpose() * hat.middleRows(begin, n);
   });
   double loss = 0;
   for (double v : chunk_loss) loss += v;
   if (!gradient) return loss;
 
-  Eigen::MatrixXd du = Eigen::MatrixXd::Zero(G, D);
-  for (const Eigen::MatrixXd& c : chunk_du) du += c;
-  for (int m = 0; m < M; ++m) {
-    const int t = members[m], q = g.group_of_pixel[t];
-    d_hat.row(m) += du.row(q) / count[q];
-    // Through f / sqrt(|f|² + eps): df = s (dh - h (h . dh)), s = 1 / sqrt(|f|² + eps).
-    const double dot = hat.row(m).dot(d_hat.row(m));
-    for (int c = 0; c < D; ++c)
-      gradient[c * plane + t] +=
-          static_cast<S>(weight * inv_norm[m] * (d_hat(m, c) - hat(m, c) * dot));
-  }
+  Matrix du = Matrix::Zero(G, D);
+  for (const Matrix& c : chunk_du) du += c;
+  tbb::parallel_for(tbb::blocked_range<int>(0, M, 4096), [&](const tbb::blocked_range<int>& range) {
+    for (int m = range.begin(); m < range.end(); ++m) {
+      const int t = members[m], q = g.group_of_pixel[t];
+      // Through f / sqrt(|f|² + eps): df = s (dh - h (h . dh)), s = 1 / sqrt(|f|² + eps).
+      double dot = 0;
+      for (int c = 0; c < D; ++c) {
+        d_hat(m, c) += du(q, c) / S(count[q]);
+        dot += double(hat(m, c)) * double(d_hat(m, c));
+      }
+      for (int c = 0; c < D; ++c)
+        gradient[c * plane + t] +=
+            static_cast<S>(weight * inv_norm[m] * (double(d_hat(m, c)) - double(hat(m, c)) * dot));
+    }
+  });
   return loss;
 }
 
