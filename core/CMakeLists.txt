@@ -21,3 +21,9 @@ file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc.new
 configure_file(${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc.new ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc
                COPYONLY)
 target_sources(sg_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc)
+# The stage-1 decoders' products vectorise with the machine's SIMD and fused multiply-adds. Only
+# this file, which has no Eigen.
+if(SG_NATIVE)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/model/decoder_kernels.cc
+                              PROPERTIES COMPILE_OPTIONS "-march=native;-ffp-contract=fast")
+endif()

@@ -8,6 +8,8 @@
 // rasterizer: RGB, then g and h when the segmentation field is decoded.
 #pragma once
 
+#include <new>
+#include <utility>
 #include <vector>
 
 #include "core/model/anchor_model.h"
@@ -36,12 +38,31 @@ enum Stage1Decoder {
 };
 constexpr int kNumStage1Blocks = kFirstDecoderBlock + 4 * kNumDecoders;
 
+// Huge-page arrays whose resize leaves new elements uninitialised: the decoder writes every entry,
+// and zeroing them first would cost as much as the writes.
+template <typename T>
+struct UninitialisedHugePageAllocator : raster::HugePageAllocator<T> {
+  UninitialisedHugePageAllocator() = default;
+  template <typename U>
+  UninitialisedHugePageAllocator(const UninitialisedHugePageAllocator<U>&) {}
+  template <typename U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <typename U, typename... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+};
+template <typename T>
+using UninitialisedHugeVector = std::vector<T, UninitialisedHugePageAllocator<T>>;
+
 template <typename S>
 struct NeuralGaussians {
   int count = 0;
   int channels = 3;  // RGB, + |g| + |h| with the segmentation field
   // In the rasterizer's layout, on huge pages (the rasterizer reads them in scattered order).
-  raster::HugeVector<S> means, log_scales, rotations, opacity_logits, values;
+  UninitialisedHugeVector<S> means, log_scales, rotations, opacity_logits, values;
   std::vector<int> anchor;  // per Gaussian: its anchor
   std::vector<int> slot;    // per Gaussian: its offset index j in 0..k-1
   std::vector<S> opacity;   // per Gaussian: tanh opacity in (0, 1)
@@ -91,9 +112,11 @@ class NeuralGaussianDecoder {
   std::vector<int> visible_;
   std::vector<int> gaussian_of_;  // per (visible row, offset): Gaussian index or -1
   MlpWeights<S> decoders_[kNumDecoders];
-  RowMatrix<S> geometry_input_,
-      segmentation_input_;  // [f^g, dir, dist], [f^s, x] per visible anchor
-  RowMatrix<S> hidden_[kNumDecoders], output_[kNumDecoders];
+  // Per visible anchor (row-major): the inputs [f^g, dir, dist] and [f^s, x], each decoder's hidden
+  // activations and the opacity decoder's output. Per Gaussian: the derivatives of its opacity
+  // logit, three log-scales and three colours by their decoder outputs.
+  UninitialisedHugeVector<S> geometry_input_, segmentation_input_, hidden_[kNumDecoders], opacity_,
+      output_derivatives_;
 };
 
 // Anchors whose Gaussians can reach the image: the sphere around x of radius

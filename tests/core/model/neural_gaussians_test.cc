@@ -1,6 +1,7 @@
 #include "core/model/neural_gaussians.h"
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include <cmath>
 #include <limits>
@@ -219,6 +220,74 @@ TEST(NeuralGaussianDecoder, GradientCheckCatchesAWrongOffsetDerivative) {
   ASSERT_FALSE(failures.empty());
   for (size_t f = 0; f + 1 < failures.size(); ++f)  // the last one is the count
     EXPECT_NE(failures[f].find("block 1 entry"), std::string::npos) << failures[f];
+}
+
+}  // namespace
+}  // namespace sg
+
+namespace sg {
+namespace {
+
+// Decode and backward of a model with many chunks and gradient blocks, at `threads` threads, with
+// fixed random upstream gradients: the Gaussians' attributes, then every block's gradient.
+template <typename S>
+std::vector<std::vector<double>> DecodeAndBackward(const SmallStage1Model& s, int threads) {
+  const tbb::global_control control(tbb::global_control::max_allowed_parallelism,
+                                    static_cast<size_t>(threads));
+  const std::vector<const double*> params = Stage1Parameters(s.store);
+  NeuralGaussianDecoder<S> decoder;
+  NeuralGaussians<S> g;
+  decoder.Decode(s.sizes, s.anchors(), params.data(), s.camera, true, &g);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0, 1);
+  auto random = [&](size_t size) {
+    std::vector<S> v(size);
+    for (S& x : v) x = S(n(rng));
+    return v;
+  };
+  const size_t count = size_t(g.count);
+  const std::vector<S> means = random(3 * count), log_scales = random(3 * count),
+                       rotations = random(4 * count), opacity = random(count),
+                       values = random(size_t(g.channels) * count);
+  std::vector<std::vector<double>> out = {
+      std::vector<double>(g.means.begin(), g.means.end()),
+      std::vector<double>(g.log_scales.begin(), g.log_scales.end()),
+      std::vector<double>(g.rotations.begin(), g.rotations.end()),
+      std::vector<double>(g.opacity_logits.begin(), g.opacity_logits.end()),
+      std::vector<double>(g.values.begin(), g.values.end())};
+  std::vector<double*> gradients;
+  const size_t first = out.size();
+  for (const std::string& name : AnchorModel::TensorNames())
+    out.emplace_back(size_t(s.store.Get(name).size()), -1.0);
+  for (size_t b = first; b < out.size(); ++b) gradients.push_back(out[b].data());
+  decoder.Backward(
+      {means.data(), log_scales.data(), rotations.data(), opacity.data(), values.data()},
+      gradients.data());
+  return out;
+}
+
+TEST(NeuralGaussianDecoder, ManyChunksAreBitIdenticalWithAnyThreadCount) {
+  SmallStage1Model s(4, 3000);
+  s.camera.width = 60;  // most anchors in view, some out
+  const auto one = DecodeAndBackward<float>(s, 1);
+  const auto two = DecodeAndBackward<float>(s, 2);
+  ASSERT_EQ(one.size(), two.size());
+  for (size_t b = 0; b < one.size(); ++b) EXPECT_EQ(one[b], two[b]) << "array " << b;
+}
+
+TEST(NeuralGaussianDecoder, ManyChunksFloatAgreesWithDouble) {
+  SmallStage1Model s(5, 3000);
+  s.camera.width = 60;
+  const auto f = DecodeAndBackward<float>(s, 2);
+  const auto d = DecodeAndBackward<double>(s, 2);
+  ASSERT_EQ(f.size(), d.size());
+  for (size_t b = 0; b < f.size(); ++b) {
+    ASSERT_EQ(f[b].size(), d[b].size()) << "array " << b;
+    double scale = 1e-3;
+    for (double v : d[b]) scale = std::max(scale, std::abs(v));
+    for (size_t e = 0; e < f[b].size(); ++e)
+      ASSERT_NEAR(f[b][e], d[b][e], 2e-4 * scale) << "array " << b << " entry " << e;
+  }
 }
 
 }  // namespace
