@@ -23,7 +23,7 @@ std::string Duration(double seconds) {
 
 void Progress::Update(int done, int total, const std::string& detail) {
   const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-  const double rate = elapsed > 0 ? done / elapsed : 0;
+  const double rate = elapsed > 0 ? (done - already_done_) / elapsed : 0;
   const double eta = rate > 0 ? (total - done) / rate : 0;
   const bool tty = ::isatty(::fileno(stderr));
   const auto now = Clock::now();

@@ -9,13 +9,16 @@ namespace sg {
 
 class Progress {
  public:
-  explicit Progress(std::string stage) : stage_(std::move(stage)), start_(Clock::now()) {}
+  // `already_done`: the count a resumed job starts from, left out of its rate.
+  explicit Progress(std::string stage, int already_done = 0)
+      : stage_(std::move(stage)), already_done_(already_done), start_(Clock::now()) {}
   // Prints "<stage> 12/48 [3.1/s, ETA 11s] <detail>".
   void Update(int done, int total, const std::string& detail = "");
 
  private:
   using Clock = std::chrono::steady_clock;
   std::string stage_;
+  int already_done_ = 0;
   Clock::time_point start_;
   Clock::time_point last_line_{};
 };

@@ -52,7 +52,7 @@ TrainingResult Train(StochasticDriver& driver, ViewSampler& sampler,
     throw Error(kWhere, "tracked values without a hook that gives them");
 
   ParameterStore& store = driver.store();
-  Progress progress(options.stage);
+  Progress progress(options.stage, static_cast<int>(options.first_iteration - 1));
   DivergenceGuardOptions guard_options = options.guard;
   guard_options.stage = options.stage;
   DivergenceGuard guard(store, driver.adam(), guard_options);
