@@ -1,12 +1,14 @@
 #include "losses/costs/stage1_view_cost.h"
 
 #include <cmath>
+#include <type_traits>
 
 #include "core/error.h"
 #include "core/model/mlp.h"
 #include "core/model/stage1_renderer.h"
 #include "core/phase_profile.h"
 #include "losses/kernels/image_losses.h"
+#include "rasterizer/huge_pages.h"
 
 namespace sg {
 
@@ -71,8 +73,11 @@ bool Stage1ViewCost::EvaluateAs(double const* const* parameters, double* objecti
   render.log_scales = r.gaussians.log_scales.data();
   const ViewSupervision supervision{target_, masks_};
 
-  std::vector<S> d_image(gradients ? size_t(C) * plane : 0, S(0));
-  std::vector<S> d_log_scales(gradients ? r.gaussians.log_scales.size() : 0, S(0));
+  // In huge pages from the mapping cache, as the render's own buffers: at 986x728 with 35
+  // channels the image gradient is 100 MB, which a plain vector would map and fault in afresh
+  // every step.
+  raster::HugeVector<S> d_image(gradients ? size_t(C) * plane : 0, S(0));
+  raster::HugeVector<S> d_log_scales(gradients ? r.gaussians.log_scales.size() : 0, S(0));
   ViewRenderGradient<S> d_render;
   if (gradients) {
     d_render.rgb = d_image.data();
@@ -108,10 +113,15 @@ bool Stage1ViewCost::EvaluateAs(double const* const* parameters, double* objecti
   decoder_backward.Stop();
 
   ScopedPhase statistics("view statistics (PSNR, visibility)");
-  const std::vector<S> target(target_->begin(), target_->end());
   last_.term_values = values;
-  last_.psnr =
-      Psnr(BasicPlanarImage<S>{render.rgb, 3, H, W}, BasicPlanarImage<S>{target.data(), 3, H, W});
+  if constexpr (std::is_same_v<S, float>) {
+    last_.psnr = Psnr(BasicPlanarImage<S>{render.rgb, 3, H, W},
+                      BasicPlanarImage<S>{target_->data(), 3, H, W});
+  } else {
+    const std::vector<S> target(target_->begin(), target_->end());
+    last_.psnr =
+        Psnr(BasicPlanarImage<S>{render.rgb, 3, H, W}, BasicPlanarImage<S>{target.data(), 3, H, W});
+  }
   last_.gaussians = r.gaussians.count;
   last_.visible_anchors = r.decoder.visible_anchors();
   last_.anchor = r.gaussians.anchor;
