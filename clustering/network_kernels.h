@@ -8,14 +8,9 @@
 
 #include <cstdint>
 
-namespace sg {
+#include "core/model/dense_product.h"  // MultiplyAdd
 
-// C = A B (or C += A B when `accumulate`), C rows x cols with row stride ldc, B depth x cols with
-// row stride ldb, and A(r, d) = a[r * a_row + d * a_depth]: a row-major A has (lda, 1), the
-// transpose of a row-major matrix (1, lda).
-template <typename S>
-void MultiplyAdd(int rows, int cols, int depth, const S* a, int64_t a_row, int64_t a_depth,
-                 const S* b, int64_t ldb, S* c, int64_t ldc, bool accumulate);
+namespace sg {
 
 // out[r] = P[r / k] - Q[superg[r]] (width columns each); with a bias, max(... + bias, 0) instead;
 // without one and with `accumulate`, out[r] += ... .

@@ -21,9 +21,10 @@ file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc.new
 configure_file(${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc.new ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc
                COPYONLY)
 target_sources(sg_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/clip_vocabulary_data.cc)
-# The stage-1 decoders' products vectorise with the machine's SIMD and fused multiply-adds. Only
-# this file, which has no Eigen.
+# The dense products (of the stage-1 decoders and the clustering network) and the decoders' loops
+# vectorise with the machine's SIMD and fused multiply-adds. Only these files, which have no Eigen.
 if(SG_NATIVE)
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/model/decoder_kernels.cc
+                              ${CMAKE_CURRENT_SOURCE_DIR}/model/dense_product.cc
                               PROPERTIES COMPILE_OPTIONS "-march=native;-ffp-contract=fast")
 endif()

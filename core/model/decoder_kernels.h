@@ -1,4 +1,5 @@
-// The products of the stage-1 decoders (neural_gaussians.cc) on raw row-major arrays, compiled
+// The element-wise loops of the stage-1 decoders (neural_gaussians.cc; their products are
+// dense_product.h's) on raw row-major arrays, compiled
 // for the build machine's SIMD. Free of Eigen: Eigen code built for two instruction sets in one
 // program shares template instantiations whose buffer sizes depend on the packet size, and the
 // linker keeps only one of each.
@@ -6,14 +7,9 @@
 
 #include <cstdint>
 
-namespace sg::decoder_kernels {
+#include "core/model/dense_product.h"
 
-// C = A B (or C += A B when `accumulate`), C rows x cols with row stride ldc, B depth x cols with
-// row stride ldb, and A(r, d) = a[r * a_row + d * a_depth]: a row-major A has (lda, 1), the
-// transpose of a row-major matrix (1, lda).
-template <typename S>
-void MultiplyAdd(int rows, int cols, int depth, const S* a, int64_t a_row, int64_t a_depth,
-                 const S* b, int64_t ldb, S* c, int64_t ldc, bool accumulate);
+namespace sg::decoder_kernels {
 
 // out[r] = max(out[r] + bias, 0) (the hidden layer), or out[r] + bias without `relu`.
 template <typename S>

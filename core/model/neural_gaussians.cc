@@ -64,8 +64,8 @@ std::vector<S> Transposed(const RowMatrix<S>& m) {
 template <typename S>
 void HiddenRows(const MlpWeights<S>& w, const S* x, int begin, int end, S* hidden) {
   const int in = int(w.w1.rows()), H = int(w.w1.cols()), m = end - begin;
-  decoder_kernels::MultiplyAdd(m, H, in, x + size_t(begin) * in, in, 1, w.w1.data(), H,
-                               hidden + size_t(begin) * H, H, false);
+  MultiplyAdd(m, H, in, x + size_t(begin) * in, in, 1, w.w1.data(), H, hidden + size_t(begin) * H,
+              H, false);
   decoder_kernels::AddBias(m, H, w.b1.data(), true, hidden + size_t(begin) * H, H);
 }
 
@@ -73,7 +73,7 @@ void HiddenRows(const MlpWeights<S>& w, const S* x, int begin, int end, S* hidde
 template <typename S>
 void OutputRows(const MlpWeights<S>& w, const S* hidden, int m, S* out) {
   const int H = int(w.w2.rows()), O = int(w.w2.cols());
-  decoder_kernels::MultiplyAdd(m, O, H, hidden, H, 1, w.w2.data(), O, out, O, false);
+  MultiplyAdd(m, O, H, hidden, H, 1, w.w2.data(), O, out, O, false);
   decoder_kernels::AddBias(m, O, w.b2.data(), false, out, O);
 }
 
@@ -353,17 +353,16 @@ void NeuralGaussianDecoder<S>::Backward(const NeuralGaussianGradients<S>& g, dou
         S* gw2 = gb1 + H;
         S* gb2 = gw2 + size_t(H) * O;
         const S* dy = d_out[d].data();
-        decoder_kernels::MultiplyAdd(H, O, m, h, 1, H, dy, O, gw2, O, true);
+        MultiplyAdd(H, O, m, h, 1, H, dy, O, gw2, O, true);
         decoder_kernels::AddColumnSums(m, O, dy, O, gb2);
         // ReLU passes the gradient where the unit was active (hidden > 0), as torch's ReLU
         // backward.
-        decoder_kernels::MultiplyAdd(m, H, O, dy, O, 1, w2t[d].data(), H, d_hidden.data(), H,
-                                     false);
+        MultiplyAdd(m, H, O, dy, O, 1, w2t[d].data(), H, d_hidden.data(), H, false);
         decoder_kernels::KeepActiveAndSum(m, H, h, H, d_hidden.data(), H, gb1);
-        decoder_kernels::MultiplyAdd(I, H, m, x, 1, I, d_hidden.data(), H, gw1, H, true);
-        decoder_kernels::MultiplyAdd(m, I, H, d_hidden.data(), H, 1, w1t[d].data(), I,
-                                     (geometric ? d_geometry : d_segmentation).data(), I,
-                                     d != kOpacityDecoder && d != kInstanceDecoder);
+        MultiplyAdd(I, H, m, x, 1, I, d_hidden.data(), H, gw1, H, true);
+        MultiplyAdd(m, I, H, d_hidden.data(), H, 1, w1t[d].data(), I,
+                    (geometric ? d_geometry : d_segmentation).data(), I,
+                    d != kOpacityDecoder && d != kInstanceDecoder);
       }
       for (int r = begin; r < end; ++r) {
         const int i = visible_[r];
