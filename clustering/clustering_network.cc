@@ -1,5 +1,7 @@
 #include "clustering/clustering_network.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -35,14 +37,27 @@ std::vector<int> FarthestPointSample(const RowMatrix<double>& points, int count)
   std::vector<int> chosen;
   if (count <= 0) return chosen;
   std::vector<double> distance(n, std::numeric_limits<double>::infinity());
+  // Fixed blocks, each with its first farthest point, reduced in block order: the same choice as
+  // one serial scan (the first point of largest distance), whatever the number of threads.
+  constexpr int kBlock = 4096;
+  const int blocks = (n + kBlock - 1) / kBlock;
+  std::vector<int> block_far(blocks);
   int next = 0;
   for (int c = 0; c < count; ++c) {
     chosen.push_back(next);
-    int far = 0;
-    for (int i = 0; i < n; ++i) {
-      distance[i] = std::min(distance[i], (points.row(i) - points.row(next)).squaredNorm());
-      if (distance[i] > distance[far]) far = i;
-    }
+    const Eigen::RowVectorXd from = points.row(next);
+    tbb::parallel_for(0, blocks, [&](int b) {
+      const int begin = b * kBlock, end = std::min(n, begin + kBlock);
+      int far = begin;
+      for (int i = begin; i < end; ++i) {
+        distance[i] = std::min(distance[i], (points.row(i) - from).squaredNorm());
+        if (distance[i] > distance[far]) far = i;
+      }
+      block_far[b] = far;
+    });
+    int far = block_far[0];
+    for (int b = 1; b < blocks; ++b)
+      if (distance[block_far[b]] > distance[far]) far = block_far[b];
     next = far;
   }
   return chosen;

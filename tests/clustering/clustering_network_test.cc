@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "clustering/clustering_cost.h"
@@ -260,6 +261,29 @@ TEST(ClusteringNetwork, InitialisationCoversTheAnchors) {
   std::sort(blobs.begin(), blobs.end());
   EXPECT_EQ(blobs, (std::vector<int>{0, 1, 2}));
   EXPECT_EQ(PrepareClusteringData(anchors, 500, 3).superg(), 60);  // S clamps to N
+}
+
+TEST(FarthestPointSample, EqualsOneSerialScanWithAnyThreads) {
+  // 10000 points in a coarse grid (many equal distances, so ties decide) over several blocks.
+  std::mt19937 rng(4);
+  std::uniform_int_distribution<int> cell(0, 9);
+  RowMatrix<double> points(10000, 3);
+  for (Eigen::Index k = 0; k < points.size(); ++k) points.data()[k] = cell(rng);
+  std::vector<int> serial;
+  std::vector<double> distance(points.rows(), std::numeric_limits<double>::infinity());
+  for (int c = 0, next = 0; c < 60; ++c) {
+    serial.push_back(next);
+    int far = 0;
+    for (int i = 0; i < points.rows(); ++i) {
+      distance[i] = std::min(distance[i], (points.row(i) - points.row(next)).squaredNorm());
+      if (distance[i] > distance[far]) far = i;
+    }
+    next = far;
+  }
+  for (const int threads : {1, 2}) {
+    const tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+    EXPECT_EQ(FarthestPointSample(points, 60), serial) << threads;
+  }
 }
 
 }  // namespace
