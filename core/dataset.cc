@@ -163,7 +163,14 @@ cv::Mat Dataset::SemanticFor(int view) const {
   if (!class_map) throw Error(root, "scene has no semantic/classes.json");
   const fs::path path = semantic_dir / (views.at(view).name + ".png");
   cv::Mat semantic = ReadSemanticLabels(path, *class_map);
-  if (semantic.cols != views[view].camera.width || semantic.rows != views[view].camera.height)
+  const int W = views[view].camera.width, H = views[view].camera.height;
+  if (image_downscale > 1 && (semantic.cols != W || semantic.rows != H)) {
+    // Labels at the image's full size, the views downscaled: nearest, as the masks.
+    const int w = std::max(1, (semantic.cols + image_downscale / 2) / image_downscale);
+    const int h = std::max(1, (semantic.rows + image_downscale / 2) / image_downscale);
+    if (w == W && h == H) cv::resize(semantic, semantic, cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
+  }
+  if (semantic.cols != W || semantic.rows != H)
     throw Error(path, "label image size differs from the view's image");
   return semantic;
 }

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include "core/config/config.h"
 #include "core/error.h"
 #include "core/io/colmap.h"
@@ -66,6 +68,14 @@ TEST_F(DatasetOnTinyScene, DownscaleShrinksImagesCamerasAndMasks) {
   const LanguageMasks m = d.LanguageFor(d.train[0]);
   EXPECT_EQ(m.width(), 32);
   EXPECT_EQ(m.height(), 24);
+  // The semantic labels too, nearest: every class in the small map is one of the full map's.
+  const cv::Mat small = d.SemanticFor(d.test[0]);
+  EXPECT_EQ(small.cols, 32);
+  EXPECT_EQ(small.rows, 24);
+  const cv::Mat full = LoadDataset(*root_ / "scene").SemanticFor(d.test[0]);
+  std::set<int> full_classes(full.begin<int>(), full.end<int>());
+  for (auto it = small.begin<int>(); it != small.end<int>(); ++it)
+    EXPECT_TRUE(full_classes.count(*it)) << *it;
 }
 
 TEST_F(DatasetOnTinyScene, OptionsComeFromConfig) {
