@@ -139,18 +139,28 @@ int Dataset::FindView(const std::string& name) const {
   return -1;
 }
 
+namespace {
+
+// A per-pixel map stored at the image's full size (masks, labels), brought to a downscaled
+// view's size by nearest neighbour; any other size is left for the caller to reject.
+cv::Mat AtViewSize(const cv::Mat& map, const View& view, int downscale) {
+  const int W = view.camera.width, H = view.camera.height;
+  if (downscale <= 1 || (map.cols == W && map.rows == H)) return map;
+  const int w = std::max(1, (map.cols + downscale / 2) / downscale);
+  const int h = std::max(1, (map.rows + downscale / 2) / downscale);
+  if (w != W || h != H) return map;
+  cv::Mat out;
+  cv::resize(map, out, cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
+  return out;
+}
+
+}  // namespace
+
 LanguageMasks Dataset::LanguageFor(int view) const {
   if (!has_language()) throw Error(root, "scene has no language_features folder");
   const View& v = views.at(view);
   LanguageMasks masks = ReadLangSplatFeatures(language_dir, v.name);
-  if (image_downscale > 1 &&
-      (masks.width() != v.camera.width || masks.height() != v.camera.height)) {
-    const int w = std::max(1, (masks.width() + image_downscale / 2) / image_downscale);
-    const int h = std::max(1, (masks.height() + image_downscale / 2) / image_downscale);
-    if (w == v.camera.width && h == v.camera.height)
-      for (cv::Mat& level : masks.levels)
-        cv::resize(level, level, cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
-  }
+  for (cv::Mat& level : masks.levels) level = AtViewSize(level, v, image_downscale);
   if (masks.width() != v.camera.width || masks.height() != v.camera.height)
     throw Error(language_dir / (v.name + "_s.npy"),
                 "masks are " + std::to_string(masks.width()) + "x" +
@@ -163,13 +173,8 @@ cv::Mat Dataset::SemanticFor(int view) const {
   if (!class_map) throw Error(root, "scene has no semantic/classes.json");
   const fs::path path = semantic_dir / (views.at(view).name + ".png");
   cv::Mat semantic = ReadSemanticLabels(path, *class_map);
+  semantic = AtViewSize(semantic, views[view], image_downscale);
   const int W = views[view].camera.width, H = views[view].camera.height;
-  if (image_downscale > 1 && (semantic.cols != W || semantic.rows != H)) {
-    // Labels at the image's full size, the views downscaled: nearest, as the masks.
-    const int w = std::max(1, (semantic.cols + image_downscale / 2) / image_downscale);
-    const int h = std::max(1, (semantic.rows + image_downscale / 2) / image_downscale);
-    if (w == W && h == H) cv::resize(semantic, semantic, cv::Size(w, h), 0, 0, cv::INTER_NEAREST);
-  }
   if (semantic.cols != W || semantic.rows != H)
     throw Error(path, "label image size differs from the view's image");
   return semantic;
