@@ -17,6 +17,11 @@ void CheckBlock(const RowMatrixXf& block, const char* name, int n, const std::st
 
 }  // namespace
 
+void ClusteringMethod::SetCheckpoints(LoopCheckpoints checkpoints) {
+  if (checkpoints.resuming())
+    throw Error("--resume", "this stage2.clustering method has no training loop to resume");
+}
+
 void CheckClusteringInput(const AnchorFeatures& anchors, int target_superg,
                           const std::string& method) {
   const std::string where = "clustering '" + method + "'";

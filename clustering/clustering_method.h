@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/optim/loop_checkpoints.h"
 #include "core/registry.h"
 
 namespace sg {
@@ -39,6 +40,9 @@ class ClusteringMethod {
   virtual SuperGAssignment Cluster(const AnchorFeatures& anchors, int target_superg) = 0;
   // Learned state to keep in checkpoint 2 (null for methods without any).
   virtual const ParameterStore* parameters() const { return nullptr; }
+  // Intermediate checkpoints of a method that trains (stage2.checkpoint_every, --resume), for the
+  // next Cluster. Methods without a training loop ignore them and refuse to resume.
+  virtual void SetCheckpoints(LoopCheckpoints checkpoints);
 };
 
 // Throws sg::Error naming `method` unless there is at least one anchor, target_superg >= 1, every

@@ -60,6 +60,8 @@ SuperGAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int t
     return network.Assign(data, parameters.data());
   };
   if (o.optimizer == "lbfgs") {
+    if (checkpoints_.resuming())
+      throw Error("--resume", "stage2.optimizer lbfgs solves in one go and has no checkpoints");
     std::vector<int> all(data.anchors());
     std::iota(all.begin(), all.end(), 0);
     // In double: the line search compares objectives that differ in their last float digits.
@@ -96,6 +98,8 @@ SuperGAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int t
   run.iterations = iterations;
   run.stage = "stage 2";
   TrainingHooks hooks;
+  ViewSampler sampler(o.seed);
+  ArmLoopCheckpoints(checkpoints_, &store, &adam, &sampler, &run, &hooks);
   hooks.detail = [&] {  // the terms of every batch at its last step, unweighted
     ClusteringCost::Terms sum;
     for (const ClusteringCost* cost : costs) {
@@ -109,7 +113,7 @@ SuperGAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int t
       << sum.recon_geometry << " f^s " << sum.recon_segmentation << " compact " << sum.compact;
     return s.str();
   };
-  Train(driver, o.seed, run, hooks);
+  Train(driver, sampler, run, hooks);
 
   return assign();
 }

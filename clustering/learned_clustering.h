@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "clustering/clustering_cost.h"
 #include "clustering/clustering_method.h"
@@ -32,10 +33,14 @@ class LearnedClustering : public ClusteringMethod {
   SuperGAssignment Cluster(const AnchorFeatures& anchors, int target_superg) override;
   // The trained network's tensors, for checkpoint 2.
   const ParameterStore* parameters() const override { return store_.get(); }
+  void SetCheckpoints(LoopCheckpoints checkpoints) override {
+    checkpoints_ = std::move(checkpoints);
+  }
 
  private:
   LearnedClusteringOptions options_;
   std::unique_ptr<ParameterStore> store_;
+  LoopCheckpoints checkpoints_;
 };
 
 }  // namespace sg

@@ -258,6 +258,11 @@ void AddStage2(SchemaBuilder& b) {
   b.Int("stage2.anchor_batch", 0, 0, 1e9,
         "anchors sampled per Adam step; 0: all anchors (project choice)");
   b.Int("stage2.seed", 0, 0, 4294967295.0, "random seed of sampling and initialisation");
+  b.Int("stage2.checkpoint_every", 5000, 0, kMaxIterations,
+        "iterations of the learned clustering between intermediate checkpoints, for --resume; "
+        "0: none (project choice)");
+  b.Int("stage2.keep_checkpoints", 2, 0, 1e6,
+        "intermediate stage-2 checkpoints kept, the newest; 0: all (project choice)");
 }
 
 void AddStage3(SchemaBuilder& b) {
@@ -286,6 +291,11 @@ void AddStage3(SchemaBuilder& b) {
            "SuperG towards "
            "the averaged targets (project choice; must be > 0)");
   b.Int("stage3.seed", 0, 0, 4294967295.0, "random seed of the latent initialisation");
+  b.Int("stage3.checkpoint_every", 5000, 0, kMaxIterations,
+        "iterations of a learned language field between intermediate checkpoints, for --resume; "
+        "0: none (project choice)");
+  b.Int("stage3.keep_checkpoints", 2, 0, 1e6,
+        "intermediate stage-3 checkpoints kept, the newest; 0: all (project choice)");
 }
 
 void AddQuery(SchemaBuilder& b) {

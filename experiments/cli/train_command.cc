@@ -1,6 +1,6 @@
 // `supergseg train --stage N`: trains one stage into a run folder. Stage 1 reads a scene (--data,
 // or scene.path, or the synthetic scene generated into RUN/scene when both are empty); --resume
-// continues from the run's latest stage-1 checkpoint with the config saved in it.
+// continues a stage from the run's latest checkpoint of it with the config saved in it.
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -42,6 +42,21 @@ fs::path SceneFor(const Config& config, const fs::path& run) {
   return scene;
 }
 
+// The config saved in a checkpoint with this invocation's --set overrides on top (e.g. more
+// iterations), announced.
+Config ResumedConfig(int stage, const fs::path& checkpoint, const Invocation& invocation) {
+  ParameterStore unused;
+  const CheckpointInfo info = ReadCheckpoint(checkpoint, &unused);
+  const auto it = info.metadata.find("config");
+  if (it == info.metadata.end()) throw Error(checkpoint, "checkpoint lacks its config");
+  Config config = Config::FromYamlText(it->second, checkpoint.string());
+  config.ApplyOverrides(invocation.overrides);
+  ValidatePluginNames(config);
+  std::cout << "train: resuming stage " << stage << " from " << checkpoint.string()
+            << " (iteration " << info.iteration << ")\n";
+  return config;
+}
+
 int TrainStage1Command(const Invocation& invocation) {
   const fs::path run = FLAGS_out;
   const FolderLock hold(run, CommandLine());
@@ -51,15 +66,7 @@ int TrainStage1Command(const Invocation& invocation) {
     options.resume = LatestStage1Checkpoint(run);
     if (options.resume.empty())
       throw Error("--resume", "no stage-1 checkpoint in " + (run / "checkpoints").string());
-    ParameterStore unused;
-    const CheckpointInfo info = ReadCheckpoint(options.resume, &unused);
-    const auto it = info.metadata.find("config");
-    if (it == info.metadata.end()) throw Error(options.resume, "checkpoint lacks its config");
-    config = Config::FromYamlText(it->second, options.resume.string());
-    config.ApplyOverrides(invocation.overrides);  // e.g. more iterations
-    ValidatePluginNames(config);
-    std::cout << "train: resuming stage 1 from " << options.resume.string() << " (iteration "
-              << info.iteration << ")\n";
+    config = ResumedConfig(1, options.resume, invocation);
   } else {
     config = LoadRunConfig(invocation);
     if (!LatestStage1Checkpoint(run).empty() && !FLAGS_overwrite)
@@ -106,20 +113,39 @@ Config LaterStageConfig(const Invocation& invocation, const fs::path& run) {
   return config;
 }
 
+// A later stage's config and how it runs: with --resume, from the stage's latest intermediate
+// checkpoint and the config saved in it.
+StageRunOptions LaterStageRun(int stage, const Invocation& invocation, const fs::path& run,
+                              Config* config) {
+  StageRunOptions options;
+  if (!FLAGS_resume) {
+    *config = LaterStageConfig(invocation, run);
+    return options;
+  }
+  options.resume = LatestIntermediateCheckpoint(run, stage);
+  if (options.resume.empty())
+    throw Error("--resume", "no intermediate stage-" + std::to_string(stage) + " checkpoint in " +
+                                (run / "checkpoints").string() + " (stage" + std::to_string(stage) +
+                                ".checkpoint_every)");
+  *config = ResumedConfig(stage, options.resume, invocation);
+  return options;
+}
+
 // Stage 2 reads the run's saved config (its scene and stage-1 settings) unless --config is
 // given; --set overrides apply on top, e.g. --set stage2.clustering=kmeans. The config it ran
 // with goes to RUN/stage2/config.yaml, so RUN/config.yaml stays the run's base.
 int TrainStage2Command(const Invocation& invocation) {
   const fs::path run = FLAGS_out;
   const FolderLock hold(run, CommandLine());
-  const Config config = LaterStageConfig(invocation, run);
+  Config config;
+  const StageRunOptions options = LaterStageRun(2, invocation, run, &config);
   if (!fs::exists(Stage1CheckpointPath(run)))
     throw Error(Stage1CheckpointPath(run),
                 "missing: run `supergseg train --stage 1 --out " + run.string() + "` first");
   const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
   std::cout << "train: stage 2 (" << config.GetString("stage2.clustering")
             << ", S = " << config.GetInt("stage2.num_superg") << ") on " << run.string() << "\n";
-  const Stage2Result r = TrainStage2(d, config, run);
+  const Stage2Result r = TrainStage2(d, config, run, options);
   std::cout << std::fixed << std::setprecision(1) << "  " << r.anchors << " anchors -> " << r.superg
             << " SuperGs -> " << r.instances << " instances, " << r.parts << " parts in "
             << r.seconds << " s";
@@ -135,7 +161,8 @@ int TrainStage2Command(const Invocation& invocation) {
 int TrainStage3Command(const Invocation& invocation) {
   const fs::path run = FLAGS_out;
   const FolderLock hold(run, CommandLine());
-  const Config config = LaterStageConfig(invocation, run);
+  Config config;
+  const StageRunOptions options = LaterStageRun(3, invocation, run, &config);
   LanguageMethods().Require(config.GetString("stage3.method"),
                             "stage3.method")(config);  // bad settings fail here
   if (!fs::exists(Stage2CheckpointPath(run)))
@@ -144,7 +171,7 @@ int TrainStage3Command(const Invocation& invocation) {
   const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
   std::cout << "train: stage 3 (" << config.GetString("stage3.method") << ", "
             << config.GetInt("stage3.iterations") << " iterations) on " << run.string() << "\n";
-  const Stage3Result r = TrainStage3(d, config, run);
+  const Stage3Result r = TrainStage3(d, config, run, options);
   std::cout << std::fixed << std::setprecision(1) << "  " << r.superg << " SuperG features from "
             << r.views << " views (" << r.supervised_pixels << " pixels, " << std::setprecision(2)
             << r.entries_per_pixel << " SuperGs per pixel, weights " << std::setprecision(1)

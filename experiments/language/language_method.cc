@@ -1,10 +1,16 @@
 #include "experiments/language/language_method.h"
 
+#include "core/error.h"
 #include "experiments/language/average_language.h"
 #include "experiments/language/learned_language.h"
 #include "experiments/language/registration_language.h"
 
 namespace sg {
+
+void LanguageMethod::SetCheckpoints(LoopCheckpoints checkpoints) {
+  if (checkpoints.resuming())
+    throw Error("--resume", "this stage3.method has no training loop to resume");
+}
 
 const LanguageMethodRegistry& LanguageMethods() {
   static const LanguageMethodRegistry registry = [] {

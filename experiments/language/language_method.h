@@ -14,6 +14,7 @@
 
 #include "core/config/config.h"
 #include "core/model/superg_weights.h"
+#include "core/optim/loop_checkpoints.h"
 #include "core/optim/parameter_store.h"
 #include "core/registry.h"
 
@@ -34,6 +35,9 @@ class LanguageMethod {
   // Method-specific numbers of the last Fit (solver sizes, timings), recorded in
   // stage3/metrics.json.
   virtual std::vector<std::pair<std::string, double>> Diagnostics() const { return {}; }
+  // Intermediate checkpoints of a method that trains (stage3.checkpoint_every, --resume), for the
+  // next Fit. Methods without a training loop ignore them and refuse to resume.
+  virtual void SetCheckpoints(LoopCheckpoints checkpoints);
 };
 
 using LanguageMethodFactory = std::function<std::unique_ptr<LanguageMethod>(const Config&)>;

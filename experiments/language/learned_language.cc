@@ -47,7 +47,7 @@ double LearnedLanguage::Fit(const LanguageProblem& problem, ParameterStore* out)
   Adam adam(store, settings);
   const double* position = store.Get(LanguageField::kPosition).data;
   const std::string& init = o.init;
-  if (init != "random") {
+  if (init != "random" && !checkpoints_.resuming()) {  // a resumed run is past its init
     // Fit the field to the features of a training-free method first (one full-batch cost), then
     // train as usual.
     const RowMatrix<double> initial = init == "average"
@@ -80,7 +80,10 @@ double LearnedLanguage::Fit(const LanguageProblem& problem, ParameterStore* out)
   TrainingLoopOptions run;
   run.iterations = iterations;
   run.stage = "stage 3";
-  Train(driver, seed, run);
+  TrainingHooks hooks;
+  ViewSampler sampler(seed);
+  ArmLoopCheckpoints(checkpoints_, &store, &adam, &sampler, &run, &hooks);
+  Train(driver, sampler, run, hooks);
 
   // The mean loss over all training views, and the decoded features.
   double loss = 0;

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 
 #include "experiments/language/language_method.h"
 
@@ -30,9 +31,13 @@ class LearnedLanguage : public LanguageMethod {
   explicit LearnedLanguage(const Config& config)
       : options_(LearnedLanguageOptions::FromConfig(config)) {}
   double Fit(const LanguageProblem& problem, ParameterStore* out) override;
+  void SetCheckpoints(LoopCheckpoints checkpoints) override {
+    checkpoints_ = std::move(checkpoints);
+  }
 
  private:
   LearnedLanguageOptions options_;
+  LoopCheckpoints checkpoints_;
 };
 
 }  // namespace sg

@@ -2,6 +2,8 @@
 //
 //   RUN/config.yaml              the run's base config (stage 1, fit-gaussians)
 //   RUN/checkpoints/stageN.ckpt  checkpoints (StageCheckpointInfo: stage, iteration, config)
+//   RUN/checkpoints/stageN_<iteration>.ckpt  intermediate ones, every stageN.checkpoint_every
+//                                iterations of a stage that trains, for --resume
 //   RUN/<folder>/                stage1/, stage2/, stage3/, eval/<protocol>/: metrics.json, a
 //                                Markdown page, config.yaml (the config it ran with), previews/
 //
@@ -9,6 +11,7 @@
 // While a command writes a run it holds the run's FolderLock (core/io/folder_lock.h).
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -16,6 +19,7 @@
 #include "core/config/config.h"
 #include "core/io/checkpoint.h"
 #include "core/io/file.h"
+#include "core/optim/loop_checkpoints.h"
 #include "core/view.h"
 #include "experiments/pipeline/document.h"
 
@@ -40,5 +44,27 @@ class StageFolder {
 // The metadata every stage checkpoint carries.
 CheckpointInfo StageCheckpointInfo(int stage, int64_t iteration, const Config& config);
 std::filesystem::path CheckpointPath(const std::filesystem::path& run, int stage);  // final one
+std::filesystem::path IntermediateCheckpointPath(const std::filesystem::path& run, int stage,
+                                                 int64_t iteration);
+// The newest intermediate checkpoint of a stage, or empty.
+std::filesystem::path LatestIntermediateCheckpoint(const std::filesystem::path& run, int stage);
+// Removes all but the newest `keep` intermediate checkpoints of a stage (keep = 0: removes none;
+// keep < 0: removes all, as a fresh run of the stage does).
+void PruneIntermediateCheckpoints(const std::filesystem::path& run, int stage, int keep);
+
+// How a stage after the first runs its training loop: afresh or from a checkpoint.
+struct StageRunOptions {
+  std::filesystem::path resume;  // an intermediate checkpoint of the stage, or empty
+  int64_t stop_after = -1;       // leave after this iteration's checkpoint, without outputs
+  bool stopped_early(int64_t iterations) const {
+    return stop_after >= 0 && stop_after < iterations;
+  }
+};
+
+// The intermediate checkpoints of stage 2 or 3 (stageN.checkpoint_every, the newest
+// stageN.keep_checkpoints kept), each with the stage's metadata and config; a fresh run (no
+// resume) first removes those of an earlier run of the stage.
+LoopCheckpoints StageLoopCheckpoints(const std::filesystem::path& run, int stage,
+                                     const Config& config, const StageRunOptions& options);
 
 }  // namespace sg

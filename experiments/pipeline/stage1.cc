@@ -256,10 +256,11 @@ Stage1Result TrainStage1(const Stage1Inputs& in, const Config& config, const fs:
   fs::create_directories(run / "checkpoints");
   const int keep = static_cast<int>(config.GetInt("stage1.keep_checkpoints"));
   hooks.checkpoint = [&](int64_t it, bool final) {
-    const fs::path path = final ? Stage1CheckpointPath(run) : Stage1CheckpointPath(run, it);
+    const fs::path path =
+        final ? Stage1CheckpointPath(run) : IntermediateCheckpointPath(run, 1, it);
     SaveStage1Checkpoint(path, it, config, state, adam);
     if (final) return;
-    PruneStage1Checkpoints(run, keep);
+    PruneIntermediateCheckpoints(run, 1, keep);
     if (opt.show_progress)
       std::cerr << "stage 1: checkpoint " << path.filename().string() << " ("
                 << Fixed(static_cast<double>(fs::file_size(path)) / 1e6, 1) << " MB)\n";

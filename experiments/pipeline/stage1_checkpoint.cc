@@ -1,9 +1,7 @@
 #include "experiments/pipeline/stage1_checkpoint.h"
 
-#include <algorithm>
 #include <iomanip>
 #include <sstream>
-#include <vector>
 
 #include "core/error.h"
 #include "experiments/pipeline/run_folder.h"
@@ -23,35 +21,9 @@ const std::string& Meta(const CheckpointInfo& info, const std::string& key, cons
 
 fs::path Stage1CheckpointPath(const fs::path& run) { return CheckpointPath(run, 1); }
 
-fs::path Stage1CheckpointPath(const fs::path& run, int64_t iteration) {
-  std::ostringstream name;
-  name << "stage1_" << std::setw(8) << std::setfill('0') << iteration << ".ckpt";
-  return run / "checkpoints" / name.str();
-}
-
 fs::path LatestStage1Checkpoint(const fs::path& run) {
   if (fs::exists(Stage1CheckpointPath(run))) return Stage1CheckpointPath(run);
-  fs::path latest;
-  if (!fs::is_directory(run / "checkpoints")) return latest;
-  for (const auto& e : fs::directory_iterator(run / "checkpoints")) {
-    const std::string name = e.path().filename().string();
-    if (name.rfind("stage1_", 0) == 0 && e.path().extension() == ".ckpt" &&
-        (latest.empty() || name > latest.filename().string()))
-      latest = e.path();
-  }
-  return latest;
-}
-
-void PruneStage1Checkpoints(const fs::path& run, int keep) {
-  if (keep <= 0 || !fs::is_directory(run / "checkpoints")) return;
-  std::vector<fs::path> intermediate;
-  for (const auto& e : fs::directory_iterator(run / "checkpoints")) {
-    const std::string name = e.path().filename().string();
-    if (name.rfind("stage1_", 0) == 0 && e.path().extension() == ".ckpt")
-      intermediate.push_back(e.path());
-  }
-  std::sort(intermediate.begin(), intermediate.end());  // zero-padded iterations sort by name
-  for (size_t i = 0; i + keep < intermediate.size(); ++i) fs::remove(intermediate[i]);
+  return LatestIntermediateCheckpoint(run, 1);
 }
 
 void SaveStage1Checkpoint(const fs::path& path, int64_t iteration, const Config& config,

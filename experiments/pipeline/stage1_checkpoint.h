@@ -20,11 +20,9 @@
 namespace sg {
 
 std::filesystem::path Stage1CheckpointPath(const std::filesystem::path& run);  // the final one
-std::filesystem::path Stage1CheckpointPath(const std::filesystem::path& run, int64_t iteration);
-// The latest intermediate or final stage-1 checkpoint in a run, or empty.
+// The final stage-1 checkpoint of a run if there is one, else its latest intermediate one, or
+// empty.
 std::filesystem::path LatestStage1Checkpoint(const std::filesystem::path& run);
-// Removes all but the newest `keep` intermediate checkpoints (keep = 0: removes none).
-void PruneStage1Checkpoints(const std::filesystem::path& run, int keep);
 
 // What a stage-1 run carries from one iteration to the next besides Adam.
 struct Stage1State {

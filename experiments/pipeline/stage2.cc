@@ -73,7 +73,8 @@ void LoadSuperGRun(const fs::path& run, SuperGRun* out) {
   out->superg = ReadSuperGSet(out->stage2, out->stage1);
 }
 
-Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path& run) {
+Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path& run,
+                         const StageRunOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   const fs::path checkpoint1 = Stage1CheckpointPath(run);
   if (!fs::exists(checkpoint1))
@@ -92,12 +93,17 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
   result.anchors = inputs.size();
   std::unique_ptr<ClusteringMethod> method =
       ClusteringMethods().Require(result.clustering, "stage2.clustering")(config);
+  method->SetCheckpoints(StageLoopCheckpoints(run, 2, config, options));
   const auto cluster_start = std::chrono::steady_clock::now();
   PhaseProfile phases;  // of the learned clustering's training steps
   std::optional<ActivePhaseProfile> profiling(&phases);
   const SuperGAssignment assignment =
       method->Cluster(inputs, static_cast<int>(config.GetInt("stage2.num_superg")));
   profiling.reset();
+  if (options.stopped_early(config.GetInt("stage2.iterations"))) {
+    result.stopped_early = true;
+    return result;
+  }
   const int64_t steps = phases.Calls(kTrainingStepPhase);
   result.clustering_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - cluster_start).count();

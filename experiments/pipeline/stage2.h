@@ -15,6 +15,7 @@
 #include "core/config/config.h"
 #include "core/dataset.h"
 #include "core/model/superg_set.h"
+#include "experiments/pipeline/run_folder.h"
 
 namespace sg {
 
@@ -26,12 +27,15 @@ struct Stage2Result {
   // majority object is their own, and the adjusted Rand index of the instance groups over them.
   double purity = -1, instance_ari = -1;
   int labelled_anchors = 0;
+  bool stopped_early = false;
 };
 
 std::filesystem::path Stage2CheckpointPath(const std::filesystem::path& run);
 
+// Resumes from options.resume (an intermediate stage-2 checkpoint) when it is set; leaves
+// without outputs, result.stopped_early set, after options.stop_after.
 Stage2Result TrainStage2(const Dataset& dataset, const Config& config,
-                         const std::filesystem::path& run);
+                         const std::filesystem::path& run, const StageRunOptions& options = {});
 
 // The anchors of a stage-1 store as the clustering sees them, per stage2.features: positions and
 // f^g always; then nothing (xyz_geometry), the decoded instance features (plus_instance), the

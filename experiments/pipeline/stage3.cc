@@ -87,12 +87,14 @@ LanguageProblem BuildLanguageProblem(const Dataset& d, const SuperGRun& run, con
   return p;
 }
 
-Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path& run_dir) {
+Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path& run_dir,
+                         const StageRunOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   Stage3Result result;
   result.method = config.GetString("stage3.method");
   std::unique_ptr<LanguageMethod> method =
       LanguageMethods().Require(result.method, "stage3.method")(config);
+  method->SetCheckpoints(StageLoopCheckpoints(run_dir, 3, config, options));
   SuperGRun run;
   LoadSuperGRun(run_dir, &run);
   const LanguageProblem problem = BuildLanguageProblem(d, run, config, &result.weights_seconds);
@@ -113,6 +115,10 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
   std::optional<ActivePhaseProfile> profiling(&phases);
   result.loss = method->Fit(problem, &stage3);
   profiling.reset();
+  if (options.stopped_early(config.GetInt("stage3.iterations"))) {
+    result.stopped_early = true;
+    return result;
+  }
   const int64_t steps = phases.Calls(kTrainingStepPhase);
   result.fit_seconds = Since(fit_start);
   for (const auto& [key, value] : method->Diagnostics()) result.method_details[key] = value;

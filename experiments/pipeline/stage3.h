@@ -35,6 +35,7 @@ struct Stage3Result {
   // LanguageField::kSupport over the SuperGs: quartiles, and how many have less than one pixel's.
   std::vector<double> support_quartiles;
   int unsupported = 0;
+  bool stopped_early = false;
 };
 
 // A training view's supervision: the pixels under an instance mask, with the mask's CLIP feature.
@@ -47,7 +48,9 @@ LanguageViewTargets BuildLanguageTargets(const Dataset& dataset, int view,
 LanguageProblem BuildLanguageProblem(const Dataset& dataset, const SuperGRun& run,
                                      const Config& config, double* seconds = nullptr);
 
+// Resumes from options.resume (an intermediate stage-3 checkpoint) when it is set; leaves
+// without outputs, result.stopped_early set, after options.stop_after.
 Stage3Result TrainStage3(const Dataset& dataset, const Config& config,
-                         const std::filesystem::path& run);
+                         const std::filesystem::path& run, const StageRunOptions& options = {});
 
 }  // namespace sg

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
@@ -12,6 +13,8 @@
 #include "core/io/lerf_labels.h"
 #include "core/model/language_field.h"
 #include "core/model/stage1_renderer.h"
+#include "core/optim/training_loop.h"
+#include "core/phase_profile.h"
 #include "core/raster_camera.h"
 #include "core/synthetic/scene_writer.h"
 #include "experiments/pipeline/evaluate.h"
@@ -19,6 +22,7 @@
 #include "experiments/pipeline/run_report.h"
 #include "experiments/pipeline/stage1.h"
 #include "losses/costs/language_cost.h"
+#include "tests/checkpoint_files.h"
 #include "tests/expect_error.h"
 #include "tests/test_paths.h"
 
@@ -188,6 +192,59 @@ TEST_F(Stage3Test, RegistrationAndTheLearnedFieldStartedFromIt) {
   const double registered_start = TrainStage3(d, learned, root_ / "run").loss;
   EXPECT_LT(registered_start, 0.5 * random_start);
   EXPECT_LT(registered_start, reg.loss + 0.1);
+}
+
+// Stages 2 and 3 interrupted mid-way and resumed from their latest intermediate checkpoints write
+// the very checkpoints of uninterrupted runs, and the resumed runs take only the missing steps.
+TEST_F(Stage3Test, ResumingStagesTwoAndThreeGivesTheUninterruptedResult) {
+  const Dataset d = LoadDataset(root_ / "scene");
+  Config c = ShortConfig();
+  c.Set("stage2.clustering", "learned", "test");
+  c.Set("stage2.iterations", "20", "test");
+  c.Set("stage2.checkpoint_every", "5", "test");
+  c.Set("stage3.iterations", "20", "test");
+  c.Set("stage3.checkpoint_every", "5", "test");
+  const fs::path straight = root_ / "resume_straight", split = root_ / "resume_split";
+  for (const fs::path& run : {straight, split}) {
+    fs::create_directories(run / "checkpoints");
+    fs::copy_file(root_ / "run" / "checkpoints" / "stage1.ckpt",
+                  run / "checkpoints" / "stage1.ckpt");
+  }
+  auto steps_of = [](const std::function<void()>& train) {
+    PhaseProfile phases;
+    const ActivePhaseProfile profiling(&phases);
+    train();
+    return phases.Calls(kTrainingStepPhase);
+  };
+  for (int stage : {2, 3}) {
+    SCOPED_TRACE("stage " + std::to_string(stage));
+    auto train = [&](const fs::path& run, const StageRunOptions& o) {
+      return stage == 2 ? TrainStage2(d, c, run, o).stopped_early
+                        : TrainStage3(d, c, run, o).stopped_early;
+    };
+    EXPECT_FALSE(train(straight, {}));
+    StageRunOptions first;
+    first.stop_after = 13;
+    EXPECT_TRUE(train(split, first));
+    EXPECT_FALSE(fs::exists(CheckpointPath(split, stage)));
+    StageRunOptions second;
+    second.resume = LatestIntermediateCheckpoint(split, stage);
+    EXPECT_EQ(second.resume.filename(), "stage" + std::to_string(stage) + "_00000013.ckpt");
+    EXPECT_EQ(steps_of([&] { EXPECT_FALSE(train(split, second)); }), 7);
+    testing::ExpectIdenticalCheckpointFiles(CheckpointPath(straight, stage),
+                                            CheckpointPath(split, stage));
+    // Only the newest two intermediate ones are kept (stageN.keep_checkpoints).
+    EXPECT_FALSE(fs::exists(IntermediateCheckpointPath(straight, stage, 5)));
+    EXPECT_TRUE(fs::exists(IntermediateCheckpointPath(straight, stage, 10)));
+    EXPECT_TRUE(fs::exists(IntermediateCheckpointPath(straight, stage, 15)));
+  }
+  // A method without a training loop has nothing to resume.
+  Config kmeans = c;
+  kmeans.Set("stage2.clustering", "kmeans", "test");
+  StageRunOptions resume;
+  resume.resume = LatestIntermediateCheckpoint(split, 2);
+  testing::ExpectError([&] { TrainStage2(d, kmeans, split, resume); }, "--resume",
+                       "no training loop");
 }
 
 TEST(Relevance, PrefersTheQueryOverTheNegatives) {
