@@ -12,4 +12,8 @@ sg_set_warnings(sg_losses)
 if(SG_NATIVE)
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/kernels/image_losses.cc
                               PROPERTIES COMPILE_OPTIONS -march=native)
+  # The prototype contrast's Eigen products and exponentials; GCC 12 warns falsely inside its own
+  # AVX-512 intrinsics there.
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/kernels/contrastive.cc
+                              PROPERTIES COMPILE_OPTIONS "-march=native;-Wno-maybe-uninitialized")
 endif()

@@ -8,6 +8,8 @@
 //   build/bench/bench_clustering --benchmark_filter='learned'
 #include <benchmark/benchmark.h>
 
+#include "experiments/benchmarks/bench_main.h"
+
 #include <random>
 
 #include "clustering/clustering_method.h"
@@ -77,4 +79,4 @@ BENCHMARK_CAPTURE(BM_Cluster, vccs, std::string("vccs"))
 }  // namespace
 }  // namespace sg
 
-BENCHMARK_MAIN();
+SG_BENCHMARK_MAIN()

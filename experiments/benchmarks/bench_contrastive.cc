@@ -4,6 +4,8 @@
 //   build/bench/bench_contrastive
 #include <benchmark/benchmark.h>
 
+#include "experiments/benchmarks/bench_main.h"
+
 #include <random>
 #include <vector>
 
@@ -60,4 +62,4 @@ BENCHMARK(BM_Contrastive)
 }  // namespace
 }  // namespace sg
 
-BENCHMARK_MAIN();
+SG_BENCHMARK_MAIN()

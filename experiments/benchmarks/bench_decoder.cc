@@ -5,6 +5,8 @@
 // output, as every training step does (Stage1ViewCost renders into a new Stage1Render).
 //   build/bench/bench_decoder --benchmark_repetitions=3
 #include <benchmark/benchmark.h>
+
+#include "experiments/benchmarks/bench_main.h"
 #include <tbb/global_control.h>
 
 #include <cmath>
@@ -124,4 +126,4 @@ BENCHMARK(BM_Backward)->Apply(Args);
 }  // namespace
 }  // namespace sg
 
-BENCHMARK_MAIN();
+SG_BENCHMARK_MAIN()

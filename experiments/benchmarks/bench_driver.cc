@@ -5,6 +5,8 @@
 // EvaluateResidualBlockAssumingParametersUnchanged, the driver's direct evaluation (and a full
 // step with Adam; Adam alone), and the cost function's Evaluate alone.
 #include <benchmark/benchmark.h>
+
+#include "experiments/benchmarks/bench_main.h"
 #include <ceres/cost_function.h>
 #include <ceres/problem.h>
 
@@ -140,4 +142,4 @@ BENCHMARK(BM_CostFunctionAlone)->Unit(benchmark::kMillisecond);
 }  // namespace
 }  // namespace sg
 
-BENCHMARK_MAIN();
+SG_BENCHMARK_MAIN()

@@ -2,6 +2,8 @@
 // casting a synthetic view. Compare ratios within one run; timings on this machine are noisy.
 #include <benchmark/benchmark.h>
 
+#include "experiments/benchmarks/bench_main.h"
+
 #include <filesystem>
 
 #include "core/io/langsplat.h"
@@ -74,4 +76,4 @@ BENCHMARK_CAPTURE(BM_RayCastView, large_400x300, std::string("large"))
 }  // namespace
 }  // namespace sg
 
-BENCHMARK_MAIN();
+SG_BENCHMARK_MAIN()

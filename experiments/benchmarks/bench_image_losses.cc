@@ -1,6 +1,8 @@
 // Speed of the 3DGS photometric loss (0.8 L1 + 0.2 D-SSIM) with its gradient, as one training step
 // computes it, at lego's 400x400 and at 800x800, on one and two TBB threads.
 #include <benchmark/benchmark.h>
+
+#include "experiments/benchmarks/bench_main.h"
 #include <tbb/task_arena.h>
 
 #include <cmath>
@@ -72,4 +74,4 @@ BENCHMARK(BM_PhotometricValue)
 }  // namespace
 }  // namespace sg
 
-BENCHMARK_MAIN();
+SG_BENCHMARK_MAIN()

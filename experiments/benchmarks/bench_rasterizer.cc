@@ -5,6 +5,8 @@
 // backward. Arguments: Gaussians, image side, channels, threads.
 //   build/bench/bench_rasterizer --benchmark_filter='100000/400/3'
 #include <benchmark/benchmark.h>
+
+#include "experiments/benchmarks/bench_main.h"
 #include <tbb/global_control.h>
 
 #include <cmath>
@@ -139,4 +141,4 @@ BENCHMARK(BM_ForwardBackward)->Apply(Grid);
 }  // namespace
 }  // namespace sg::raster
 
-BENCHMARK_MAIN();
+SG_BENCHMARK_MAIN()

@@ -6,6 +6,8 @@
 //   build/bench/bench_registration
 #include <benchmark/benchmark.h>
 
+#include "experiments/benchmarks/bench_main.h"
+
 #include <cmath>
 #include <random>
 
@@ -87,4 +89,4 @@ BENCHMARK(BM_Register)
 }  // namespace
 }  // namespace sg
 
-BENCHMARK_MAIN();
+SG_BENCHMARK_MAIN()

@@ -121,13 +121,16 @@ double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g
     // softmax's exponentials in one vectorised pass.
     Matrix z = hat.middleRows(begin, n) * u_scaled.transpose();  // n x G
     z.rowwise() += bias.transpose();
+    // Shifted in place by each row's maximum: the exponentials then run over plain storage,
+    // which Eigen vectorises (over the broadcast expression it called the scalar expf).
     const Vector z_max = z.rowwise().maxCoeff();
-    Matrix e = (z.colwise() - z_max).array().exp().matrix();
+    z.colwise() -= z_max;
+    Matrix e = z.array().exp().matrix();
     const Vector sum = e.rowwise().sum();
     std::vector<std::pair<int, double>> coefficients;  // (group, coefficient) of one pixel
     for (int row = 0; row < n; ++row) {
       const int p = g.group_of_pixel[members[begin + row]];
-      const double lse = double(z_max[row]) + std::log(double(sum[row]));
+      const double lse = std::log(double(sum[row]));  // of the shifted logits
       auto loss_of = [&](int r) { return lse - double(z(row, r)); };
       coefficients.clear();
       double l = 0, level_weight = 1;
