@@ -8,12 +8,11 @@
 //   build/bench/bench_clustering --benchmark_filter='learned'
 #include <benchmark/benchmark.h>
 
-#include "experiments/benchmarks/bench_main.h"
-
 #include <random>
 
 #include "clustering/clustering_method.h"
 #include "core/config/config.h"
+#include "experiments/benchmarks/bench_main.h"
 
 namespace sg {
 namespace {

@@ -4,11 +4,10 @@
 //   build/bench/bench_contrastive
 #include <benchmark/benchmark.h>
 
-#include "experiments/benchmarks/bench_main.h"
-
 #include <random>
 #include <vector>
 
+#include "experiments/benchmarks/bench_main.h"
 #include "losses/kernels/contrastive.h"
 
 namespace sg {

@@ -5,8 +5,6 @@
 // output, as every training step does (Stage1ViewCost renders into a new Stage1Render).
 //   build/bench/bench_decoder --benchmark_repetitions=3
 #include <benchmark/benchmark.h>
-
-#include "experiments/benchmarks/bench_main.h"
 #include <tbb/global_control.h>
 
 #include <cmath>
@@ -18,6 +16,7 @@
 #include "core/model/anchor_model.h"
 #include "core/model/neural_gaussians.h"
 #include "core/model/stage1_renderer.h"
+#include "experiments/benchmarks/bench_main.h"
 
 namespace sg {
 namespace {

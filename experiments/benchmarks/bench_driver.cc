@@ -5,8 +5,6 @@
 // EvaluateResidualBlockAssumingParametersUnchanged, the driver's direct evaluation (and a full
 // step with Adam; Adam alone), and the cost function's Evaluate alone.
 #include <benchmark/benchmark.h>
-
-#include "experiments/benchmarks/bench_main.h"
 #include <ceres/cost_function.h>
 #include <ceres/problem.h>
 
@@ -16,6 +14,7 @@
 #include <vector>
 
 #include "core/optim/stochastic_driver.h"
+#include "experiments/benchmarks/bench_main.h"
 
 namespace sg {
 namespace {

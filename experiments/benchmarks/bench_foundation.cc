@@ -2,8 +2,6 @@
 // casting a synthetic view. Compare ratios within one run; timings on this machine are noisy.
 #include <benchmark/benchmark.h>
 
-#include "experiments/benchmarks/bench_main.h"
-
 #include <filesystem>
 
 #include "core/io/langsplat.h"
@@ -12,6 +10,7 @@
 #include "core/synthetic/clip_vocabulary.h"
 #include "core/synthetic/ray_caster.h"
 #include "core/synthetic/sam_simulator.h"
+#include "experiments/benchmarks/bench_main.h"
 
 namespace sg {
 namespace {

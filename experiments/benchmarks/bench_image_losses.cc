@@ -1,14 +1,13 @@
 // Speed of the 3DGS photometric loss (0.8 L1 + 0.2 D-SSIM) with its gradient, as one training step
 // computes it, at lego's 400x400 and at 800x800, on one and two TBB threads.
 #include <benchmark/benchmark.h>
-
-#include "experiments/benchmarks/bench_main.h"
 #include <tbb/task_arena.h>
 
 #include <cmath>
 #include <random>
 #include <vector>
 
+#include "experiments/benchmarks/bench_main.h"
 #include "losses/kernels/image_losses.h"
 
 namespace sg {

@@ -6,12 +6,12 @@
 
 #include "core/heap_policy.h"
 
-#define SG_BENCHMARK_MAIN()                                             \
-  int main(int argc, char** argv) {                                     \
-    sg::KeepFreedMemoryInHeap();                                        \
-    benchmark::Initialize(&argc, argv);                                 \
-    if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;   \
-    benchmark::RunSpecifiedBenchmarks();                                \
-    benchmark::Shutdown();                                              \
-    return 0;                                                           \
+#define SG_BENCHMARK_MAIN()                                           \
+  int main(int argc, char** argv) {                                   \
+    sg::KeepFreedMemoryInHeap();                                      \
+    benchmark::Initialize(&argc, argv);                               \
+    if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1; \
+    benchmark::RunSpecifiedBenchmarks();                              \
+    benchmark::Shutdown();                                            \
+    return 0;                                                         \
   }

@@ -5,14 +5,13 @@
 // backward. Arguments: Gaussians, image side, channels, threads.
 //   build/bench/bench_rasterizer --benchmark_filter='100000/400/3'
 #include <benchmark/benchmark.h>
-
-#include "experiments/benchmarks/bench_main.h"
 #include <tbb/global_control.h>
 
 #include <cmath>
 #include <random>
 #include <vector>
 
+#include "experiments/benchmarks/bench_main.h"
 #include "rasterizer/rasterizer.h"
 #include "rasterizer/spherical_harmonics.h"
 

@@ -6,11 +6,10 @@
 //   build/bench/bench_registration
 #include <benchmark/benchmark.h>
 
-#include "experiments/benchmarks/bench_main.h"
-
 #include <cmath>
 #include <random>
 
+#include "experiments/benchmarks/bench_main.h"
 #include "experiments/language/registration_language.h"
 
 namespace sg {

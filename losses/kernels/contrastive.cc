@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <map>
 
 namespace sg {
@@ -109,7 +110,30 @@ double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g
   }
   const Matrix u_scaled = (inv_tau_vector.asDiagonal() * u.cast<S>()).eval();  // row q: u_q / tau_q
 
-  // Per pixel: l_t and the coefficients it puts on each L^t(r); chunks are reduced in order.
+  // Each group's levels without the groups that have no pixels, flattened: level k of group p is
+  // entry k of level_range[p] .. level_range[p + 1], its groups members[level_begin[k] ..
+  // level_begin[k + 1]), each weighing level_weight[k] (w^(d-1) / |R_d|, d counting non-empty
+  // levels). total[p] is the sum of all coefficients of a pixel of p, one level weight per level.
+  std::vector<int> level_range(G + 1, 0), level_begin(1, 0), members_of_levels;
+  std::vector<S> level_weight;
+  std::vector<double> total(G, 0.0);
+  for (int p = 0; p < G; ++p) {
+    double weight_of_level = 1;
+    if (count[p] > 0)
+      for (const std::vector<int>& level : g.levels[p]) {
+        int in_level = 0;
+        for (int r : level)
+          if (count[r] > 0) members_of_levels.push_back(r), ++in_level;
+        if (in_level == 0) continue;
+        level_begin.push_back(static_cast<int>(members_of_levels.size()));
+        level_weight.push_back(static_cast<S>(weight_of_level / in_level));
+        total[p] += weight_of_level;
+        weight_of_level /= g.level_weight_base;
+      }
+    level_range[p + 1] = static_cast<int>(level_weight.size());
+  }
+
+  // Per pixel: l_t, and d l_t / d z into e; chunks are reduced in order.
   constexpr int kChunk = 512;
   const int chunks = (M + kChunk - 1) / kChunk;
   std::vector<double> chunk_loss(chunks, 0.0);
@@ -127,42 +151,38 @@ double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g
     z.colwise() -= z_max;
     Matrix e = z.array().exp().matrix();
     const Vector sum = e.rowwise().sum();
-    std::vector<std::pair<int, double>> coefficients;  // (group, coefficient) of one pixel
     for (int row = 0; row < n; ++row) {
       const int p = g.group_of_pixel[members[begin + row]];
       const double lse = std::log(double(sum[row]));  // of the shifted logits
-      auto loss_of = [&](int r) { return lse - double(z(row, r)); };
-      coefficients.clear();
-      double l = 0, level_weight = 1;
-      double previous_max = 0;
-      int previous_arg = -1;
-      for (const std::vector<int>& level : g.levels[p]) {
-        int in_level = 0;
-        for (int r : level) in_level += count[r] > 0;
-        if (in_level == 0) continue;
-        const double w = level_weight / in_level;
-        double level_max = -1e300;
-        int level_arg = -1;
-        for (int r : level) {
-          if (count[r] == 0) continue;
-          const double v = loss_of(r);
-          if (v > level_max) level_max = v, level_arg = r;
-          const bool clamped = previous_arg >= 0 && previous_max > v;
-          l += w * (clamped ? previous_max : v);
-          coefficients.emplace_back(clamped ? previous_arg : r, w);
-        }
-        previous_max = level_max;
-        previous_arg = level_arg;
-        level_weight /= g.level_weight_base;
-      }
       const double pixel_weight = 1.0 / (double(active) * count[p]);
-      chunk_loss[chunk] += pixel_weight * l;
-      if (!gradient) continue;
-      // d l / d z_q = (sum of coefficients) softmax_q - coefficient_q: e becomes it, in place.
-      double total = 0;
-      for (const auto& [q, c] : coefficients) total += c;
-      e.row(row) *= static_cast<S>(pixel_weight * total / double(sum[row]));
-      for (const auto& [q, c] : coefficients) e(row, q) -= static_cast<S>(pixel_weight * c);
+      // L^t(r) = lse - z_r, so a level's largest L^t is at its smallest logit, and a clamped
+      // term max(L^t(r), L^t(r')) takes the smaller logit. d l / d z_q = (sum of coefficients)
+      // softmax_q - coefficient_q: e becomes it, in place.
+      const S* z_row = &z(row, 0);
+      S* e_row = &e(row, 0);
+      if (gradient)
+        for (int q = 0; q < G; ++q) e_row[q] *= static_cast<S>(pixel_weight * total[p] / sum[row]);
+      double chosen = 0;  // sum over the terms of coefficient x logit
+      S previous_min = 0;
+      int previous_arg = -1;
+      for (int k = level_range[p]; k < level_range[p + 1]; ++k) {
+        const S w = level_weight[k], step = static_cast<S>(pixel_weight) * w;
+        S level_min = std::numeric_limits<S>::infinity();
+        int level_arg = -1;
+        double level_sum = 0;
+        for (int m = level_begin[k]; m < level_begin[k + 1]; ++m) {
+          const int r = members_of_levels[m];
+          const S z_r = z_row[r];
+          if (z_r < level_min) level_min = z_r, level_arg = r;
+          const bool clamped = previous_arg >= 0 && previous_min < z_r;
+          level_sum += double(clamped ? previous_min : z_r);
+          if (gradient) e_row[clamped ? previous_arg : r] -= step;
+        }
+        chosen += double(w) * level_sum;
+        previous_min = level_min;
+        previous_arg = level_arg;
+      }
+      chunk_loss[chunk] += pixel_weight * (total[p] * lse - chosen);
     }
     if (!gradient) return;
     d_hat.middleRows(begin, n).noalias() = e * u_scaled;
