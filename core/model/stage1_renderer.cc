@@ -69,16 +69,31 @@ std::vector<float> RenderAnchorValues(const ParameterStore& store,
   const int n = AnchorModel::Count(store), C = static_cast<int>(values_of_anchor.cols());
   if (values_of_anchor.rows() != n || C == 0 || (keep && static_cast<int>(keep->size()) != n))
     throw Error("RenderAnchorValues", "one row of values (and keep flag) per anchor expected");
-  const std::vector<const double*> params = Stage1Parameters(store);
+  // Only the kept anchors are decoded: each anchor's Gaussians depend on its own rows and the
+  // shared MLPs alone, and a selected object is a small part of the scene, so a text query's mask
+  // costs its object's decoding rather than the whole scene's.
+  std::vector<int> anchors;  // the decoded anchors, by index in the store
+  for (int a = 0; a < n; ++a)
+    if (!keep || (*keep)[a]) anchors.push_back(a);
+  std::vector<const double*> params = Stage1Parameters(store);
+  const std::vector<std::string> per_anchor = AnchorModel::PerAnchorTensors();
+  std::vector<std::vector<double>> gathered(per_anchor.size());
+  if (keep)
+    for (size_t t = 0; t < per_anchor.size(); ++t) {
+      const TensorView v = store.Get(per_anchor[t]);
+      gathered[t].resize(anchors.size() * static_cast<size_t>(v.cols));
+      for (size_t i = 0; i < anchors.size(); ++i)
+        std::copy_n(&v.at(anchors[i], 0), v.cols, &gathered[t][i * v.cols]);
+      params[t] = gathered[t].data();  // TensorNames() lists the per-anchor tensors first
+    }
   NeuralGaussianDecoder<float> decoder;
   NeuralGaussians<float> g;
-  decoder.Decode(sizes, n, params.data(), camera, false, &g);
-  // Keep the selected Gaussians, with their anchor's values.
+  decoder.Decode(sizes, static_cast<int>(anchors.size()), params.data(), camera, false, &g);
+  // The Gaussians, with their anchor's values.
   NeuralGaussians<float> kept;
   kept.channels = C;
   for (int q = 0; q < g.count; ++q) {
-    const int a = g.anchor[q];
-    if (keep && !(*keep)[a]) continue;
+    const int a = anchors[g.anchor[q]];
     ++kept.count;
     kept.means.insert(kept.means.end(), &g.means[3 * q], &g.means[3 * q] + 3);
     kept.log_scales.insert(kept.log_scales.end(), &g.log_scales[3 * q], &g.log_scales[3 * q] + 3);
