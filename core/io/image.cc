@@ -12,14 +12,17 @@ namespace {
 
 cv::Mat Decode(const std::filesystem::path& path) {
   const std::string bytes = ReadFileBytes(path);
+  if (bytes.empty()) throw Error(path, "is an empty file (0 bytes), not an image");
   const cv::Mat buffer(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data()));
+  constexpr const char* kUndecodable =
+      "cannot decode image (corrupt, truncated or not a PNG/JPEG/TIFF file)";
   cv::Mat image;
   try {
     image = cv::imdecode(buffer, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    throw Error(path, std::string("cannot decode image: ") + e.what());
+  } catch (const cv::Exception&) {  // its text is OpenCV's internals, not the user's problem
+    throw Error(path, kUndecodable);
   }
-  if (image.empty()) throw Error(path, "cannot decode image (corrupt or unsupported format)");
+  if (image.empty()) throw Error(path, kUndecodable);
   return image;
 }
 

@@ -75,7 +75,9 @@ int TextFeatures::Require(const std::string& name, const std::string& where) con
   if (names.size() > kMaxListedNames)
     known += ", ... (" + std::to_string(names.size() - kMaxListedNames) + " more)";
   if (names.empty()) known = "(none)";
-  throw Error(where, "no text embedding for " + Quoted(name) + "; known names: " + known);
+  throw Error(where, "no text embedding for " + Quoted(name) + "; known names: " + known +
+                         "; experiments/scripts/encode_text.py adds a text's CLIP embedding to a "
+                         "text_features.json");
 }
 
 TextFeatures TextFeatures::Subset(const std::vector<std::string>& keep,

@@ -68,6 +68,40 @@ TEST(Image, WriteImagePicksTheEncoderByExtension) {
   std::filesystem::remove_all(dir);
 }
 
+// An empty, truncated or foreign file is named with what is wrong in the project's words, not
+// OpenCV's assertion text.
+TEST(Image, UnreadableImagesSaySoInPlainWords) {
+  const auto dir = testing::MakeTempDir("image_bad");
+  cv::Mat rgb(16, 16, CV_32FC3, cv::Scalar(0.2, 0.4, 0.6));
+  WriteImage(dir / "good.png", rgb);
+  const std::string png = ReadFileBytes(dir / "good.png");
+  WriteFileAtomic(dir / "empty.png", "");
+  WriteFileAtomic(dir / "truncated.png", png.substr(0, 20));
+  WriteFileAtomic(dir / "text.jpg", "not an image at all\n");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"empty.png", "empty file (0 bytes)"},
+      {"truncated.png", "cannot decode image"},
+      {"text.jpg", "cannot decode image"}};
+  for (const auto& [name, expected] : cases) {
+    for (int label = 0; label < 2; ++label) {
+      try {
+        if (label)
+          ReadLabelImage(dir / name);
+        else
+          ReadRgbImage(dir / name);
+        ADD_FAILURE() << name << " was read";
+      } catch (const Error& e) {
+        const std::string message = e.what();
+        EXPECT_NE(message.find(name), std::string::npos) << message;
+        EXPECT_NE(message.find(expected), std::string::npos) << message;
+        for (const char* internal : {"OpenCV", "Assertion", "cv::"})
+          EXPECT_EQ(message.find(internal), std::string::npos) << message;
+      }
+    }
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST(File, StagedDirectoryAppearsOnlyOnCommit) {
   const auto dir = testing::MakeTempDir("staged");
   {

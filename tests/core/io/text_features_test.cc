@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <random>
 #include <string>
@@ -81,6 +82,7 @@ TEST_F(TextFeaturesTest, FindRequireSubset) {
     EXPECT_NE(e.reason().find("'floor'"), std::string::npos) << e.what();
     EXPECT_NE(e.reason().find("'stuffed bear', 'coffee mug', 'wall'"), std::string::npos)
         << e.what();
+    EXPECT_NE(e.reason().find("encode_text.py"), std::string::npos) << e.what();  // how to add
   }
   const TextFeatures s = t.Subset({"wall", "stuffed bear"}, "subset");
   EXPECT_EQ(s.names, (std::vector<std::string>{"wall", "stuffed bear"}));
@@ -88,6 +90,35 @@ TEST_F(TextFeaturesTest, FindRequireSubset) {
   EXPECT_EQ(s.embeddings.row(1), t.embeddings.row(0));
   EXPECT_THROW(t.Subset({"wall", "nope"}, "subset"), Error);
   EXPECT_THROW(t.Subset({"wall", "wall"}, "subset"), Error);
+}
+
+// The file experiments/scripts/encode_text.py writes: json.dump of an object, text -> 512 floats
+// as Python prints them (its unit rows, shortest round-trip decimals, exponents), the appended
+// texts after the ones already there. It reads back in that order, each row of unit length.
+TEST_F(TextFeaturesTest, ReadsTheFileTheEncodingScriptWrites) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> normal;
+  std::string json = "{";
+  const std::vector<std::string> names = {"wall", "red mug", "teddy bear"};
+  for (size_t i = 0; i < names.size(); ++i) {
+    std::vector<double> v(512);
+    double n2 = 0;
+    for (double& x : v) x = normal(rng), n2 += x * x;
+    json += (i ? ", \"" : "\"") + names[i] + "\": [";
+    for (size_t c = 0; c < v.size(); ++c) {
+      char number[32];
+      std::snprintf(number, sizeof(number), "%.17g", v[c] / std::sqrt(n2) * (c == 7 ? 1e-5 : 1));
+      json += (c ? ", " : "") + std::string(number);
+    }
+    json += "]";
+  }
+  json += "}";
+  WriteFileAtomic(dir_ / "text_features.json", json);
+  const TextFeatures t = ReadTextFeaturesJson(dir_ / "text_features.json");
+  EXPECT_EQ(t.names, names);
+  ASSERT_EQ(t.embeddings.cols(), 512);
+  for (Eigen::Index r = 0; r < t.embeddings.rows(); ++r)
+    EXPECT_NEAR(t.embeddings.row(r).norm(), 1.0f, 1e-5f);
 }
 
 TEST_F(TextFeaturesTest, RequireTruncatesALongList) {
