@@ -123,10 +123,11 @@ int RunTable(const Invocation& invocation) {
     throw Error("--partition",
                 "--partition, --time, --cpus and --mem are options of --backend slurm");
   if (FLAGS_dry_run) {
-    if (FLAGS_backend == "slurm")
-      std::cout
-          << sweep::SubmitTableToSlurm(plan, table_args, fs::read_symlink(self), slurm).scripts;
-    else
+    if (FLAGS_backend == "slurm") {
+      const sweep::SlurmSubmission s =
+          sweep::SubmitTableToSlurm(plan, table_args, fs::read_symlink(self), slurm);
+      std::cout << s.scripts << "\n# submitted with:\n" << s.commands;
+    } else
       PrintPlan(plan);
     return 0;
   }

@@ -44,11 +44,17 @@ std::string Command(const fs::path& executable, const std::vector<std::string>& 
   return c;
 }
 
-// Runs sbatch --parsable and returns the job id.
-std::string Sbatch(const fs::path& script, const std::string& dependency) {
+// The sbatch command line that submits `script` after `dependency` (e.g. "afterok:123"; none
+// when empty), printing only the job id.
+std::string SbatchCommand(const fs::path& script, const std::string& dependency) {
   std::string command = "sbatch --parsable";
   if (!dependency.empty()) command += " --dependency=" + dependency;
-  command += " " + Quote(script.string()) + " 2>&1";
+  return command + " " + Quote(script.string());
+}
+
+// Runs an sbatch command line and returns the job id.
+std::string Sbatch(const fs::path& script, const std::string& dependency) {
+  const std::string command = SbatchCommand(script, dependency) + " 2>&1";
   FILE* pipe = popen(command.c_str(), "r");
   if (!pipe) throw Error("sbatch", "could not be started");
   std::string out;
@@ -60,6 +66,15 @@ std::string Sbatch(const fs::path& script, const std::string& dependency) {
     throw Error("sbatch",
                 "failed for " + script.string() + ": " + (out.empty() ? "no output" : out));
   return out.substr(0, out.find(';'));  // "id;cluster" on multi-cluster setups
+}
+
+// Submits (or, in a dry run, only records) one script after `dependency`. The record is a shell
+// line: a dry run names each job id by a variable of its stage, so the printed lines form the
+// chain a submission runs.
+std::string Submit(const fs::path& script, const std::string& name, const std::string& dependency,
+                   const SlurmOptions& options, std::string* commands) {
+  *commands += name + "=$(" + SbatchCommand(script, dependency) + ")\n";
+  return options.dry_run ? "$" + name : Sbatch(script, dependency);
 }
 
 }  // namespace
@@ -94,10 +109,13 @@ SlurmSubmission SubmitTableToSlurm(const TablePlan& plan,
     body += command + "\n";
     submission.scripts += "# " + script.string() + " (" + std::to_string(count) +
                           " tasks: " + steps_file.string() + ")\n" + body + "\n";
+    if (!options.dry_run) {
+      WriteFileAtomic(steps_file, ids);
+      WriteFileAtomic(script, body);
+    }
+    previous = Submit(script, name, previous.empty() ? "" : "afterok:" + previous, options,
+                      &submission.commands);
     if (options.dry_run) continue;
-    WriteFileAtomic(steps_file, ids);
-    WriteFileAtomic(script, body);
-    previous = Sbatch(script, previous.empty() ? "" : "afterok:" + previous);
     submission.arrays.emplace_back(name, previous);
     record["arrays"].push_back({{"stage", name}, {"job", previous}, {"tasks", count}});
   }
@@ -106,9 +124,10 @@ SlurmSubmission SubmitTableToSlurm(const TablePlan& plan,
   const fs::path merge = dir / "merge.sbatch";
   const std::string body = Header(plan, "merge", options, logs) + Command(executable, args) + "\n";
   submission.scripts += "# " + merge.string() + "\n" + body;
+  if (!options.dry_run) WriteFileAtomic(merge, body);
+  submission.merge_job = Submit(merge, "merge", previous.empty() ? "" : "afterany:" + previous,
+                                options, &submission.commands);
   if (!options.dry_run) {
-    WriteFileAtomic(merge, body);
-    submission.merge_job = Sbatch(merge, previous.empty() ? "" : "afterany:" + previous);
     record["merge"] = submission.merge_job;
     WriteFileAtomic(dir / "submission.json", record.dump(2) + "\n");
   }

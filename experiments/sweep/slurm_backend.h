@@ -18,7 +18,7 @@ namespace sg::sweep {
 struct SlurmOptions {
   std::string partition, time, mem;  // empty: the cluster's defaults
   int cpus = 0;                      // --cpus-per-task; 0: the default
-  bool dry_run = false;              // print the scripts, submit nothing
+  bool dry_run = false;              // print the scripts and sbatch lines, submit nothing
 };
 
 struct SlurmSubmission {
@@ -26,6 +26,9 @@ struct SlurmSubmission {
       arrays;  // (stage, job id) of the submitted arrays
   std::string merge_job;
   std::string scripts;  // every script, as written (or as it would be)
+  // The sbatch command lines in submission order, one shell line each (`stage1=$(sbatch ...)`,
+  // then `--dependency=afterok:$stage1` ...): the ids a dry run cannot know are those variables.
+  std::string commands;
 };
 
 // `table_args`: the `supergseg table` arguments that rebuild this plan (file, --out, --seeds,

@@ -226,6 +226,29 @@ TEST(TableCommand, BadInputFailsBeforeWritingAnything) {
   EXPECT_EQ(dry.exit_code, 0) << dry.err;
   EXPECT_NE(dry.out.find("supergseg train --stage 1"), std::string::npos);
   EXPECT_FALSE(fs::exists(out));
+  // A Slurm dry run prints the scripts and the sbatch lines that would submit them, each array
+  // after the one before and the merge after the last, and submits nothing.
+  const CliResult slurm = RunCli(table + " --backend slurm --dry-run", dir);
+  EXPECT_EQ(slurm.exit_code, 0) << slurm.err;
+  const std::string slurm_dir = "'" + (out / "slurm").string();
+  std::vector<std::string> lines;
+  for (size_t at = slurm.out.find("=$(sbatch"); at != std::string::npos;
+       at = slurm.out.find("=$(sbatch", at + 1)) {
+    const size_t begin = slurm.out.rfind('\n', at) + 1;
+    lines.push_back(slurm.out.substr(begin, slurm.out.find('\n', at) - begin));
+  }
+  EXPECT_EQ(lines, (std::vector<std::string>{
+                       "stage1=$(sbatch --parsable " + slurm_dir + "/stage1.sbatch')",
+                       "stage2=$(sbatch --parsable --dependency=afterok:$stage1 " + slurm_dir +
+                           "/stage2.sbatch')",
+                       "stage3=$(sbatch --parsable --dependency=afterok:$stage2 " + slurm_dir +
+                           "/stage3.sbatch')",
+                       "eval=$(sbatch --parsable --dependency=afterok:$stage3 " + slurm_dir +
+                           "/eval.sbatch')",
+                       "merge=$(sbatch --parsable --dependency=afterany:$eval " + slurm_dir +
+                           "/merge.sbatch')"}))
+      << slurm.out;
+  EXPECT_FALSE(fs::exists(out));
   fs::remove_all(dir);
 }
 
