@@ -60,35 +60,49 @@ Stage1Image RenderStage1Image(const ParameterStore& store, const raster::RasterC
   return image;
 }
 
-std::vector<float> RenderAnchorValues(const ParameterStore& store,
-                                      const raster::RasterCamera& camera,
-                                      const RowMatrix<float>& values_of_anchor,
-                                      const float* background, const std::vector<uint8_t>* keep,
-                                      std::vector<float>* alpha) {
-  const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
-  const int n = AnchorModel::Count(store), C = static_cast<int>(values_of_anchor.cols());
-  if (values_of_anchor.rows() != n || C == 0 || (keep && static_cast<int>(keep->size()) != n))
-    throw Error("RenderAnchorValues", "one row of values (and keep flag) per anchor expected");
-  // Only the kept anchors are decoded: each anchor's Gaussians depend on its own rows and the
-  // shared MLPs alone, and a selected object is a small part of the scene, so a text query's mask
-  // costs its object's decoding rather than the whole scene's.
-  std::vector<int> anchors;  // the decoded anchors, by index in the store
+namespace {
+
+// Decodes the anchors with keep[a] != 0 (every anchor without `keep`) at `camera`; g.anchor then
+// indexes `anchors`, the decoded anchors' indices in the store. Only the kept anchors are decoded:
+// each anchor's Gaussians depend on its own rows and the shared MLPs alone, and a selected object
+// is a small part of the scene, so a text query's mask costs its object's decoding rather than
+// the whole scene's.
+void DecodeKeptAnchors(const ParameterStore& store, const raster::RasterCamera& camera,
+                       const std::vector<uint8_t>* keep, std::vector<int>* anchors,
+                       NeuralGaussians<float>* g) {
+  const int n = AnchorModel::Count(store);
+  anchors->clear();
   for (int a = 0; a < n; ++a)
-    if (!keep || (*keep)[a]) anchors.push_back(a);
+    if (!keep || (*keep)[a]) anchors->push_back(a);
   std::vector<const double*> params = Stage1Parameters(store);
   const std::vector<std::string> per_anchor = AnchorModel::PerAnchorTensors();
   std::vector<std::vector<double>> gathered(per_anchor.size());
   if (keep)
     for (size_t t = 0; t < per_anchor.size(); ++t) {
       const TensorView v = store.Get(per_anchor[t]);
-      gathered[t].resize(anchors.size() * static_cast<size_t>(v.cols));
-      for (size_t i = 0; i < anchors.size(); ++i)
-        std::copy_n(&v.at(anchors[i], 0), v.cols, &gathered[t][i * v.cols]);
+      gathered[t].resize(anchors->size() * static_cast<size_t>(v.cols));
+      for (size_t i = 0; i < anchors->size(); ++i)
+        std::copy_n(&v.at((*anchors)[i], 0), v.cols, &gathered[t][i * v.cols]);
       params[t] = gathered[t].data();  // TensorNames() lists the per-anchor tensors first
     }
   NeuralGaussianDecoder<float> decoder;
+  decoder.Decode(AnchorModel::ReadOptions(store), static_cast<int>(anchors->size()), params.data(),
+                 camera, false, g);
+}
+
+}  // namespace
+
+std::vector<float> RenderAnchorValues(const ParameterStore& store,
+                                      const raster::RasterCamera& camera,
+                                      const RowMatrix<float>& values_of_anchor,
+                                      const float* background, const std::vector<uint8_t>* keep,
+                                      std::vector<float>* alpha) {
+  const int n = AnchorModel::Count(store), C = static_cast<int>(values_of_anchor.cols());
+  if (values_of_anchor.rows() != n || C == 0 || (keep && static_cast<int>(keep->size()) != n))
+    throw Error("RenderAnchorValues", "one row of values (and keep flag) per anchor expected");
+  std::vector<int> anchors;
   NeuralGaussians<float> g;
-  decoder.Decode(sizes, static_cast<int>(anchors.size()), params.data(), camera, false, &g);
+  DecodeKeptAnchors(store, camera, keep, &anchors, &g);
   // The Gaussians, with their anchor's values.
   NeuralGaussians<float> kept;
   kept.channels = C;
@@ -129,17 +143,18 @@ cv::Mat RenderAnchorColours(const ParameterStore& store, const raster::RasterCam
 GaussianCloud NeuralGaussianCloud(const ParameterStore& store, const raster::RasterCamera& camera,
                                   const std::vector<cv::Vec3f>& colour_of_anchor,
                                   const std::vector<std::string>& label_names,
-                                  const std::vector<std::vector<int>>& labels_of_anchor) {
-  const AnchorModelOptions sizes = AnchorModel::ReadOptions(store);
+                                  const std::vector<std::vector<int>>& labels_of_anchor,
+                                  const std::vector<uint8_t>* keep) {
   const int n = AnchorModel::Count(store);
-  if (static_cast<int>(colour_of_anchor.size()) != n ||
-      labels_of_anchor.size() != label_names.size())
+  if ((!colour_of_anchor.empty() && static_cast<int>(colour_of_anchor.size()) != n) ||
+      labels_of_anchor.size() != label_names.size() ||
+      (keep && static_cast<int>(keep->size()) != n))
     throw Error("NeuralGaussianCloud",
-                "one colour per anchor and one label list per name expected");
-  const std::vector<const double*> params = Stage1Parameters(store);
-  NeuralGaussianDecoder<float> decoder;
+                "one colour (or none) and keep flag per anchor and one label list per name "
+                "expected");
+  std::vector<int> anchors;
   NeuralGaussians<float> g;
-  decoder.Decode(sizes, n, params.data(), camera, false, &g);
+  DecodeKeptAnchors(store, camera, keep, &anchors, &g);
   GaussianCloud cloud;
   cloud.positions.assign(g.means.begin(), g.means.end());
   cloud.normals.assign(g.means.size(), 0.0f);
@@ -147,13 +162,17 @@ GaussianCloud NeuralGaussianCloud(const ParameterStore& store, const raster::Ras
   cloud.opacity_logits.assign(g.opacity_logits.begin(), g.opacity_logits.end());
   cloud.extra_names = label_names;
   for (int q = 0; q < g.count; ++q) {
+    const int a = anchors[g.anchor[q]];
     const float* r = &g.rotations[4 * q];
     const float norm =
         std::max(std::sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3]), 1e-12f);
-    for (int a = 0; a < 4; ++a) cloud.rotations.push_back(r[a] / norm);
-    for (int c = 0; c < 3; ++c) cloud.sh_dc.push_back(RgbToShDc(colour_of_anchor[g.anchor[q]][c]));
+    for (int k = 0; k < 4; ++k) cloud.rotations.push_back(r[k] / norm);
+    for (int c = 0; c < 3; ++c)
+      cloud.sh_dc.push_back(RgbToShDc(colour_of_anchor.empty()
+                                          ? g.values[static_cast<size_t>(q) * g.channels + c]
+                                          : colour_of_anchor[a][c]));
     for (const std::vector<int>& labels : labels_of_anchor)
-      cloud.extra.push_back(static_cast<float>(labels[g.anchor[q]]));
+      cloud.extra.push_back(static_cast<float>(labels[a]));
   }
   return cloud;
 }

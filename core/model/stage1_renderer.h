@@ -74,11 +74,14 @@ AnchorSegmentation LiftAnchorSegmentation(const ParameterStore& store,
                                           float interior_cosine = 0.95f);
 
 // The neural Gaussians decoded at `camera` (Scaffold-GS's Gaussians depend on the view) as a
-// standard 3DGS PLY cloud (SH degree 0) coloured by anchor, with `labels_of_anchor` written as
-// extra per-Gaussian properties named `label_names` (e.g. superg, instance, part).
+// standard 3DGS PLY cloud (SH degree 0), coloured by anchor (or, with no colours, in their decoded
+// colours at `camera`), with `labels_of_anchor` written as extra per-Gaussian properties named
+// `label_names` (e.g. superg, instance, part); only the anchors with keep[a] != 0 when `keep` is
+// given.
 GaussianCloud NeuralGaussianCloud(const ParameterStore& store, const raster::RasterCamera& camera,
                                   const std::vector<cv::Vec3f>& colour_of_anchor,
                                   const std::vector<std::string>& label_names,
-                                  const std::vector<std::vector<int>>& labels_of_anchor);
+                                  const std::vector<std::vector<int>>& labels_of_anchor,
+                                  const std::vector<uint8_t>* keep = nullptr);
 
 }  // namespace sg

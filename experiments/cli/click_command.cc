@@ -1,7 +1,9 @@
-// `supergseg click --run RUN --view V --pixel X,Y --level instance|part [--out DIR]`.
+// `supergseg click --run RUN --view V --pixel X,Y --level instance|part [--out DIR]
+// [--export DIR]`.
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include "core/dataset.h"
@@ -11,6 +13,8 @@
 #include "experiments/cli/flags.h"
 #include "experiments/cli/run_config.h"
 #include "experiments/pipeline/click.h"
+#include "experiments/pipeline/query.h"
+#include "experiments/pipeline/selection_export.h"
 
 namespace fs = std::filesystem;
 
@@ -39,7 +43,15 @@ int RunClick(const Invocation& invocation) {
                            : fs::path(FLAGS_out);
   StagedDirectory staged(out, true);
   const ClickResult r = Click(d, loaded, config, FLAGS_view, x, y, FLAGS_level, staged.path());
+  std::optional<StagedDirectory> exported;  // --export DIR: the selection as PLYs and masks
+  SelectionExport e;
+  if (!FLAGS_export.empty()) {
+    exported.emplace(FLAGS_export, true);
+    e = ExportSelection(d, loaded, r.keep_anchor, QueryOptions::FromConfig(config).alpha_threshold,
+                        exported->path());
+  }
   staged.Commit();
+  if (exported) exported->Commit();
   std::cout << "click at (" << x << ", " << y << ") of " << r.view << ": SuperG " << r.superg
             << ", instance " << r.instance << ", part " << r.part;
   if (FLAGS_level == "instance") {
@@ -52,6 +64,10 @@ int RunClick(const Invocation& invocation) {
     std::cout << std::fixed << std::setprecision(3) << "\n  mean IoU with the true " << FLAGS_level
               << " over " << r.views.size() << " test views: " << r.mean_iou;
   std::cout << "\n  wrote " << out.string() << "/ (a PNG per test view, click.json)\n";
+  if (exported)
+    std::cout << "  exported " << e.object_gaussians << " Gaussians of the selection and "
+              << e.rest_gaussians << " of the rest, masks in " << e.views << " views, to "
+              << FLAGS_export << "/\n";
   return 0;
 }
 

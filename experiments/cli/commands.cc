@@ -128,16 +128,17 @@ const std::vector<Command>& Commands() {
       {"click",
        "select an instance or part by a click and render it in every test view",
        "--run RUN --view V --pixel X,Y --level instance|part [--tau-ins T] [--tau-hier T] "
-       "[--out DIR] [--set KEY=VALUE]...",
-       {"run", "view", "pixel", "level", "tau_ins", "tau_hier", "out", "set"},
+       "[--out DIR] [--export DIR] [--set KEY=VALUE]...",
+       {"run", "view", "pixel", "level", "tau_ins", "tau_hier", "out", "export", "set"},
        &RunClick},
       {"query",
        "open-vocabulary text query in 3D, overlay PNGs",
        "--run RUN --text \"...\" [--all-above R] [--tau-ins T] [--tau-hier T] [--text-features "
        "FILE] "
-       "[--size WxH] [--out DIR] "
+       "[--size WxH] [--out DIR] [--export DIR] "
        "[--set query.KEY=VALUE]...",
-       {"run", "text", "all_above", "tau_ins", "tau_hier", "text_features", "size", "out", "set"},
+       {"run", "text", "all_above", "tau_ins", "tau_hier", "text_features", "size", "out", "export",
+        "set"},
        &RunQuery},
       {"eval",
        "LERF-OVS or semantic-segmentation evaluation (JSON + Markdown)",

@@ -19,6 +19,9 @@ DEFINE_double(tau_ins, 0.8, "click, query: regroup the instances at this cosine 
 DEFINE_double(tau_hier, 0.9, "click, query: regroup the parts at this cosine (query.tau_hier)");
 DEFINE_double(all_above, 0.5,
               "query: every instance group whose relevance passes this, not only the best");
+DEFINE_string(export, "",
+              "query, click: also write the selection as PLYs (object, scene without it) and its "
+              "masks in every view into this folder");
 DEFINE_string(pixel, "", "pixel as X,Y");
 DEFINE_string(level, "instance", "click level: instance or part");
 DEFINE_string(protocol, "lerf-ovs", "evaluation protocol: lerf-ovs or semantic");

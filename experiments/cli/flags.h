@@ -18,6 +18,7 @@ DECLARE_string(text_features);
 DECLARE_int32(view);
 DECLARE_string(size);
 DECLARE_double(all_above);
+DECLARE_string(export);
 DECLARE_double(tau_ins);
 DECLARE_double(tau_hier);
 DECLARE_string(pixel);

@@ -1,4 +1,4 @@
-// `supergseg query --run RUN --text "..." [--text-features FILE] [--out DIR]` and
+// `supergseg query --run RUN --text "..." [--text-features FILE] [--out DIR] [--export DIR]` and
 // `supergseg eval --run RUN --protocol lerf-ovs|semantic [--text-features FILE]`.
 #include <chrono>
 #include <filesystem>
@@ -6,6 +6,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <sstream>
 
 #include "core/error.h"
@@ -19,6 +20,7 @@
 #include "experiments/cli/run_config.h"
 #include "experiments/pipeline/evaluate.h"
 #include "experiments/pipeline/query.h"
+#include "experiments/pipeline/selection_export.h"
 
 namespace fs = std::filesystem;
 
@@ -111,10 +113,11 @@ int RunQuery(const Invocation& invocation) {
     nlohmann::json record{{"view", view.name}};
     for (size_t k = 0; k < selections.size(); ++k) {
       const auto t = std::chrono::steady_clock::now();
-      const cv::Mat amodal = SelectionMask(scene, selections[k].keep_anchor, camera, threshold);
+      const cv::Mat amodal =
+          SelectionMask(scene.run.stage1, selections[k].keep_anchor, camera, threshold);
       mask_ms += 1000 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
       const cv::Mat visible =
-          VisibleSelectionMask(scene, selections[k].keep_anchor, camera, threshold);
+          VisibleSelectionMask(scene.run.stage1, selections[k].keep_anchor, camera, threshold);
       shown = OverlayMask(OverlayMask(shown, amodal & ~visible, {1.0f, 0.6f, 0.1f}, 0.45f), visible,
                           all_above ? IdColor(static_cast<int>(k)) : cv::Vec3f(0.95f, 0.1f, 0.1f));
       const nlohmann::json counts{{"pixels", cv::countNonZero(amodal)},
@@ -136,7 +139,21 @@ int RunQuery(const Invocation& invocation) {
   j["scene_state_mb"] = scene.bytes() / 1e6;
   j["peak_rss_mb"] = PeakResidentMb();
   WriteFileAtomic(staged.path() / "query.json", j.dump(2) + "\n");
+  // --export DIR: the selection (every passing group together) as PLYs and masks.
+  std::optional<StagedDirectory> exported;
+  if (!FLAGS_export.empty()) {
+    std::vector<uint8_t> keep(selections.empty() ? 0 : selections[0].keep_anchor.size(), 0);
+    for (const TextSelection& s : selections)
+      for (size_t a = 0; a < keep.size(); ++a) keep[a] |= s.keep_anchor[a];
+    if (keep.empty()) throw Error("--export", "no group passes --all-above: nothing to export");
+    exported.emplace(FLAGS_export, true);
+    const SelectionExport e = ExportSelection(d, scene.run, keep, threshold, exported->path());
+    std::cout << "  exported " << e.object_gaussians << " Gaussians of the selection and "
+              << e.rest_gaussians << " of the rest, masks in " << e.views << " views, to "
+              << FLAGS_export << "/\n";
+  }
   staged.Commit();
+  if (exported) exported->Commit();
   for (const TextSelection& s : selections)
     std::cout << std::fixed << std::setprecision(3) << "query \"" << FLAGS_text << "\": SuperG "
               << s.superg << " (relevance " << s.relevance << "), instance " << s.instance << " of "

@@ -141,6 +141,7 @@ ClickResult Click(const Dataset& d, const SuperGRun& run, const Config& config, 
                          {"mean_iou", result.mean_iou},
                          {"views", views}};
   WriteFileAtomic(out_dir / "click.json", j.dump(2) + "\n");
+  result.keep_anchor = std::move(keep);
   return result;
 }
 

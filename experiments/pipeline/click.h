@@ -20,8 +20,9 @@ struct ClickResult {
   std::string view, level;
   int x = 0, y = 0;
   int superg = -1, instance = -1, part = -1;
-  std::vector<int> parts;  // the instance's parts (instance level) or the part alone
-  int truth = -1;          // the ground-truth object or part under the pixel, -1 without
+  std::vector<int> parts;            // the instance's parts (instance level) or the part alone
+  std::vector<uint8_t> keep_anchor;  // the selection's anchors
+  int truth = -1;                    // the ground-truth object or part under the pixel, -1 without
   struct ViewMask {
     std::string view;
     int pixels = 0;

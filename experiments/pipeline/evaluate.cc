@@ -111,7 +111,8 @@ void EvaluateLerfOvs(const Dataset& d, const LanguageScene& scene, const Config&
       const TextSelection selection = SelectByRelevance(
           scene, Relevance(scene.language, query, negatives, temperature), selection_options);
       const bool hidden = category == hidden_category;
-      const cv::Mat mask = SelectionMask(scene, selection.keep_anchor, camera, threshold);
+      const cv::Mat mask =
+          SelectionMask(scene.run.stage1, selection.keep_anchor, camera, threshold);
       query_seconds += Since(start);
       const cv::Mat gt = AtSize(gt_mask, H, W);
       const double iou = MaskIoU(mask, gt);
@@ -129,7 +130,7 @@ void EvaluateLerfOvs(const Dataset& d, const LanguageScene& scene, const Config&
         const cv::Mat seen =
             ObjectMask(d.root / "gt" / (view.name + "_visible.npy"), hidden_object, H, W);
         const cv::Mat visible =
-            VisibleSelectionMask(scene, selection.keep_anchor, camera, threshold);
+            VisibleSelectionMask(scene.run.stage1, selection.keep_anchor, camera, threshold);
         amodal.amodal_iou += MaskIoU(mask, full);
         amodal.visible_only_iou += MaskIoU(visible, full);
         amodal.visible_iou += MaskIoU(visible, seen);
@@ -139,7 +140,9 @@ void EvaluateLerfOvs(const Dataset& d, const LanguageScene& scene, const Config&
       cv::Mat panel = OverlayMask(OverlayMask(view.rgb * 0.7, gt, {0.1f, 0.9f, 0.1f}, 0.35f), mask,
                                   {0.9f, 0.1f, 0.1f}, 0.45f);
       overlays.push_back(panel);
-      WritePng(out / "overlays" / (FileName(view.name) + "_" + FileName(category) + ".png"), panel);
+      const std::string name = FileName(view.name) + "_" + FileName(category) + ".png";
+      WritePng(out / "overlays" / name, panel);
+      WritePng(out / "masks" / name, mask * 255);  // the scored mask, 0/255, for other tools
     }
     progress.Update(++done, total);
   }
@@ -196,6 +199,11 @@ void EvaluateSemantic(const Dataset& d, const LanguageScene& scene, const TextFe
     shown_gt.setTo(-1, gt >= C);
     WritePng(out / "overlays" / (FileName(view.name) + ".png"),
              TileImages({view.rgb, ColorizeIds(shown_gt), ColorizeIds(shown)}, 3));
+    // The scored prediction for other tools: class index per pixel, the ignore label (255, or
+    // 65535 past 255 classes) where no Gaussian is drawn.
+    cv::Mat prediction = labels.clone();
+    prediction.setTo(C > 255 ? 65535 : 255, labels < 0);
+    WritePng(out / "masks" / (FileName(view.name) + ".png"), prediction);
     ++r->pairs;
     progress.Update(++done, static_cast<int>(d.test.size()));
   }

@@ -11,8 +11,8 @@
 // semantic label images; per class IoU and recall summed over the test views, averaged over the
 // classes present in the ground truth.
 //
-// Both write RUN/eval/<protocol>/ (metrics.json, results.md, overlays/ PNGs) and report the time
-// per query and the peak memory.
+// Both write RUN/eval/<protocol>/ (metrics.json, results.md, overlays/ PNGs, and masks/: each
+// scored mask or label map as a PNG) and report the time per query and the peak memory.
 #pragma once
 
 #include <filesystem>

@@ -195,22 +195,22 @@ TextSelection SelectByRelevance(const LanguageScene& scene, const std::vector<fl
   return GroupSelection(g, relevance, instance, superg);
 }
 
-cv::Mat SelectionMask(const LanguageScene& scene, const std::vector<uint8_t>& keep,
+cv::Mat SelectionMask(const ParameterStore& stage1, const std::vector<uint8_t>& keep,
                       const raster::RasterCamera& camera, double alpha_threshold) {
   std::vector<float> alpha;
-  RenderAnchorValues(scene.run.stage1, camera, RowMatrix<float>::Zero(keep.size(), 1), nullptr,
-                     &keep, &alpha);
+  RenderAnchorValues(stage1, camera, RowMatrix<float>::Zero(keep.size(), 1), nullptr, &keep,
+                     &alpha);
   cv::Mat m(camera.height, camera.width, CV_8U);
   for (size_t k = 0; k < alpha.size(); ++k) m.data[k] = alpha[k] > alpha_threshold;
   return m;
 }
 
-cv::Mat VisibleSelectionMask(const LanguageScene& scene, const std::vector<uint8_t>& keep,
+cv::Mat VisibleSelectionMask(const ParameterStore& stage1, const std::vector<uint8_t>& keep,
                              const raster::RasterCamera& camera, double alpha_threshold) {
   // One channel, 1 on the selection: its blend weight in the whole scene.
   RowMatrix<float> indicator(keep.size(), 1);
   for (size_t a = 0; a < keep.size(); ++a) indicator(a, 0) = keep[a] ? 1.0f : 0.0f;
-  const std::vector<float> weight = RenderAnchorValues(scene.run.stage1, camera, indicator);
+  const std::vector<float> weight = RenderAnchorValues(stage1, camera, indicator);
   cv::Mat m(camera.height, camera.width, CV_8U);
   for (size_t k = 0; k < weight.size(); ++k) m.data[k] = weight[k] > alpha_threshold;
   return m;

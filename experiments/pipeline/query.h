@@ -79,9 +79,9 @@ std::vector<TextSelection> SelectAllAbove(const LanguageScene& scene,
 
 // CV_8U 0/1 masks: the selection rendered alone (the protocol's mask, amodal), and its visible
 // pixels in the whole scene.
-cv::Mat SelectionMask(const LanguageScene& scene, const std::vector<uint8_t>& keep_anchor,
+cv::Mat SelectionMask(const ParameterStore& stage1, const std::vector<uint8_t>& keep_anchor,
                       const raster::RasterCamera& camera, double alpha_threshold);
-cv::Mat VisibleSelectionMask(const LanguageScene& scene, const std::vector<uint8_t>& keep_anchor,
+cv::Mat VisibleSelectionMask(const ParameterStore& stage1, const std::vector<uint8_t>& keep_anchor,
                              const raster::RasterCamera& camera, double alpha_threshold);
 
 // CV_32S class per pixel (row of `classes`), -1 where no Gaussian is drawn.

@@ -122,6 +122,14 @@ TEST_F(Cli, DemoWritesARunFolder) {
   ASSERT_EQ(click.exit_code, 0) << click.err;
   EXPECT_NE(click.out.find("its parent instance"), std::string::npos) << click.out;
   EXPECT_TRUE(fs::exists(run / "clicks" / "view0_32_24_part" / "click.json"));
+  const fs::path exported = scratch_ / "exported_part";
+  const CliResult click_export = RunCli(
+      "click --run " + Q(run) + " --view 0 --pixel 32,24 --level part --export " + Q(exported),
+      scratch_);
+  ASSERT_EQ(click_export.exit_code, 0) << click_export.err;
+  EXPECT_NE(click_export.out.find("exported "), std::string::npos) << click_export.out;
+  for (const char* f : {"object.ply", "scene_without_object.ply", "masks"})
+    EXPECT_TRUE(fs::exists(exported / f)) << f;
   ExpectFailure("click --run " + Q(run) + " --view 0 --pixel 32 --level part", {"--pixel", "X,Y"});
   // Refused after its output folder is staged: neither the folder nor its staging copy remains.
   ExpectFailure("click --run " + Q(run) + " --view 0 --pixel 32,24 --level whole", {"--level"},
@@ -186,6 +194,13 @@ TEST_F(Cli, TrainStage1ResumesAndRefusesToOverwrite) {
   ASSERT_EQ(query.exit_code, 0) << query.err;
   EXPECT_NE(query.out.find("ms mask at 96x72"), std::string::npos) << query.out;
   EXPECT_TRUE(fs::exists(run / "queries" / "table" / "query.json"));
+  const fs::path exported = scratch_ / "exported_table";
+  const CliResult query_export =
+      RunCli("query --run " + Q(run) + " --text table --export " + Q(exported), scratch_);
+  ASSERT_EQ(query_export.exit_code, 0) << query_export.err;
+  EXPECT_TRUE(fs::exists(exported / "object.ply"));
+  EXPECT_TRUE(fs::exists(exported / "scene_without_object.ply"));
+  EXPECT_GT(std::distance(fs::directory_iterator(exported / "masks"), fs::directory_iterator()), 0);
   const CliResult eval = RunCli("eval --run " + Q(run) + " --protocol semantic", scratch_);
   ASSERT_EQ(eval.exit_code, 0) << eval.err;
   EXPECT_NE(eval.out.find("eval semantic: mIoU"), std::string::npos) << eval.out;

@@ -181,10 +181,10 @@ TEST_F(EvaluateTest, TheHandBuiltSceneRendersAsDescribed) {
   const raster::RasterCamera camera = ToRasterCamera(d_.views[0].camera, d_.views[0].pose);
   std::vector<uint8_t> keep(2, 0);
   keep[front_] = 1;
-  EXPECT_EQ(cv::countNonZero(SelectionMask(scene_, keep, camera, 0.7)), 16);
+  EXPECT_EQ(cv::countNonZero(SelectionMask(scene_.run.stage1, keep, camera, 0.7)), 16);
   keep = {1, 1};
   keep[front_] = 0;
-  EXPECT_EQ(cv::countNonZero(SelectionMask(scene_, keep, camera, 0.7)), 0);
+  EXPECT_EQ(cv::countNonZero(SelectionMask(scene_.run.stage1, keep, camera, 0.7)), 0);
   RowMatrix<float> classes(3, 2);
   classes << 1, 0, 0, 1, -1, 0;
   const cv::Mat labels = SemanticMap(scene_, camera, classes);

@@ -9,8 +9,11 @@
 #include <random>
 
 #include "core/io/file.h"
+#include "core/io/image.h"
 #include "core/io/json_file.h"
 #include "core/io/lerf_labels.h"
+#include "core/io/ply.h"
+#include "core/model/gaussian_model.h"
 #include "core/model/language_field.h"
 #include "core/model/stage1_renderer.h"
 #include "core/optim/training_loop.h"
@@ -18,8 +21,10 @@
 #include "core/raster_camera.h"
 #include "core/synthetic/scene_writer.h"
 #include "experiments/pipeline/evaluate.h"
+#include "experiments/pipeline/fit_gaussians.h"
 #include "experiments/pipeline/query.h"
 #include "experiments/pipeline/run_report.h"
+#include "experiments/pipeline/selection_export.h"
 #include "experiments/pipeline/stage1.h"
 #include "losses/costs/language_cost.h"
 #include "tests/checkpoint_files.h"
@@ -128,8 +133,8 @@ TEST_F(Stage3Test, TrainsWritesCheckpointThreeAndEvaluates) {
   EXPECT_EQ(scene.run.superg.instance_of_superg[s.superg], s.instance);
   const View& view = d.views[d.test[0]];
   const raster::RasterCamera camera = ToRasterCamera(view.camera, view.pose);
-  const cv::Mat amodal = SelectionMask(scene, s.keep_anchor, camera, 0.7);
-  const cv::Mat visible = VisibleSelectionMask(scene, s.keep_anchor, camera, 0.7);
+  const cv::Mat amodal = SelectionMask(scene.run.stage1, s.keep_anchor, camera, 0.7);
+  const cv::Mat visible = VisibleSelectionMask(scene.run.stage1, s.keep_anchor, camera, 0.7);
   EXPECT_GT(cv::countNonZero(amodal), 0);
   EXPECT_LE(cv::countNonZero(visible & ~amodal), cv::countNonZero(visible) / 20 + 2);
 
@@ -149,6 +154,14 @@ TEST_F(Stage3Test, TrainsWritesCheckpointThreeAndEvaluates) {
     EXPECT_EQ(j["classes"].size(), e.classes.size());
     EXPECT_TRUE(fs::exists(out / "results.md"));
     EXPECT_FALSE(fs::is_empty(out / "overlays"));
+    EXPECT_EQ(std::distance(fs::directory_iterator(out / "masks"), fs::directory_iterator()),
+              std::distance(fs::directory_iterator(out / "overlays"), fs::directory_iterator()));
+    if (protocol == "lerf-ovs")  // the scored masks: 0/255 at the view's size
+      for (const auto& f : fs::directory_iterator(out / "masks")) {
+        const cv::Mat m = ReadLabelImage(f.path());
+        EXPECT_EQ(cv::countNonZero(m == 0) + cv::countNonZero(m == 255), m.rows * m.cols);
+        EXPECT_EQ(m.cols, d.views[d.test[0]].camera.width);
+      }
     if (protocol == "lerf-ovs") {
       ASSERT_EQ(e.amodal.size(), 1u);  // the synthetic scene has a partly hidden object
       EXPECT_GT(e.amodal[0].frames, 0);
@@ -245,6 +258,65 @@ TEST_F(Stage3Test, ResumingStagesTwoAndThreeGivesTheUninterruptedResult) {
   resume.resume = LatestIntermediateCheckpoint(split, 2);
   testing::ExpectError([&] { TrainStage2(d, kmeans, split, resume); }, "--resume",
                        "no training loop");
+}
+
+// The export: the object and the rest as 3DGS PLYs that the project's reader reads back and that
+// render the selection's alpha at the view they were decoded at, and per view the masks that a
+// query scores, as 0/255 PNGs.
+TEST_F(Stage3Test, ExportsTheSelectionAsPlysAndMasks) {
+  const Dataset d = LoadDataset(root_ / "scene");
+  SuperGRun run;
+  LoadSuperGRun(root_ / "run", &run);
+  const std::vector<int> instance = run.superg.InstanceOfAnchor();
+  std::vector<uint8_t> keep(instance.size());
+  int kept = 0;
+  for (size_t a = 0; a < keep.size(); ++a) kept += keep[a] = instance[a] == instance[0];
+  ASSERT_GT(kept, 0);
+  ASSERT_LT(kept, static_cast<int>(keep.size()));
+  const fs::path dir = root_ / "export";
+  const SelectionExport e = ExportSelection(d, run, keep, 0.7, dir);
+  EXPECT_EQ(e.views, static_cast<int>(d.views.size()));
+  const GaussianCloud object = ReadGaussianPly(dir / "object.ply");
+  const GaussianCloud rest = ReadGaussianPly(dir / "scene_without_object.ply");
+  EXPECT_EQ(static_cast<int>(object.size()), e.object_gaussians);
+  EXPECT_EQ(static_cast<int>(rest.size()), e.rest_gaussians);
+  const View& reference = d.views[d.train.front()];
+  const raster::RasterCamera at = ToRasterCamera(reference.camera, reference.pose);
+  EXPECT_EQ(object.size() + rest.size(), NeuralGaussianCloud(run.stage1, at, {}, {}, {}).size());
+  ASSERT_EQ(object.extra_names, (std::vector<std::string>{"superg", "instance", "part"}));
+  for (size_t q = 0; q < object.size(); ++q)
+    EXPECT_EQ(object.extra[3 * q + 1], static_cast<float>(instance[0]));
+
+  // Drawn white on black, the object's PLY gives the selection's alpha at the reference view.
+  GaussianCloud white = object;
+  std::fill(white.sh_dc.begin(), white.sh_dc.end(), RgbToShDc(1.0f));
+  ParameterStore store;
+  GaussianModel::FromCloud(&store, white);
+  const float black[3] = {0, 0, 0};
+  const cv::Mat drawn = RenderGaussianModel(store, 0, 0, reference.camera, reference.pose, black);
+  std::vector<float> alpha;
+  RenderAnchorValues(run.stage1, at, RowMatrix<float>::Ones(keep.size(), 1), nullptr, &keep,
+                     &alpha);
+  double worst = 0, covered = 0;
+  for (int y = 0; y < drawn.rows; ++y)
+    for (int x = 0; x < drawn.cols; ++x) {
+      const float a = alpha[static_cast<size_t>(y) * drawn.cols + x];
+      worst = std::max(worst, double(std::abs(drawn.at<cv::Vec3f>(y, x)[0] - a)));
+      covered += a;
+    }
+  EXPECT_LT(worst, 1e-3);
+  EXPECT_GT(covered, 10.0);
+
+  for (const View& view : d.views) {
+    const raster::RasterCamera camera = ToRasterCamera(view.camera, view.pose);
+    const cv::Mat amodal = ReadLabelImage(dir / "masks" / (view.FileStem() + "_amodal.png"));
+    const cv::Mat visible = ReadLabelImage(dir / "masks" / (view.FileStem() + "_visible.png"));
+    cv::Mat expected_amodal, expected_visible;
+    SelectionMask(run.stage1, keep, camera, 0.7).convertTo(expected_amodal, CV_32S, 255);
+    VisibleSelectionMask(run.stage1, keep, camera, 0.7).convertTo(expected_visible, CV_32S, 255);
+    EXPECT_EQ(cv::countNonZero(amodal != expected_amodal), 0) << view.name;
+    EXPECT_EQ(cv::countNonZero(visible != expected_visible), 0) << view.name;
+  }
 }
 
 TEST(Relevance, PrefersTheQueryOverTheNegatives) {
