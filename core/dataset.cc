@@ -124,6 +124,7 @@ DatasetOptions DatasetOptions::FromConfig(const Config& config) {
                                  static_cast<float>(bg[2]));
   o.image_downscale = static_cast<int>(config.GetInt("scene.image_downscale"));
   o.test_every = static_cast<int>(config.GetInt("scene.test_every"));
+  o.hold_out_labelled = config.GetBool("scene.hold_out_labelled");
   return o;
 }
 
@@ -232,14 +233,27 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
       throw Error(split, "split file not found");
     if (fs::exists(split)) {
       ReadSplit(split, &d);
+      d.split = "the split file " + split.filename().string();
+    } else if (!d.labels.empty()) {
+      for (size_t v = 0; v < d.views.size(); ++v) {
+        const bool labelled = d.labels.count(d.views[v].name) > 0;
+        if (labelled) d.test.push_back(static_cast<int>(v));
+        if (!labelled || !options.hold_out_labelled) d.train.push_back(static_cast<int>(v));
+      }
+      d.split = options.hold_out_labelled
+                    ? "labelled frames held out of training (scene.hold_out_labelled)"
+                    : "every image trains, the labelled frames are evaluated (LangSplat)";
     } else {
       for (size_t v = 0; v < d.views.size(); ++v) {
-        const bool held_out = d.labels.empty()
-                                  ? options.test_every > 0 && v % options.test_every == 0
-                                  : d.labels.count(d.views[v].name) > 0;
+        const bool held_out = options.test_every > 0 && v % options.test_every == 0;
         (held_out ? d.test : d.train).push_back(static_cast<int>(v));
       }
+      d.split = options.test_every > 0
+                    ? "every " + std::to_string(options.test_every) + "-th image held out"
+                    : "every image trains, none held out";
     }
+  } else {
+    d.split = "the scene's transforms_train.json and transforms_test.json";
   }
   if (d.train.empty()) throw Error(root, "no training views");
 
@@ -278,6 +292,7 @@ std::string DescribeDataset(const Dataset& d) {
   s << "scene " << d.root.string() << " (" << d.format << ")\n";
   s << "  views: " << d.views.size() << " (" << d.train.size() << " train, " << d.test.size()
     << " test), " << c.width << "x" << c.height << ", fx " << c.fx << "\n";
+  s << "  split: " << d.split << "\n";
   s << "  seed points: " << d.seed_points.size() << "\n";
   if (d.has_language()) {
     // Every view's masks are read (and so checked); the counts are over training views.

@@ -34,6 +34,9 @@ struct DatasetOptions {
   Eigen::Vector3f background{1, 1, 1};  // for RGBA images
   int image_downscale = 1;
   int test_every = 0;  // without a split file or labels, hold out every n-th view (0: none)
+  // With LERF labels and no split file: false trains on every image and evaluates the labelled
+  // frames (LangSplat, OpenGaussian); true holds the labelled frames out (novel views).
+  bool hold_out_labelled = false;
   bool load_images = true;
 
   static DatasetOptions FromConfig(const Config& config);
@@ -44,7 +47,8 @@ struct Dataset {
   std::string format;  // "colmap" or "blender"
   int image_downscale = 1;
   std::vector<View> views;
-  std::vector<int> train, test;                           // indices into views
+  std::vector<int> train, test;  // indices into views
+  std::string split;  // how train and test were chosen, in words (for metrics and tables)
   std::vector<Eigen::Vector3f> seed_points, seed_colors;  // COLMAP points3D (colours in [0, 1])
   Eigen::Vector3f background{1, 1, 1};                    // scene.background: renders and RGBA
 

@@ -88,8 +88,12 @@ void AddScene(SchemaBuilder& b) {
         "full resolution are downscaled to match by nearest neighbour");
   b.Int("scene.test_every", 0, 0, 1e6,
         "hold out every n-th image for testing (3DGS/Mip-NeRF 360 use 8); 0: none; ignored when a "
-        "split file or labels exist, as LERF-OVS evaluates on labelled frames (LangSplat, "
-        "OpenGaussian)");
+        "split file or labels exist (LERF-OVS evaluates its labelled frames: "
+        "scene.hold_out_labelled)");
+  b.Bool("scene.hold_out_labelled", false,
+         "with LERF labels and no split file, hold the labelled frames out of training (novel-view "
+         "evaluation); false: every image trains and the labelled frames are evaluated, as "
+         "LangSplat and OpenGaussian run LERF-OVS");
   b.String("scene.split_file", "",
            "JSON {\"train\": [...], \"test\": [...]} of view names; empty: <scene>/split.json when "
            "present");

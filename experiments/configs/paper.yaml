@@ -8,6 +8,7 @@
 scene:
   path: ""
   test_every: 0         # LERF-OVS evaluates on labelled frames; every image trains (LangSplat)
+  hold_out_labelled: false  # every image trains, the labelled frames are evaluated (LangSplat)
   image_downscale: 1
 
 stage1:

@@ -7,6 +7,7 @@
 
 scene:
   test_every: 0         # LERF-OVS evaluates on its labelled frames
+  hold_out_labelled: false  # every image trains, the labelled frames are evaluated (LangSplat)
   # Half resolution (493x364): the step is 0.97 s against 1.71 s at full size with the same
   # contrastive sampling (rasterisation and the image losses scale with pixels; decoding the
   # anchors does not). Evaluation compares the labels resized to the render (nearest).

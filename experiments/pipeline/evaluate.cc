@@ -250,6 +250,7 @@ EvalResult Evaluate(const Dataset& d, const LanguageScene& scene, const Config& 
   r.peak_rss_mb = PeakResidentMb();
 
   nlohmann::json j{{"protocol", r.protocol},
+                   {"split", d.split},
                    {"miou", r.miou},
                    {"macc", r.macc},
                    {"pairs", r.pairs},
@@ -269,6 +270,8 @@ EvalResult Evaluate(const Dataset& d, const LanguageScene& scene, const Config& 
                            {"protocol_iou", a.protocol_iou}});
   const View& first = d.views[d.test[0]];
   Document doc("Evaluation: " + protocol);
+  doc.Text("Views: " + std::to_string(d.test.size()) + " evaluated, " +
+           std::to_string(d.train.size()) + " trained; split: " + d.split + ".");
   AddResultsTable(r, &doc);
   doc.Text("Time per query (text to " + std::string(protocol == "lerf-ovs" ? "mask" : "label map") +
            ", one " + std::to_string(first.camera.width) + "x" +

@@ -91,8 +91,22 @@ TEST_F(DatasetOnTinyScene, OptionsComeFromConfig) {
 TEST_F(DatasetOnTinyScene, SplitFallbacks) {
   const fs::path scene = Copy("splits");
   fs::remove(scene / "split.json");
+  // With labels: every image trains and the labelled frames are evaluated (LangSplat), or, with
+  // scene.hold_out_labelled, the labelled frames are held out.
   const Dataset by_labels = LoadDataset(scene);
+  ASSERT_FALSE(by_labels.labels.empty());
   EXPECT_EQ(by_labels.test.size(), by_labels.labels.size());
+  EXPECT_EQ(by_labels.train.size(), by_labels.views.size());
+  for (int v : by_labels.test) EXPECT_TRUE(by_labels.labels.count(by_labels.views[v].name));
+  EXPECT_NE(by_labels.split.find("every image trains"), std::string::npos) << by_labels.split;
+  Config hold;
+  hold.Set("scene.hold_out_labelled", "true", "test");
+  const Dataset held = LoadDataset(scene, DatasetOptions::FromConfig(hold));
+  EXPECT_EQ(held.test, by_labels.test);
+  EXPECT_EQ(held.train.size() + held.test.size(), held.views.size());
+  for (int v : held.train) EXPECT_FALSE(held.labels.count(held.views[v].name));
+  EXPECT_NE(held.split.find("held out"), std::string::npos) << held.split;
+  EXPECT_NE(DescribeDataset(held).find("split: " + held.split), std::string::npos);
   fs::remove_all(scene / "label");
   DatasetOptions options;
   options.test_every = 4;

@@ -310,10 +310,13 @@ TEST(SyntheticScenePresets, ReleaseLayoutIsFoundWithoutSettings) {
   }
   EXPECT_EQ(d.test.size(), d.labels.size());  // labelled frames are the evaluated ones
   EXPECT_EQ(d.views.front().rgb.cols, preset.width);
-  // Ground truth on every test view and every third training view.
+  // Every image trains (the LERF-OVS protocol); ground truth on every labelled view and every
+  // third other view.
+  EXPECT_EQ(d.train.size(), d.views.size());
   int with_truth = 0;
   for (int v : d.train)
-    with_truth += fs::exists(root / "room" / "gt" / (d.views[v].name + "_instance.png"));
+    if (!d.labels.count(d.views[v].name))
+      with_truth += fs::exists(root / "room" / "gt" / (d.views[v].name + "_instance.png"));
   EXPECT_EQ(with_truth, (preset.train_views + 2) / 3);
   for (int v : d.test)
     EXPECT_TRUE(fs::exists(root / "room" / "gt" / (d.views[v].name + "_amodal.npy")));
