@@ -32,6 +32,7 @@ LearnedClusteringOptions LearnedClusteringOptions::FromConfig(const Config& c) {
   o.anchor_batch = static_cast<int>(c.GetInt("stage2.anchor_batch"));
   o.seed = static_cast<uint64_t>(c.GetInt("stage2.seed"));
   o.optimizer = c.GetString("stage2.optimizer");
+  o.double_precision = c.GetString("stage2.precision") == "double";
   if (o.optimizer == "lbfgs" && o.anchor_batch > 0)
     throw Error("stage2.anchor_batch",
                 "must be 0 with stage2.optimizer lbfgs (a full-batch solve)");
@@ -90,7 +91,7 @@ SuperGAssignment LearnedClustering::Cluster(const AnchorFeatures& anchors, int t
   std::vector<ClusteringCost*> costs(batches.size());
   StochasticDriver driver(store, adam, [&](ceres::Problem&, StochasticDriver& drv) {
     for (size_t b = 0; b < batches.size(); ++b) {
-      costs[b] = new ClusteringCost(data, network, batches[b], weights);
+      costs[b] = new ClusteringCost(data, network, batches[b], weights, o.double_precision);
       drv.AddResidualBlock(static_cast<int>(b), costs[b], nullptr, network.TensorNames());
     }
   });

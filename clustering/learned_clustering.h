@@ -23,6 +23,7 @@ struct LearnedClusteringOptions {
   int anchor_batch = 0;                // stage2.anchor_batch (0: all anchors)
   uint64_t seed = 0;                   // stage2.seed
   std::string optimizer = "adam";      // stage2.optimizer: adam | lbfgs (full batch)
+  bool double_precision = false;       // stage2.precision: the Adam steps' network in double
   static LearnedClusteringOptions FromConfig(const Config& config);
 };
 

@@ -259,6 +259,9 @@ void AddStage2(SchemaBuilder& b) {
   b.Choice("stage2.optimizer", "adam", {"adam", "lbfgs"},
            "adam: stage2.iterations Adam steps (the paper); lbfgs: up to stage2.iterations "
            "line-search L-BFGS iterations on all anchors (Ceres GradientProblemSolver)");
+  b.Choice("stage2.precision", "float", {"float", "double"},
+           "arithmetic of the learned clustering's Adam steps (project choice: float; L-BFGS "
+           "always runs in double)");
   b.Int("stage2.anchor_batch", 0, 0, 1e9,
         "anchors sampled per Adam step; 0: all anchors (project choice)");
   b.Int("stage2.seed", 0, 0, 4294967295.0, "random seed of sampling and initialisation");

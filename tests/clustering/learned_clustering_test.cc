@@ -17,10 +17,12 @@ using sg::testing::MakeBlobs;
 // 5 blobs of 60 anchors clustered into S = 10 SuperGs (over-segmentation, as stage 2 runs it),
 // trained for `iterations` steps.
 double LearnedPurity(const sg::testing::Blobs& blobs, int iterations,
-                     const std::string& optimizer = "adam") {
+                     const std::string& optimizer = "adam",
+                     const std::string& precision = "float") {
   Config config;
   config.Set("stage2.iterations", std::to_string(iterations), "test");
   config.Set("stage2.optimizer", optimizer, "test");
+  config.Set("stage2.precision", precision, "test");
   LearnedClustering method(config);
   const SuperGAssignment a = method.Cluster(blobs.anchors, 10);
   EXPECT_EQ(a.superg_of_anchor.size(), blobs.blob_of_anchor.size());
@@ -49,6 +51,7 @@ TEST(LearnedClustering, TrainedSuperGsRespectSeparatedBlobs) {
   for (unsigned seed : {1u, 2u}) {
     const auto blobs = MakeBlobs(5, 60, 8, 16, 0.05f, seed);
     EXPECT_GE(LearnedPurity(blobs, 30), kBound) << "seed " << seed;
+    EXPECT_GE(LearnedPurity(blobs, 30, "adam", "double"), kBound) << "seed " << seed;
     EXPECT_LT(LearnedPurity(blobs, 0), kBound) << "seed " << seed << ": untrained";
     EXPECT_LT(RandomPurity(blobs), kBound);
   }
