@@ -200,6 +200,9 @@ void AddStage1(SchemaBuilder& b) {
   b.Double("stage1.mask_merge_coverage", "0.9", 0.0, 1.0,
            "a smaller SAM mask covered more than this by a larger one merges into it (OmniSeg3D)");
 
+  b.Choice("stage1.contrastive_precision", "float", {"float", "double"},
+           "arithmetic of L_Ins and L_Hier (project choice: float, the render's precision; double "
+           "converts the rendered features and their gradient)");
   b.Int("stage1.checkpoint_every", 5000, 0, kMaxIterations,
         "iterations between intermediate checkpoints; 0: final checkpoint only (project choice)");
   b.Int("stage1.keep_checkpoints", 3, 0, 1e6,

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cstring>
+#include <type_traits>
+#include <vector>
 
 #include "core/config/config.h"
 #include "core/error.h"
@@ -32,6 +34,7 @@ std::unique_ptr<ViewLoss> ContrastiveViewLoss::FromConfig(Field field, const Con
   o.temperature_max = config.GetDouble(prefix + "temperature_max");
   if (!instance) o.level_weight_base = config.GetDouble("stage1.hier_level_weight_base");
   o.pixels = config.GetInt("stage1.contrastive_pixels");
+  o.double_precision = config.GetString("stage1.contrastive_precision") == "double";
   if (o.temperature_min > o.temperature_max)
     throw Error(prefix + "temperature_min", "is above " + prefix + "temperature_max");
   return std::make_unique<ContrastiveViewLoss>(field, o);
@@ -69,8 +72,17 @@ double ContrastiveViewLoss::Compute(const ViewRender<S>& r, const ViewSupervisio
         FeatureHash(map, r.pixels() * (instance ? r.instance_dim : r.hierarchical_dim));
   }
   S* d_map = gradient ? (instance ? gradient->instance : gradient->hierarchical) : nullptr;
-  return ContrastiveLoss(map, instance ? r.instance_dim : r.hierarchical_dim, r.pixels(), groups,
-                         weight, d_map);
+  const int dim = instance ? r.instance_dim : r.hierarchical_dim;
+  if (!options_.double_precision || std::is_same_v<S, double>)
+    return ContrastiveLoss(map, dim, r.pixels(), groups, weight, d_map);
+  // The features and their gradient through double.
+  const size_t n = static_cast<size_t>(dim) * r.pixels();
+  const std::vector<double> features(map, map + n);
+  std::vector<double> d_features(d_map ? n : 0, 0.0);
+  const double loss = ContrastiveLoss(features.data(), dim, r.pixels(), groups, weight,
+                                      d_map ? d_features.data() : nullptr);
+  for (size_t k = 0; k < d_features.size(); ++k) d_map[k] += static_cast<S>(d_features[k]);
+  return loss;
 }
 
 template double ContrastiveViewLoss::Compute(const ViewRender<float>&, const ViewSupervision&,

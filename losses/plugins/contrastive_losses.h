@@ -15,6 +15,7 @@ struct ContrastiveOptions {
   double temperature_min = 0.5, temperature_max = 1.0;
   double level_weight_base = 5.0;  // hierarchical only
   int64_t pixels = 0;              // pixels sampled per view and step; 0: every pixel
+  bool double_precision = false;   // compute in double whatever the render's precision
 };
 
 class ContrastiveViewLoss : public ViewLossOf<ContrastiveViewLoss> {
@@ -23,7 +24,7 @@ class ContrastiveViewLoss : public ViewLossOf<ContrastiveViewLoss> {
   ContrastiveViewLoss(Field field, const ContrastiveOptions& options)
       : field_(field), options_(options) {}
   // stage1.lambda_ins and ins_temperature_*, or stage1.lambda_hier, hier_temperature_* and
-  // hier_level_weight_base; stage1.contrastive_pixels for both.
+  // hier_level_weight_base; stage1.contrastive_pixels and contrastive_precision for both.
   static std::unique_ptr<ViewLoss> FromConfig(Field field, const Config& config);
 
   const std::string& name() const override;
