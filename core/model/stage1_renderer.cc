@@ -103,22 +103,14 @@ std::vector<float> RenderAnchorValues(const ParameterStore& store,
   std::vector<int> anchors;
   NeuralGaussians<float> g;
   DecodeKeptAnchors(store, camera, keep, &anchors, &g);
-  // The Gaussians, with their anchor's values.
-  NeuralGaussians<float> kept;
-  kept.channels = C;
-  for (int q = 0; q < g.count; ++q) {
-    const int a = anchors[g.anchor[q]];
-    ++kept.count;
-    kept.means.insert(kept.means.end(), &g.means[3 * q], &g.means[3 * q] + 3);
-    kept.log_scales.insert(kept.log_scales.end(), &g.log_scales[3 * q], &g.log_scales[3 * q] + 3);
-    kept.rotations.insert(kept.rotations.end(), &g.rotations[4 * q], &g.rotations[4 * q] + 4);
-    kept.opacity_logits.push_back(g.opacity_logits[q]);
-    kept.values.insert(kept.values.end(), values_of_anchor.row(a).data(),
-                       values_of_anchor.row(a).data() + C);
-  }
+  // Every decoded Gaussian is kept; it carries its anchor's values.
+  g.channels = C;
+  g.values.resize(static_cast<size_t>(g.count) * C);
+  for (int q = 0; q < g.count; ++q)
+    std::copy_n(values_of_anchor.row(anchors[g.anchor[q]]).data(), C, &g.values[size_t(q) * C]);
   raster::Rasterizer rasterizer;
   raster::RenderOutput out;
-  rasterizer.Forward(camera, kept.Inputs(), {background, false}, &out);
+  rasterizer.Forward(camera, g.Inputs(), {background, false}, &out);
   if (alpha) *alpha = std::move(out.alpha);
   return std::move(out.image);
 }
