@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/model/anchor_association.h"
 #include "core/optim/loop_checkpoints.h"
 #include "core/registry.h"
 
@@ -31,6 +32,9 @@ struct AnchorFeatures {
 struct SuperGAssignment {
   std::vector<int> superg_of_anchor;  // N entries in [0, num_superg)
   int num_superg = 0;
+  // A method's soft association over the same SuperGs, whose strongest candidate is
+  // superg_of_anchor; empty for the methods that only assign.
+  AnchorAssociation association{0, {}, {}};
 };
 
 class ClusteringMethod {

@@ -619,13 +619,35 @@ SuperGAssignment ClusteringNetwork::Assign(const ClusteringData& d,
                                            const double* const* params) const {
   std::unique_ptr<Trace<float>> trace = TakeTrace<float>();
   Forward(d, {}, params, trace.get());
-  std::vector<int> raw(size_t(d.anchors()));
-  for (int i = 0; i < d.anchors(); ++i) {
-    const float* A = trace->A.data() + size_t(i) * d.k;
-    raw[i] = d.candidates[size_t(i) * d.k + (std::max_element(A, A + d.k) - A)];
+  const int n = d.anchors(), k = d.k;
+  std::vector<int> raw(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    const float* A = trace->A.data() + size_t(i) * k;
+    raw[i] = d.candidates[size_t(i) * k + (std::max_element(A, A + k) - A)];
+  }
+  SuperGAssignment out = CompactAssignment(raw);
+  // The soft association in the compacted ids. A candidate that is no anchor's strongest has no
+  // SuperG left: its share is dropped and the row renormalised, so rows still sum to 1.
+  std::vector<int> compact(size_t(d.superg()), -1);
+  for (int i = 0; i < n; ++i) compact[raw[i]] = out.superg_of_anchor[i];
+  AnchorAssociation& a = out.association;
+  a.k = k;
+  a.superg.assign(size_t(n) * k, -1);
+  a.weight.assign(size_t(n) * k, 0.0f);
+  for (int i = 0; i < n; ++i) {
+    double sum = 0;
+    for (int c = 0; c < k; ++c) {
+      const size_t e = size_t(i) * k + c;
+      const int j = compact[d.candidates[e]];
+      if (j < 0) continue;
+      a.superg[e] = j;
+      a.weight[e] = trace->A[e];
+      sum += trace->A[e];
+    }
+    for (int c = 0; c < k; ++c) a.weight[size_t(i) * k + c] /= static_cast<float>(sum);
   }
   ReturnTrace(std::move(trace));
-  return CompactAssignment(raw);
+  return out;
 }
 
 #define SG_INSTANTIATE(S)                                                                     \

@@ -105,7 +105,8 @@ class ClusteringNetwork {
   template <typename S>
   void ReturnTrace(std::unique_ptr<Trace<S>> trace) const;
 
-  // Hard assignment: each anchor to its candidate of largest A^(T), over all anchors.
+  // Hard assignment: each anchor to its candidate of largest A^(T), over all anchors; with A^(T)
+  // itself as the assignment's association.
   SuperGAssignment Assign(const ClusteringData& data, const double* const* parameters) const;
 
  private:

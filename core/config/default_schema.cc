@@ -300,6 +300,10 @@ void AddStage3(SchemaBuilder& b) {
            "prior weight of stage3.method / init registration, per supervised pixel: pulls each "
            "SuperG towards "
            "the averaged targets (project choice; must be > 0)");
+  b.Choice("stage3.association", "soft", {"soft", "hard"},
+           "how Gaussians reach SuperGs in the language map: each anchor's soft association A "
+           "over its k candidate SuperGs (paper section 3.4), or its hard assignment; a "
+           "clustering without an association is hard either way");
   b.Int("stage3.seed", 0, 0, 4294967295.0, "random seed of the latent initialisation");
   b.Int("stage3.checkpoint_every", 5000, 0, kMaxIterations,
         "iterations of a learned language field between intermediate checkpoints, for --resume; "

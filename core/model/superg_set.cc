@@ -227,6 +227,7 @@ SuperGSet MakeSuperGSet(const std::vector<int>& superg_of_anchor, int num_superg
   s.instance_of_superg.assign(num_superg, 0);
   s.part_of_superg.assign(num_superg, 0);
   s.num_instances = s.num_parts = num_superg > 0 ? 1 : 0;
+  s.association = AnchorAssociation::Hard(superg_of_anchor);
   return s;
 }
 
@@ -291,6 +292,13 @@ void AddSuperGTensors(const SuperGSet& s, const AnchorSegmentation& f, Parameter
              static_cast<int>(f.instance.cols()), matrix(f.instance));
   store->Add("superg.anchor_hierarchical", static_cast<int>(f.hierarchical.rows()),
              static_cast<int>(f.hierarchical.cols()), matrix(f.hierarchical));
+  if (s.soft) {
+    const AnchorAssociation& a = s.association;
+    const int n = a.anchors();
+    store->Add("superg.association", n, a.k, std::vector<double>(a.superg.begin(), a.superg.end()));
+    store->Add("superg.association_weight", n, a.k,
+               std::vector<double>(a.weight.begin(), a.weight.end()));
+  }
 }
 
 SuperGSet ReadSuperGSet(const ParameterStore& stage2, const ParameterStore& stage1) {
@@ -331,6 +339,23 @@ SuperGSet ReadSuperGSet(const ParameterStore& stage2, const ParameterStore& stag
   for (int j = 0; j < S; ++j) {
     s.num_instances = std::max(s.num_instances, s.instance_of_superg[j] + 1);
     s.num_parts = std::max(s.num_parts, s.part_of_superg[j] + 1);
+  }
+  if (stage2.Has("superg.association")) {
+    const TensorView ids = stage2.Get("superg.association");
+    const TensorView weights = stage2.Get("superg.association_weight");
+    if (ids.rows != n || weights.rows != n || weights.cols != ids.cols)
+      throw Error("superg.association", "does not have one row of candidates per anchor");
+    s.association = AnchorAssociation{static_cast<int>(ids.cols), {}, {}};
+    for (int64_t e = 0; e < ids.size(); ++e) {
+      if (!(ids.data[e] >= -1 && ids.data[e] < S))
+        throw Error("superg.association", "SuperG id out of range at entry " + std::to_string(e));
+      s.association.superg.push_back(static_cast<int32_t>(ids.data[e]));
+    }
+    s.association.weight.assign(weights.data, weights.data + weights.size());
+    s.association.Check(n, S, "superg.association");
+    if (s.association.Strongest() != of_anchor)
+      throw Error("superg.association", "disagrees with superg.of_anchor");
+    s.soft = true;
   }
   return s;
 }

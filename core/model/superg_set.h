@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/model/anchor_association.h"
 #include "core/model/mlp.h"
 #include "core/optim/parameter_store.h"
 
@@ -33,6 +34,10 @@ struct SuperGSet {
   std::vector<int> instance_of_superg;      // S, in 0..num_instances-1
   std::vector<int> part_of_superg;          // S, in 0..num_parts-1 (parts never span instances)
   int num_instances = 0, num_parts = 0;
+  // Each anchor's SuperGs for rendering the language map: the clustering's soft association when
+  // it has one, else the hard assignment. `soft` says which.
+  AnchorAssociation association;
+  bool soft = false;
 
   // Anchors of each SuperG; SuperGs of each instance or part.
   std::vector<std::vector<int>> AnchorsOf() const;
@@ -40,7 +45,8 @@ struct SuperGSet {
   std::vector<int> PartOfAnchor() const;
 };
 
-// Centres and features from an assignment (every SuperG in 0..num_superg-1 must have an anchor).
+// Centres and features from an assignment (every SuperG in 0..num_superg-1 must have an anchor),
+// associated hard.
 SuperGSet MakeSuperGSet(const std::vector<int>& superg_of_anchor, int num_superg,
                         const RowMatrix<float>& positions, const AnchorSegmentation& features);
 
@@ -58,7 +64,9 @@ void GroupSuperGs(SuperGSet* superg, const GroupingOptions& options);
 
 // Stored in checkpoint 2 as store tensors "superg.of_anchor" (N x 1), "superg.instance" and
 // "superg.part" (S x 1), with the anchor features "superg.anchor_instance" and
-// "superg.anchor_hierarchical" (N x D); the rest is recomputed on load.
+// "superg.anchor_hierarchical" (N x D) and, when soft, the association "superg.association" and
+// "superg.association_weight" (N x k); the rest is recomputed on load. A checkpoint without an
+// association reads as hard.
 void AddSuperGTensors(const SuperGSet& superg, const AnchorSegmentation& features,
                       ParameterStore* store);
 SuperGSet ReadSuperGSet(const ParameterStore& stage2, const ParameterStore& stage1);

@@ -30,11 +30,12 @@ template RowMatrix<float> SuperGWeights::Apply(const RowMatrix<float>&) const;
 template RowMatrix<double> SuperGWeights::Apply(const RowMatrix<double>&) const;
 
 SuperGWeights RenderSuperGWeights(const ParameterStore& stage1,
-                                  const std::vector<int>& superg_of_anchor, int num_superg,
+                                  const AnchorAssociation& association, int num_superg,
                                   const raster::RasterCamera& camera, const cv::Mat& pixel_mask) {
   const int n = AnchorModel::Count(stage1), W = camera.width, H = camera.height;
-  if (static_cast<int>(superg_of_anchor.size()) != n)
-    throw Error("RenderSuperGWeights", "one SuperG per anchor expected");
+  if (association.anchors() != n || association.weight.size() != association.superg.size())
+    throw Error("RenderSuperGWeights", "one row of associated SuperGs per anchor expected");
+  const int k = association.k;
   if (!pixel_mask.empty() &&
       (pixel_mask.type() != CV_8U || pixel_mask.rows != H || pixel_mask.cols != W))
     throw Error("RenderSuperGWeights", "the pixel mask must be CV_8U at the camera's size");
@@ -69,19 +70,23 @@ SuperGWeights RenderSuperGWeights(const ParameterStore& stage1,
           (!pixel_mask.empty() && pixel_mask.ptr<uint8_t>(y)[x] == 0))
         continue;
       entries.clear();
-      for (uint64_t k = pc.offsets[p]; k < pc.offsets[p + 1]; ++k)
-        entries.emplace_back(superg_of_anchor[g.anchor[pc.gaussian[k]]], pc.weight[k]);
+      for (uint64_t e = pc.offsets[p]; e < pc.offsets[p + 1]; ++e) {
+        const size_t a = static_cast<size_t>(g.anchor[pc.gaussian[e]]) * k;
+        for (int c = 0; c < k; ++c)
+          if (association.superg[a + c] >= 0)
+            entries.emplace_back(association.superg[a + c], pc.weight[e] * association.weight[a + c]);
+      }
       std::sort(entries.begin(), entries.end(),
                 [](const auto& a, const auto& b) { return a.first < b.first; });
       row.pixels.push_back(static_cast<int32_t>(p));
       uint32_t count = 0;
-      for (size_t k = 0; k < entries.size(); ++k) {
-        if (k > 0 && entries[k].first == entries[k - 1].first) {
-          row.weight.back() += entries[k].second;
+      for (size_t e = 0; e < entries.size(); ++e) {
+        if (e > 0 && entries[e].first == entries[e - 1].first) {
+          row.weight.back() += entries[e].second;
           continue;
         }
-        row.superg.push_back(entries[k].first);
-        row.weight.push_back(entries[k].second);
+        row.superg.push_back(entries[e].first);
+        row.weight.push_back(entries[e].second);
         ++count;
       }
       row.counts.push_back(count);

@@ -1,14 +1,16 @@
 // The sparse pixel-to-SuperG weights of one view (paper stage 3; the structure worth
 // exploiting): with the geometry and the assignment frozen, a rendered per-SuperG feature map is
-// the linear map L̂_p = sum_j W_pj l̂_j, where W_pj sums the blend weights (alpha T) at pixel p of
-// the neural Gaussians whose anchor belongs to SuperG j. Rendered once per view, it replaces
-// re-rasterising 512 channels at every step.
+// the linear map L̂_p = sum_j W_pj l̂_j, where W_pj sums over the neural Gaussians at pixel p their
+// blend weight (alpha T) times their anchor's association A_ij with SuperG j (one for the anchor's
+// own SuperG when the association is hard). Each row sums to the pixel's alpha. Rendered once per
+// view, it replaces re-rasterising 512 channels at every step.
 #pragma once
 
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "core/model/anchor_association.h"
 #include "core/model/mlp.h"
 #include "core/optim/parameter_store.h"
 #include "rasterizer/rasterizer.h"
@@ -44,7 +46,7 @@ struct LanguageViewTargets {
 // Renders the weights of the stage-1 model at `camera`, for the pixels where `pixel_mask`
 // (CV_8U, H x W) is non-zero, or all pixels when it is empty.
 SuperGWeights RenderSuperGWeights(const ParameterStore& stage1,
-                                  const std::vector<int>& superg_of_anchor, int num_superg,
+                                  const AnchorAssociation& association, int num_superg,
                                   const raster::RasterCamera& camera,
                                   const cv::Mat& pixel_mask = cv::Mat());
 

@@ -170,7 +170,9 @@ int TrainStage3Command(const Invocation& invocation) {
                 "missing: run `supergseg train --stage 2 --out " + run.string() + "` first");
   const Dataset d = LoadDataset(SceneFor(config, run), DatasetOptions::FromConfig(config));
   std::cout << "train: stage 3 (" << config.GetString("stage3.method") << ", "
-            << config.GetInt("stage3.iterations") << " iterations) on " << run.string() << "\n";
+            << config.GetInt("stage3.iterations") << " iterations, "
+            << config.GetString("stage3.association") << " association) on " << run.string()
+            << "\n";
   const Stage3Result r = TrainStage3(d, config, run, options);
   std::cout << std::fixed << std::setprecision(1) << "  " << r.superg << " SuperG features from "
             << r.views << " views (" << r.supervised_pixels << " pixels, " << std::setprecision(2)

@@ -32,7 +32,11 @@ void LoadLanguageScene(const fs::path& run, LanguageScene* out) {
   const fs::path path = Stage3CheckpointPath(run);
   if (!fs::exists(path)) throw Error(path, "missing: run `supergseg train --stage 3` first");
   ParameterStore stage3;
-  if (ReadCheckpoint(path, &stage3).stage != 3) throw Error(path, "is not a stage-3 checkpoint");
+  const CheckpointInfo info = ReadCheckpoint(path, &stage3);
+  if (info.stage != 3) throw Error(path, "is not a stage-3 checkpoint");
+  // The language map is rendered through the association stage 3 was trained with.
+  const auto association = info.metadata.find("association");
+  if (association != info.metadata.end()) ChooseAssociation(association->second, &out->run.superg);
   const std::vector<std::string> names = stage3.Names();
   if (std::find(names.begin(), names.end(), LanguageField::kFeatures) == names.end())
     throw Error(path, std::string("lacks ") + LanguageField::kFeatures);
@@ -222,7 +226,7 @@ cv::Mat SemanticMap(const LanguageScene& scene, const raster::RasterCamera& came
     throw Error("semantic map", "class embeddings must match the language feature size");
   const SuperGSet& g = scene.run.superg;
   const SuperGWeights w =
-      RenderSuperGWeights(scene.run.stage1, g.superg_of_anchor, g.num_superg, camera);
+      RenderSuperGWeights(scene.run.stage1, g.association, g.num_superg, camera);
   const RowMatrix<float> scores = w.Apply<float>(scene.language * classes.transpose());
   cv::Mat labels(camera.height, camera.width, CV_32S, cv::Scalar(-1));
   for (int r = 0; r < w.rows(); ++r) {

@@ -110,6 +110,11 @@ Stage2Result TrainStage2(const Dataset& d, const Config& config, const fs::path&
 
   SuperGSet superg =
       MakeSuperGSet(assignment.superg_of_anchor, assignment.num_superg, inputs.positions, features);
+  if (!assignment.association.superg.empty()) {
+    assignment.association.Check(result.anchors, superg.num_superg, "stage 2 association");
+    superg.association = assignment.association;
+    superg.soft = true;
+  }
   const GroupingOptions grouping = GroupingOptions::FromConfig(config);
   GroupSuperGs(&superg, grouping);
   result.superg = superg.num_superg;

@@ -37,6 +37,14 @@ double Since(std::chrono::steady_clock::time_point start) {
 
 fs::path Stage3CheckpointPath(const fs::path& run) { return CheckpointPath(run, 3); }
 
+void ChooseAssociation(const std::string& mode, SuperGSet* superg) {
+  if (mode != "soft" && mode != "hard")
+    throw Error("stage3.association", "must be soft or hard, got '" + mode + "'");
+  if (mode == "soft") return;
+  superg->association = AnchorAssociation::Hard(superg->superg_of_anchor);
+  superg->soft = false;
+}
+
 LanguageViewTargets BuildLanguageTargets(const Dataset& d, int v, const ParameterStore& stage1,
                                          const SuperGSet& superg, const Config& config) {
   const View& view = d.views[v];
@@ -48,7 +56,7 @@ LanguageViewTargets BuildLanguageTargets(const Dataset& d, int v, const Paramete
   for (int i = 0; i < h.num_instances; ++i)
     t.targets.row(i) = masks.features.row(h.instance_source[i]).cast<float>();
   const cv::Mat supervised = h.instance_ids >= 0;
-  t.weights = RenderSuperGWeights(stage1, superg.superg_of_anchor, superg.num_superg,
+  t.weights = RenderSuperGWeights(stage1, superg.association, superg.num_superg,
                                   ToRasterCamera(view.camera, view.pose), supervised);
   t.target_of_row.resize(t.weights.rows());
   for (int r = 0; r < t.weights.rows(); ++r)
@@ -97,6 +105,14 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
   method->SetCheckpoints(StageLoopCheckpoints(run_dir, 3, config, options));
   SuperGRun run;
   LoadSuperGRun(run_dir, &run);
+  const std::string association = config.GetString("stage3.association");
+  ChooseAssociation(association, &run.superg);
+  result.association = run.superg.soft ? "soft" : "hard";
+  if (association != result.association)
+    std::cout << "stage 3: checkpoint 2 holds no soft association (clustering '"
+              << config.GetString("stage2.clustering")
+              << "' only assigns, or an older build wrote it); the language map uses the hard "
+                 "assignment\n";
   const LanguageProblem problem = BuildLanguageProblem(d, run, config, &result.weights_seconds);
   result.superg = problem.num_superg;
   result.views = static_cast<int>(problem.views.size());
@@ -138,6 +154,7 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
     throw Error(result.method, "produced language features of the wrong shape");
   CheckpointInfo info = StageCheckpointInfo(3, config.GetInt("stage3.iterations"), config);
   info.metadata["method"] = result.method;
+  info.metadata["association"] = result.association;
   WriteCheckpoint(Stage3CheckpointPath(run_dir), info, stage3);
 
   // Previews: the language field in colour, beside the image. The first three principal
@@ -154,7 +171,7 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
   for (int v : d.EvaluationViews()) {
     const View& view = d.views[v];
     const SuperGWeights w =
-        RenderSuperGWeights(run.stage1, run.superg.superg_of_anchor, run.superg.num_superg,
+        RenderSuperGWeights(run.stage1, run.superg.association, run.superg.num_superg,
                             ToRasterCamera(view.camera, view.pose));
     const RowMatrix<float> rendered = w.Apply(colours);
     cv::Mat image(view.camera.height, view.camera.width, CV_32FC3, cv::Scalar::all(0));
@@ -165,6 +182,7 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
   }
   result.seconds = Since(start);
   const nlohmann::json metrics{{"method", result.method},
+                               {"association", result.association},
                                {"superg", result.superg},
                                {"views", result.views},
                                {"supervised_pixels", result.supervised_pixels},
@@ -181,7 +199,7 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
                                {"peak_rss_mb", PeakResidentMb()}};
   Document summary("Stage 3");
   summary.Text("`" + result.method + "` language field on " + std::to_string(result.superg) +
-               " SuperGs from " + std::to_string(result.views) + " training views (" +
+               " SuperGs (" + result.association + " association) from " + std::to_string(result.views) + " training views (" +
                std::to_string(result.supervised_pixels) + " supervised pixels, " +
                Fixed(result.entries_per_pixel, 2) + " SuperGs per pixel, weights " +
                Fixed(result.weights_bytes / 1e6, 2) + " MB).");

@@ -23,8 +23,14 @@ namespace sg {
 
 std::filesystem::path Stage3CheckpointPath(const std::filesystem::path& run);
 
+// The association the language map is rendered through (stage3.association): "hard" replaces a
+// soft one by the hard assignment; "soft" keeps what stage 2 stored, which is hard for clustering
+// methods without an association. Checkpoint 3 records the outcome as its "association".
+void ChooseAssociation(const std::string& mode, SuperGSet* superg);
+
 struct Stage3Result {
   std::string method;
+  std::string association;  // soft or hard, as used
   int superg = 0, views = 0;
   int64_t supervised_pixels = 0;
   double entries_per_pixel = 0;  // mean SuperGs per supervised pixel

@@ -263,6 +263,33 @@ TEST(ClusteringNetwork, InitialisationCoversTheAnchors) {
   EXPECT_EQ(PrepareClusteringData(anchors, 500, 3).superg(), 60);  // S clamps to N
 }
 
+// The hard assignment's association is A^(T) over the candidates, in the compacted SuperG ids:
+// rows sum to 1 and their strongest candidate is the assignment.
+TEST(ClusteringNetwork, AssignKeepsTheSoftAssociation) {
+  const AnchorFeatures anchors = Blobs(20, 4, 3, 6);
+  const ClusteringNetworkOptions options;
+  const ClusteringData data = PrepareClusteringData(anchors, 12, options.k);
+  const ClusteringNetwork network(options, 4, 3);
+  ParameterStore store;
+  std::mt19937_64 rng(2);
+  network.AddTensors(&store, rng);
+  std::vector<const double*> blocks;
+  for (const std::string& name : network.TensorNames()) blocks.push_back(store.Get(name).data);
+  const SuperGAssignment a = network.Assign(data, blocks.data());
+  ASSERT_EQ(a.association.k, options.k);
+  ASSERT_EQ(a.association.anchors(), data.anchors());
+  a.association.Check(data.anchors(), a.num_superg, "association");
+  EXPECT_EQ(a.association.Strongest(), a.superg_of_anchor);
+  // Soft: most anchors share their weight among several SuperGs.
+  int shared = 0;
+  for (int i = 0; i < data.anchors(); ++i) {
+    int used = 0;
+    for (int c = 0; c < options.k; ++c) used += a.association.weight[i * options.k + c] > 0.01f;
+    shared += used > 1;
+  }
+  EXPECT_GT(shared, data.anchors() / 2);
+}
+
 TEST(FarthestPointSample, EqualsOneSerialScanWithAnyThreads) {
   // 10000 points in a coarse grid (many equal distances, so ties decide) over several blocks.
   std::mt19937 rng(4);

@@ -167,6 +167,48 @@ TEST(SuperGTensors, RoundTripThroughTheStore) {
   ExpectError([&] { ReadSuperGSet(stage2, other.store); }, "superg.of_anchor", "8 x 1 values");
 }
 
+// A soft association is kept beside the assignment; a store without one reads as hard.
+TEST(SuperGTensors, SoftAssociationRoundTripsAndMustAgreeWithTheAssignment) {
+  testing::SmallStage1Model model(4, 8);
+  const AnchorSegmentation features = DecodeAnchorSegmentation(model.store);
+  const RowMatrix<float> positions = RowMatrix<float>::Zero(8, 3);
+  SuperGSet s = MakeSuperGSet({0, 1, 2, 0, 1, 2, 3, 3}, 4, positions, features);
+  EXPECT_FALSE(s.soft);
+  EXPECT_EQ(s.association.k, 1);
+  EXPECT_EQ(s.association.Strongest(), s.superg_of_anchor);
+  {
+    ParameterStore hard;
+    AddSuperGTensors(s, features, &hard);
+    EXPECT_FALSE(hard.Has("superg.association"));
+    const SuperGSet back = ReadSuperGSet(hard, model.store);
+    EXPECT_FALSE(back.soft);
+    EXPECT_EQ(back.association.superg, std::vector<int32_t>({0, 1, 2, 0, 1, 2, 3, 3}));
+  }
+  s.association.k = 2;
+  s.association.superg = {0, 1, 1, 2, 2, -1, 0, 3, 1, 0, 2, 3, 3, 2, 3, -1};
+  s.association.weight = {0.75f, 0.25f, 0.6f, 0.4f, 1, 0, 0.5f, 0.5f,
+                          0.9f,  0.1f,  0.8f, 0.2f, 0.7f, 0.3f, 1, 0};
+  s.soft = true;
+  ParameterStore stage2;
+  AddSuperGTensors(s, features, &stage2);
+  const SuperGSet back = ReadSuperGSet(stage2, model.store);
+  EXPECT_TRUE(back.soft);
+  EXPECT_EQ(back.association.k, 2);
+  EXPECT_EQ(back.association.superg, s.association.superg);
+  EXPECT_EQ(back.association.weight, s.association.weight);
+
+  stage2.Get("superg.association_weight").data[0] = 0.7;  // row 0 sums to 0.95
+  ExpectError([&] { ReadSuperGSet(stage2, model.store); }, "superg.association",
+              "weights of anchor 0 sum to");
+  stage2.Get("superg.association_weight").data[0] = 0.75;
+  stage2.Get("superg.association").data[2] = 2;  // anchor 1's strongest is then 2, not 1
+  ExpectError([&] { ReadSuperGSet(stage2, model.store); }, "superg.association",
+              "disagrees with superg.of_anchor");
+  stage2.Get("superg.association").data[2] = 7;
+  ExpectError([&] { ReadSuperGSet(stage2, model.store); }, "superg.association",
+              "out of range at entry 2");
+}
+
 TEST(DecodeAnchorSegmentation, WeighsSlotsByOpacityOverTheViewpoints) {
   testing::SmallStage1Model model(6, 3);
   // Slot 2 never drawn (opacity decoder output far below zero): it must weigh nothing.

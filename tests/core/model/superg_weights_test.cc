@@ -41,16 +41,34 @@ TEST(SuperGWeights, ApplyIsTheSparseProductAndBytesCountEveryArray) {
 }
 
 // Anchor i in SuperG i % 3.
-std::vector<int> ThreeSuperGs(int anchors) {
+AnchorAssociation ThreeSuperGs(int anchors) {
   std::vector<int> of_anchor;
   for (int i = 0; i < anchors; ++i) of_anchor.push_back(i % 3);
-  return of_anchor;
+  return AnchorAssociation::Hard(of_anchor);
 }
 
-TEST(RenderSuperGWeights, RowsAreSortedAndTheMapReproducesTheRender) {
+// Anchor i shared by SuperGs i % 3 (weight 0.6) and (i + 1) % 3 (0.3), and (i + 2) % 3 (0.1)
+// for even i; odd anchors leave the third slot unused (0.7, 0.3).
+AnchorAssociation SoftThreeSuperGs(int anchors) {
+  AnchorAssociation a;
+  a.k = 3;
+  for (int i = 0; i < anchors; ++i) {
+    const bool even = i % 2 == 0;
+    a.superg.insert(a.superg.end(), {i % 3, (i + 1) % 3, even ? (i + 2) % 3 : -1});
+    a.weight.insert(a.weight.end(), {even ? 0.6f : 0.7f, 0.3f, even ? 0.1f : 0.0f});
+  }
+  return a;
+}
+
+// Hard and soft: W F is the render of the anchors carrying their association's blend of F.
+class RenderSuperGWeightsTest : public ::testing::TestWithParam<bool> {};
+
+TEST_P(RenderSuperGWeightsTest, RowsAreSortedAndTheMapReproducesTheRender) {
   const testing::SmallStage1Model m(1);
-  const std::vector<int> of_anchor = ThreeSuperGs(m.anchors());
-  const SuperGWeights w = RenderSuperGWeights(m.store, of_anchor, 3, m.camera);
+  const AnchorAssociation association =
+      GetParam() ? SoftThreeSuperGs(m.anchors()) : ThreeSuperGs(m.anchors());
+  association.Check(m.anchors(), 3, "test association");
+  const SuperGWeights w = RenderSuperGWeights(m.store, association, 3, m.camera);
   EXPECT_EQ(w.width, m.camera.width);
   EXPECT_EQ(w.num_superg, 3);
   ASSERT_GT(w.rows(), 50);
@@ -69,14 +87,18 @@ TEST(RenderSuperGWeights, RowsAreSortedAndTheMapReproducesTheRender) {
     }
   }
 
-  // W F is the render of the anchors carrying their SuperG's row of F; each row's weights sum to
-  // the rendered alpha, and pixels without a row are empty.
+  // W F is the render of the anchors carrying sum_j A_ij F_j; each row's weights sum to the
+  // rendered alpha, and pixels without a row are empty.
   RowMatrix<float> F(3, 2);
   F << 1, -2,   //
       0.5f, 3,  //
       -1, 0.25f;
-  RowMatrix<float> of_anchor_values(m.anchors(), 2);
-  for (int i = 0; i < m.anchors(); ++i) of_anchor_values.row(i) = F.row(of_anchor[i]);
+  RowMatrix<float> of_anchor_values = RowMatrix<float>::Zero(m.anchors(), 2);
+  for (int i = 0; i < m.anchors(); ++i)
+    for (int c = 0; c < association.k; ++c)
+      if (association.superg[i * association.k + c] >= 0)
+        of_anchor_values.row(i) += association.weight[i * association.k + c] *
+                                   F.row(association.superg[i * association.k + c]);
   std::vector<float> alpha;
   const std::vector<float> render =
       RenderAnchorValues(m.store, m.camera, of_anchor_values, nullptr, nullptr, &alpha);
@@ -97,9 +119,11 @@ TEST(RenderSuperGWeights, RowsAreSortedAndTheMapReproducesTheRender) {
     }
 }
 
+INSTANTIATE_TEST_SUITE_P(HardAndSoft, RenderSuperGWeightsTest, ::testing::Bool());
+
 TEST(RenderSuperGWeights, PixelMaskKeepsOnlyItsRowsUnchanged) {
   const testing::SmallStage1Model m(2);
-  const std::vector<int> of_anchor = ThreeSuperGs(m.anchors());
+  const AnchorAssociation of_anchor = ThreeSuperGs(m.anchors());
   const SuperGWeights all = RenderSuperGWeights(m.store, of_anchor, 3, m.camera);
   cv::Mat mask = cv::Mat::zeros(m.camera.height, m.camera.width, CV_8U);
   mask(cv::Rect(0, 0, m.camera.width / 2, m.camera.height)).setTo(1);
@@ -124,12 +148,9 @@ TEST(RenderSuperGWeights, PixelMaskKeepsOnlyItsRowsUnchanged) {
 
 TEST(RenderSuperGWeights, RejectsBadAssignmentsAndMasks) {
   const testing::SmallStage1Model m(1);
-  const std::vector<int> of_anchor = ThreeSuperGs(m.anchors());
-  ExpectError(
-      [&] {
-        RenderSuperGWeights(m.store, {0, 1}, 3, m.camera);
-      },
-      "RenderSuperGWeights", "one SuperG per anchor");
+  const AnchorAssociation of_anchor = ThreeSuperGs(m.anchors());
+  ExpectError([&] { RenderSuperGWeights(m.store, AnchorAssociation::Hard({0, 1}), 3, m.camera); },
+              "RenderSuperGWeights", "one row of associated SuperGs per anchor");
   ExpectError(
       [&] {
         RenderSuperGWeights(m.store, of_anchor, 3, m.camera,

@@ -260,6 +260,63 @@ TEST_F(Stage3Test, ResumingStagesTwoAndThreeGivesTheUninterruptedResult) {
                        "no training loop");
 }
 
+// stage3.association: with the learned clustering, soft renders each anchor over its candidate
+// SuperGs (more SuperGs per pixel, rows still summing to alpha) and hard through the assignment;
+// queries render through what checkpoint 3 records. K-means has no association: hard either way.
+TEST_F(Stage3Test, SoftAndHardAssociation) {
+  const Dataset d = LoadDataset(root_ / "scene");
+  Config c = ShortConfig();
+  c.Set("stage2.clustering", "learned", "test");
+  c.Set("stage2.iterations", "20", "test");
+  c.Set("stage3.iterations", "20", "test");
+  const fs::path run = root_ / "association";
+  fs::create_directories(run / "checkpoints");
+  fs::copy_file(root_ / "run" / "checkpoints" / "stage1.ckpt", run / "checkpoints" / "stage1.ckpt");
+  TrainStage2(d, c, run);
+  SuperGRun stored;
+  LoadSuperGRun(run, &stored);
+  ASSERT_TRUE(stored.superg.soft);
+  EXPECT_EQ(stored.superg.association.k, 3);
+
+  const int v = d.train[0];
+  const raster::RasterCamera camera = ToRasterCamera(d.views[v].camera, d.views[v].pose);
+  std::vector<float> alpha;
+  const int anchors = static_cast<int>(stored.superg.superg_of_anchor.size());
+  RenderAnchorValues(stored.stage1, camera, RowMatrix<float>::Zero(anchors, 1), nullptr, nullptr,
+                     &alpha);
+  double entries[2] = {0, 0};
+  for (const std::string mode : {"hard", "soft"}) {
+    SCOPED_TRACE(mode);
+    SuperGSet g = stored.superg;
+    ChooseAssociation(mode, &g);
+    EXPECT_EQ(g.soft, mode == "soft");
+    const LanguageViewTargets t = BuildLanguageTargets(d, v, stored.stage1, g, c);
+    ASSERT_GT(t.weights.rows(), 50);
+    entries[mode == "soft"] = double(t.weights.entries()) / t.weights.rows();
+    for (int r = 0; r < t.weights.rows(); ++r) {
+      double sum = 0;
+      for (uint32_t k = t.weights.offsets[r]; k < t.weights.offsets[r + 1]; ++k)
+        sum += t.weights.weight[k];
+      ASSERT_NEAR(sum, alpha[t.weights.pixels[r]], 1e-5) << "pixel " << t.weights.pixels[r];
+    }
+    c.Set("stage3.association", mode, "test");
+    EXPECT_EQ(TrainStage3(d, c, run).association, mode);
+    EXPECT_EQ(ReadJsonFile(run / "stage3" / "metrics.json")["association"], mode);
+    LanguageScene scene;
+    LoadLanguageScene(run, &scene);
+    EXPECT_EQ(scene.run.superg.soft, mode == "soft");
+  }
+  EXPECT_GT(entries[1], entries[0]);
+  testing::ExpectError([&] { ChooseAssociation("fuzzy", &stored.superg); }, "stage3.association",
+                       "soft or hard", "fuzzy");
+
+  // K-means only assigns: soft falls back to hard, and the run says so.
+  const fs::path kmeans_run = root_ / "run";
+  Config kmeans = ShortConfig();
+  kmeans.Set("stage3.association", "soft", "test");
+  EXPECT_EQ(TrainStage3(d, kmeans, kmeans_run).association, "hard");
+}
+
 // The export: the object and the rest as 3DGS PLYs that the project's reader reads back and that
 // render the selection's alpha at the view they were decoded at, and per view the masks that a
 // query scores, as 0/255 PNGs.

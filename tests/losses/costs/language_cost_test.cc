@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "tests/gradient_check.h"
 #include "tests/random_language_view.h"
+#include "tests/small_stage1_model.h"
 
 namespace sg {
 namespace {
@@ -73,6 +74,43 @@ TEST(LanguageCosineCost, EqualsThePerPixelCosineLoss) {
     ASSERT_TRUE(cost.Evaluate(blocks.data(), &residual, nullptr));
     EXPECT_NEAR(0.5 * residual * residual, direct, precise ? 1e-10 : 1e-5);
   }
+}
+
+// W rendered from a model, through the hard assignment and through a soft association of the same
+// anchors: both costs agree with their numeric derivatives, and the soft map blends more SuperGs.
+TEST(LanguageCosineCost, GradientCheckerAgreesOnRenderedSoftAndHardWeights) {
+  const int S = 4;
+  const testing::SmallStage1Model m(3, 10);
+  std::vector<int> of_anchor;
+  AnchorAssociation soft;
+  soft.k = 2;
+  for (int i = 0; i < m.anchors(); ++i) {
+    of_anchor.push_back(i % S);
+    soft.superg.insert(soft.superg.end(), {i % S, (i + 1) % S});
+    soft.weight.insert(soft.weight.end(), {0.65f, 0.35f});
+  }
+  size_t entries[2] = {0, 0};
+  for (const bool is_soft : {false, true}) {
+    LanguageViewTargets view;
+    view.weights = RenderSuperGWeights(m.store, is_soft ? soft : AnchorAssociation::Hard(of_anchor),
+                                       S, m.camera);
+    ASSERT_GT(view.weights.rows(), 20);
+    entries[is_soft] = view.weights.entries();
+    std::mt19937 rng(4);
+    std::normal_distribution<float> n(0, 1);
+    view.targets.resize(3, 8);
+    for (int k = 0; k < view.targets.size(); ++k) view.targets.data()[k] = n(rng);
+    view.targets.rowwise().normalize();
+    for (int r = 0; r < view.weights.rows(); ++r) view.target_of_row.push_back(r % 3);
+    Field field(S);
+    const LanguageCosineCost cost(view, field.shape,
+                                  field.store.Get(LanguageField::kPosition).data, true);
+    ceres::NumericDiffOptions numeric;
+    numeric.ridders_relative_initial_step_size = 1e-6;
+    SCOPED_TRACE(is_soft ? "soft" : "hard");
+    testing::ExpectGradientCheckerAgrees(cost, field.Blocks(), numeric, 1e-5, 1e-9);
+  }
+  EXPECT_GT(entries[1], entries[0]);
 }
 
 TEST(LanguageFeatureFitCost, GradientCheckerAgreesAndZeroRowsAreLeftOut) {
