@@ -193,7 +193,7 @@ int RunEval(const Invocation& invocation) {
     std::cout << std::setprecision(2) << "  partly hidden " << a.category << ": amodal IoU "
               << 100 * a.amodal_iou << " vs visible-only " << 100 * a.visible_only_iou
               << " (against its amodal mask)\n";
-  std::cout << "  wrote " << out.string() << "/ (metrics.json, results.md, overlays/)\n";
+  std::cout << "  wrote " << out.string() << "/ (metrics.json, results.md, overlays/, masks/)\n";
   return 0;
 }
 
