@@ -74,7 +74,8 @@ SuperGWeights RenderSuperGWeights(const ParameterStore& stage1,
         const size_t a = static_cast<size_t>(g.anchor[pc.gaussian[e]]) * k;
         for (int c = 0; c < k; ++c)
           if (association.superg[a + c] >= 0)
-            entries.emplace_back(association.superg[a + c], pc.weight[e] * association.weight[a + c]);
+            entries.emplace_back(association.superg[a + c],
+                                 pc.weight[e] * association.weight[a + c]);
       }
       std::sort(entries.begin(), entries.end(),
                 [](const auto& a, const auto& b) { return a.first < b.first; });

@@ -38,6 +38,11 @@ stage2:
 
 stage3:
   method: learned
+  # Through the hard assignment, not the paper's soft association: soft doubles the pixel-to-SuperG
+  # weights (28 against 14 SuperGs per pixel on the demo's three seeds, and stage 3's largest
+  # buffer is those weights: 6.3 GB peak here with hard) and changed no 3D selection and the
+  # semantic mIoU by at most 0.05 there.
+  association: hard
   init: average         # as default.yaml: the fit to the averaged targets first
   init_iterations: 300
   iterations: 2000      # paper: 10000

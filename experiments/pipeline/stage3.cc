@@ -199,7 +199,8 @@ Stage3Result TrainStage3(const Dataset& d, const Config& config, const fs::path&
                                {"peak_rss_mb", PeakResidentMb()}};
   Document summary("Stage 3");
   summary.Text("`" + result.method + "` language field on " + std::to_string(result.superg) +
-               " SuperGs (" + result.association + " association) from " + std::to_string(result.views) + " training views (" +
+               " SuperGs (" + result.association + " association) from " +
+               std::to_string(result.views) + " training views (" +
                std::to_string(result.supervised_pixels) + " supervised pixels, " +
                Fixed(result.entries_per_pixel, 2) + " SuperGs per pixel, weights " +
                Fixed(result.weights_bytes / 1e6, 2) + " MB).");

@@ -186,8 +186,8 @@ TEST(SuperGTensors, SoftAssociationRoundTripsAndMustAgreeWithTheAssignment) {
   }
   s.association.k = 2;
   s.association.superg = {0, 1, 1, 2, 2, -1, 0, 3, 1, 0, 2, 3, 3, 2, 3, -1};
-  s.association.weight = {0.75f, 0.25f, 0.6f, 0.4f, 1, 0, 0.5f, 0.5f,
-                          0.9f,  0.1f,  0.8f, 0.2f, 0.7f, 0.3f, 1, 0};
+  s.association.weight = {0.75f, 0.25f, 0.6f, 0.4f, 1,    0,    0.5f, 0.5f,
+                          0.9f,  0.1f,  0.8f, 0.2f, 0.7f, 0.3f, 1,    0};
   s.soft = true;
   ParameterStore stage2;
   AddSuperGTensors(s, features, &stage2);

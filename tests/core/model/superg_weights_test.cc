@@ -149,8 +149,11 @@ TEST(RenderSuperGWeights, PixelMaskKeepsOnlyItsRowsUnchanged) {
 TEST(RenderSuperGWeights, RejectsBadAssignmentsAndMasks) {
   const testing::SmallStage1Model m(1);
   const AnchorAssociation of_anchor = ThreeSuperGs(m.anchors());
-  ExpectError([&] { RenderSuperGWeights(m.store, AnchorAssociation::Hard({0, 1}), 3, m.camera); },
-              "RenderSuperGWeights", "one row of associated SuperGs per anchor");
+  ExpectError(
+      [&] {
+        RenderSuperGWeights(m.store, AnchorAssociation::Hard({0, 1}), 3, m.camera);
+      },
+      "RenderSuperGWeights", "one row of associated SuperGs per anchor");
   ExpectError(
       [&] {
         RenderSuperGWeights(m.store, of_anchor, 3, m.camera,

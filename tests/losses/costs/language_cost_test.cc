@@ -103,8 +103,8 @@ TEST(LanguageCosineCost, GradientCheckerAgreesOnRenderedSoftAndHardWeights) {
     view.targets.rowwise().normalize();
     for (int r = 0; r < view.weights.rows(); ++r) view.target_of_row.push_back(r % 3);
     Field field(S);
-    const LanguageCosineCost cost(view, field.shape,
-                                  field.store.Get(LanguageField::kPosition).data, true);
+    const LanguageCosineCost cost(view, field.shape, field.store.Get(LanguageField::kPosition).data,
+                                  true);
     ceres::NumericDiffOptions numeric;
     numeric.ridders_relative_initial_step_size = 1e-6;
     SCOPED_TRACE(is_soft ? "soft" : "hard");
