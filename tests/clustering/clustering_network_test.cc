@@ -36,6 +36,20 @@ AnchorFeatures Blobs(int per_blob, int geometry_dim, int segmentation_dim, unsig
   return a;
 }
 
+// A network with torch's initialisation drawn from `seed`, and its blocks in TensorNames order.
+struct RandomNetwork {
+  ClusteringNetwork network;
+  ParameterStore store;
+  std::vector<const double*> blocks;
+  RandomNetwork(const ClusteringNetworkOptions& options, int geometry_dim, int segmentation_dim,
+                unsigned seed)
+      : network(options, geometry_dim, segmentation_dim) {
+    std::mt19937_64 rng(seed);
+    network.AddTensors(&store, rng);
+    for (const std::string& name : network.TensorNames()) blocks.push_back(store.Get(name).data);
+  }
+};
+
 void ExpectGradientsMatch(const ClusteringNetworkOptions& options, int segmentation_dim,
                           unsigned seed = 1) {
   const AnchorFeatures anchors = Blobs(12, 4, segmentation_dim, 3);
@@ -217,12 +231,9 @@ TEST(ClusteringNetwork, ThreadsDoNotChangeTheEvaluation) {
   ClusteringNetworkOptions o;
   o.unrolled = 2;
   const ClusteringData data = PrepareClusteringData(anchors, 60, o.k);
-  const ClusteringNetwork network(o, 8, 5);
-  ParameterStore store;
-  std::mt19937_64 rng(3);
-  network.AddTensors(&store, rng);
-  std::vector<const double*> params;
-  for (const std::string& name : network.TensorNames()) params.push_back(store.Get(name).data);
+  const RandomNetwork random(o, 8, 5, 3);
+  const ClusteringNetwork& network = random.network;
+  const std::vector<const double*>& params = random.blocks;
   std::vector<int> batch(data.anchors());
   for (int i = 0; i < data.anchors(); ++i) batch[i] = i;
   std::shuffle(batch.begin(), batch.end(), std::mt19937(5));
@@ -269,13 +280,8 @@ TEST(ClusteringNetwork, AssignKeepsTheSoftAssociation) {
   const AnchorFeatures anchors = Blobs(20, 4, 3, 6);
   const ClusteringNetworkOptions options;
   const ClusteringData data = PrepareClusteringData(anchors, 12, options.k);
-  const ClusteringNetwork network(options, 4, 3);
-  ParameterStore store;
-  std::mt19937_64 rng(2);
-  network.AddTensors(&store, rng);
-  std::vector<const double*> blocks;
-  for (const std::string& name : network.TensorNames()) blocks.push_back(store.Get(name).data);
-  const SuperGAssignment a = network.Assign(data, blocks.data());
+  const RandomNetwork random(options, 4, 3, 2);
+  const SuperGAssignment a = random.network.Assign(data, random.blocks.data());
   ASSERT_EQ(a.association.k, options.k);
   ASSERT_EQ(a.association.anchors(), data.anchors());
   a.association.Check(data.anchors(), a.num_superg, "association");

@@ -45,6 +45,22 @@ Config ShortConfig() {
   return c;
 }
 
+// Stages 2 and 3 short, with the learned clustering.
+Config ShortLearnedConfig() {
+  Config c = ShortConfig();
+  c.Set("stage2.clustering", "learned", "test");
+  c.Set("stage2.iterations", "20", "test");
+  c.Set("stage3.iterations", "20", "test");
+  return c;
+}
+
+// A run folder holding `from`'s stage-1 checkpoint only.
+fs::path CopyStage1(const fs::path& from, const fs::path& run) {
+  fs::create_directories(run / "checkpoints");
+  fs::copy_file(from / "checkpoints" / "stage1.ckpt", run / "checkpoints" / "stage1.ckpt");
+  return run;
+}
+
 void TrainStages12(const Dataset& d, const Config& c, const fs::path& run) {
   Stage1Options quiet;
   quiet.show_progress = false;
@@ -211,18 +227,11 @@ TEST_F(Stage3Test, RegistrationAndTheLearnedFieldStartedFromIt) {
 // the very checkpoints of uninterrupted runs, and the resumed runs take only the missing steps.
 TEST_F(Stage3Test, ResumingStagesTwoAndThreeGivesTheUninterruptedResult) {
   const Dataset d = LoadDataset(root_ / "scene");
-  Config c = ShortConfig();
-  c.Set("stage2.clustering", "learned", "test");
-  c.Set("stage2.iterations", "20", "test");
+  Config c = ShortLearnedConfig();
   c.Set("stage2.checkpoint_every", "5", "test");
-  c.Set("stage3.iterations", "20", "test");
   c.Set("stage3.checkpoint_every", "5", "test");
-  const fs::path straight = root_ / "resume_straight", split = root_ / "resume_split";
-  for (const fs::path& run : {straight, split}) {
-    fs::create_directories(run / "checkpoints");
-    fs::copy_file(root_ / "run" / "checkpoints" / "stage1.ckpt",
-                  run / "checkpoints" / "stage1.ckpt");
-  }
+  const fs::path straight = CopyStage1(root_ / "run", root_ / "resume_straight"),
+                 split = CopyStage1(root_ / "run", root_ / "resume_split");
   auto steps_of = [](const std::function<void()>& train) {
     PhaseProfile phases;
     const ActivePhaseProfile profiling(&phases);
@@ -265,13 +274,8 @@ TEST_F(Stage3Test, ResumingStagesTwoAndThreeGivesTheUninterruptedResult) {
 // queries render through what checkpoint 3 records. K-means has no association: hard either way.
 TEST_F(Stage3Test, SoftAndHardAssociation) {
   const Dataset d = LoadDataset(root_ / "scene");
-  Config c = ShortConfig();
-  c.Set("stage2.clustering", "learned", "test");
-  c.Set("stage2.iterations", "20", "test");
-  c.Set("stage3.iterations", "20", "test");
-  const fs::path run = root_ / "association";
-  fs::create_directories(run / "checkpoints");
-  fs::copy_file(root_ / "run" / "checkpoints" / "stage1.ckpt", run / "checkpoints" / "stage1.ckpt");
+  Config c = ShortLearnedConfig();
+  const fs::path run = CopyStage1(root_ / "run", root_ / "association");
   TrainStage2(d, c, run);
   SuperGRun stored;
   LoadSuperGRun(run, &stored);
