@@ -1,6 +1,7 @@
 #include "core/io/ply.h"
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <map>
 #include <string_view>
@@ -150,6 +151,126 @@ std::vector<Element> ParseHeader(std::string_view bytes, const std::string& wher
   if (!have_format) throw Error(where, "PLY header has no format line");
   *data_offset = pos;
   return elements;
+}
+
+// The scalar types of the PLY specification, under both their old and their sized names.
+enum class Scalar { kInt8, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, kFloat64, kUnknown };
+
+Scalar ScalarOf(const std::string& type) {
+  static const std::map<std::string, Scalar> kTypes = {
+      {"char", Scalar::kInt8},      {"int8", Scalar::kInt8},       {"uchar", Scalar::kUint8},
+      {"uint8", Scalar::kUint8},    {"short", Scalar::kInt16},     {"int16", Scalar::kInt16},
+      {"ushort", Scalar::kUint16},  {"uint16", Scalar::kUint16},   {"int", Scalar::kInt32},
+      {"int32", Scalar::kInt32},    {"uint", Scalar::kUint32},     {"uint32", Scalar::kUint32},
+      {"float", Scalar::kFloat32},  {"float32", Scalar::kFloat32}, {"double", Scalar::kFloat64},
+      {"float64", Scalar::kFloat64}};
+  const auto it = kTypes.find(type);
+  return it == kTypes.end() ? Scalar::kUnknown : it->second;
+}
+
+size_t SizeOf(Scalar s) {
+  switch (s) {
+    case Scalar::kInt8:
+    case Scalar::kUint8:
+      return 1;
+    case Scalar::kInt16:
+    case Scalar::kUint16:
+      return 2;
+    case Scalar::kInt32:
+    case Scalar::kUint32:
+    case Scalar::kFloat32:
+      return 4;
+    case Scalar::kFloat64:
+      return 8;
+    case Scalar::kUnknown:
+      break;
+  }
+  return 0;
+}
+
+template <typename T>
+double Load(const char* p) {
+  T v;
+  std::memcpy(&v, p, sizeof(T));
+  return static_cast<double>(v);
+}
+
+double LoadScalar(const char* p, Scalar s) {
+  switch (s) {
+    case Scalar::kInt8:
+      return Load<int8_t>(p);
+    case Scalar::kUint8:
+      return Load<uint8_t>(p);
+    case Scalar::kInt16:
+      return Load<int16_t>(p);
+    case Scalar::kUint16:
+      return Load<uint16_t>(p);
+    case Scalar::kInt32:
+      return Load<int32_t>(p);
+    case Scalar::kUint32:
+      return Load<uint32_t>(p);
+    case Scalar::kFloat32:
+      return Load<float>(p);
+    case Scalar::kFloat64:
+      return Load<double>(p);
+    case Scalar::kUnknown:
+      break;
+  }
+  return 0;
+}
+
+template <typename T>
+void Store(double v, std::string* out) {
+  const T x = static_cast<T>(v);
+  out->append(reinterpret_cast<const char*>(&x), sizeof(T));
+}
+
+// Whether `v` is representable in `s` (integers exactly, floats finite).
+bool Fits(double v, Scalar s) {
+  auto integral = [&](double lo, double hi) { return v == std::floor(v) && v >= lo && v <= hi; };
+  switch (s) {
+    case Scalar::kInt8:
+      return integral(-128, 127);
+    case Scalar::kUint8:
+      return integral(0, 255);
+    case Scalar::kInt16:
+      return integral(-32768, 32767);
+    case Scalar::kUint16:
+      return integral(0, 65535);
+    case Scalar::kInt32:
+      return integral(-2147483648.0, 2147483647.0);
+    case Scalar::kUint32:
+      return integral(0, 4294967295.0);
+    case Scalar::kFloat32:
+    case Scalar::kFloat64:
+      return std::isfinite(v);
+    case Scalar::kUnknown:
+      break;
+  }
+  return false;
+}
+
+void StoreScalar(double v, Scalar s, std::string* out) {
+  switch (s) {
+    case Scalar::kInt8:
+      return Store<int8_t>(v, out);
+    case Scalar::kUint8:
+      return Store<uint8_t>(v, out);
+    case Scalar::kInt16:
+      return Store<int16_t>(v, out);
+    case Scalar::kUint16:
+      return Store<uint16_t>(v, out);
+    case Scalar::kInt32:
+      return Store<int32_t>(v, out);
+    case Scalar::kUint32:
+      return Store<uint32_t>(v, out);
+    case Scalar::kFloat32:
+      return Store<float>(v, out);
+    case Scalar::kFloat64:
+      return Store<double>(v, out);
+    case Scalar::kUnknown:
+      break;
+  }
 }
 
 }  // namespace
@@ -314,6 +435,90 @@ void WriteGaussianPly(const std::filesystem::path& path, const GaussianCloud& cl
                                (std::isnan(value) ? "NaN" : "infinite"));
       std::memcpy(dst, &value, 4);
       dst += 4;
+    }
+  WriteFileAtomic(path, out);
+}
+
+int PlyVertexTable::Find(const std::string& name) const {
+  for (size_t i = 0; i < names.size(); ++i)
+    if (names[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+int PlyVertexTable::Require(const std::string& name, const std::string& where) const {
+  const int c = Find(name);
+  if (c < 0) throw Error(where, "vertex property '" + name + "' is missing");
+  return c;
+}
+
+PlyVertexTable ReadPlyVertexTable(const std::filesystem::path& path) {
+  const std::string where = path.string();
+  const std::string bytes = ReadFileBytes(path);
+  size_t offset = 0;
+  const std::vector<Element> elements = ParseHeader(bytes, where, &offset);
+  if (elements.empty() || elements[0].name != "vertex")
+    throw Error(where, "PLY file's first element is not 'vertex'");
+  const Element& vertex = elements[0];
+  if (vertex.properties.empty()) throw Error(where, "vertex element has no properties");
+  PlyVertexTable table;
+  std::vector<Scalar> kinds;
+  size_t record = 0;
+  for (const Property& p : vertex.properties) {
+    const Scalar kind = ScalarOf(p.type);
+    if (kind == Scalar::kUnknown)
+      throw Error(where, "vertex property '" + p.name + "' has type '" + p.type +
+                             "'; only scalar properties are supported in vertices");
+    if (table.Find(p.name) >= 0)
+      throw Error(where, "vertex property '" + p.name + "' appears twice");
+    table.names.push_back(p.name);
+    table.types.push_back(p.type);
+    kinds.push_back(kind);
+    record += SizeOf(kind);
+  }
+  const size_t available = bytes.size() - offset;
+  if (vertex.count > available / record)
+    throw Error(where, "truncated: the header declares " + std::to_string(vertex.count) +
+                           " vertices of " + std::to_string(record) + " bytes, but only " +
+                           std::to_string(available) + " bytes follow the header");
+  table.count = static_cast<size_t>(vertex.count);
+  table.values.resize(table.count * kinds.size());
+  const char* data = bytes.data() + offset;
+  for (size_t v = 0; v < table.count; ++v) {
+    for (size_t c = 0; c < kinds.size(); ++c) {
+      const double value = LoadScalar(data, kinds[c]);
+      if (!std::isfinite(value))
+        throw Error(where, "vertex " + std::to_string(v) + ": property '" + table.names[c] +
+                               "' is " + (std::isnan(value) ? "NaN" : "infinite"));
+      table.values[v * kinds.size() + c] = value;
+      data += SizeOf(kinds[c]);
+    }
+  }
+  return table;
+}
+
+void WritePlyVertexTable(const std::filesystem::path& path, const PlyVertexTable& table) {
+  const std::string where = path.string();
+  if (table.types.size() != table.names.size() ||
+      table.values.size() != table.count * table.names.size())
+    throw Error(where, "vertex table sizes disagree (names, types, values)");
+  std::vector<Scalar> kinds;
+  std::string out =
+      "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(table.count) + "\n";
+  for (size_t c = 0; c < table.names.size(); ++c) {
+    kinds.push_back(ScalarOf(table.types[c]));
+    if (kinds.back() == Scalar::kUnknown)
+      throw Error(where, "unknown PLY type '" + table.types[c] + "'");
+    out += "property " + table.types[c] + " " + table.names[c] + "\n";
+  }
+  out += "element face 0\nproperty list uchar int vertex_indices\nend_header\n";
+  for (size_t v = 0; v < table.count; ++v)
+    for (size_t c = 0; c < kinds.size(); ++c) {
+      const double value = table.values[v * kinds.size() + c];
+      if (!Fits(value, kinds[c]))
+        throw Error(where, "vertex " + std::to_string(v) + ": property '" + table.names[c] +
+                               "' value " + std::to_string(value) + " does not fit type '" +
+                               table.types[c] + "'");
+      StoreScalar(value, kinds[c], &out);
     }
   WriteFileAtomic(path, out);
 }

@@ -1,6 +1,7 @@
 // Standard 3DGS PLY (binary little-endian): x y z nx ny nz f_dc_0..2 f_rest_* opacity scale_0..2
 // rot_0..3. Scales are logs, opacity a logit, rotation a quaternion (w, x, y, z), as in 3DGS, so
-// the files open in the usual Gaussian-splatting viewers.
+// the files open in the usual Gaussian-splatting viewers. Also the vertex table of any binary
+// little-endian PLY (meshes such as ScanNet's, with typed properties and faces).
 #pragma once
 
 #include <filesystem>
@@ -29,6 +30,26 @@ struct GaussianCloud {
 
 GaussianCloud ReadGaussianPly(const std::filesystem::path& path);
 void WriteGaussianPly(const std::filesystem::path& path, const GaussianCloud& cloud);
+
+// The vertices of a PLY mesh or point cloud: every scalar property of the `vertex` element,
+// whatever its type (char to double), as doubles. Elements after it (a mesh's faces) are skipped.
+struct PlyVertexTable {
+  std::vector<std::string> names;
+  std::vector<std::string> types;  // as in the header: "float", "uchar", "ushort", ...
+  size_t count = 0;
+  std::vector<double> values;  // count x names.size(), row-major
+
+  int Find(const std::string& name) const;  // -1 when absent
+  // The column of `name`; an error naming the file and the missing property when absent.
+  int Require(const std::string& name, const std::string& where) const;
+  double at(size_t vertex, int column) const { return values[vertex * names.size() + column]; }
+};
+
+// Binary little-endian only (what mesh tools and ScanNet write); non-finite floats are refused.
+PlyVertexTable ReadPlyVertexTable(const std::filesystem::path& path);
+// Writes the table with its types (each value must fit its type) and an empty face element, so
+// that mesh tools open it as a mesh.
+void WritePlyVertexTable(const std::filesystem::path& path, const PlyVertexTable& table);
 
 // SH degree-0 coefficient that encodes an RGB colour in [0, 1] (3DGS's RGB2SH).
 float RgbToShDc(float rgb);
