@@ -14,6 +14,7 @@
 #include "core/io/image.h"
 #include "core/io/json_file.h"
 #include "core/io/npy.h"
+#include "core/scannet_dataset.h"
 
 namespace fs = std::filesystem;
 
@@ -23,17 +24,6 @@ namespace {
 std::string Stem(const std::string& name) { return fs::path(name).stem().string(); }
 
 fs::path Under(const fs::path& root, const fs::path& p) { return p.is_absolute() ? p : root / p; }
-
-// Shrinks an image (area filter) and its camera by the integer factor, as 3DGS's -r option does.
-void Downscale(View* view, int factor) {
-  if (factor == 1) return;
-  const int w = std::max(1, (view->camera.width + factor / 2) / factor);
-  const int h = std::max(1, (view->camera.height + factor / 2) / factor);
-  view->camera = view->camera.Resized(w, h);
-  if (!view->rgb.empty()) cv::resize(view->rgb, view->rgb, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-  if (!view->alpha.empty())
-    cv::resize(view->alpha, view->alpha, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-}
 
 void LoadColmap(const fs::path& root, const DatasetOptions& options, Dataset* d) {
   const fs::path sparse =
@@ -62,7 +52,7 @@ void LoadColmap(const fs::path& root, const DatasetOptions& options, Dataset* d)
     } else if (!fs::exists(view.image_path)) {
       throw Error(view.image_path, "image listed in the COLMAP model not found");
     }
-    Downscale(&view, options.image_downscale);
+    view.Downscale(options.image_downscale);
     d->views.push_back(std::move(view));
   }
   // COLMAP's order is by image id; sort by name so splits are stable, as 3DGS does.
@@ -80,13 +70,13 @@ void LoadBlender(const fs::path& root, const DatasetOptions& options, Dataset* d
   bo.background = options.background;
   bo.load_images = options.load_images;
   for (View& v : ReadBlenderTransforms(root / "transforms_train.json", bo)) {
-    Downscale(&v, options.image_downscale);
+    v.Downscale(options.image_downscale);
     d->train.push_back(static_cast<int>(d->views.size()));
     d->views.push_back(std::move(v));
   }
   if (fs::exists(root / "transforms_test.json")) {
     for (View& v : ReadBlenderTransforms(root / "transforms_test.json", bo)) {
-      Downscale(&v, options.image_downscale);
+      v.Downscale(options.image_downscale);
       v.name = "test/" + v.name;  // train and test both have r_0, r_1, ...
       d->test.push_back(static_cast<int>(d->views.size()));
       d->views.push_back(std::move(v));
@@ -125,7 +115,19 @@ DatasetOptions DatasetOptions::FromConfig(const Config& config) {
   o.image_downscale = static_cast<int>(config.GetInt("scene.image_downscale"));
   o.test_every = static_cast<int>(config.GetInt("scene.test_every"));
   o.hold_out_labelled = config.GetBool("scene.hold_out_labelled");
+  o.scannet_train_every = static_cast<int>(config.GetInt("scene.scannet_train_every"));
+  o.scannet_test_every = static_cast<int>(config.GetInt("scene.scannet_test_every"));
+  o.scannet_labels_tsv = config.GetString("scene.scannet_labels_tsv");
   return o;
+}
+
+void View::Downscale(int factor) {
+  if (factor == 1) return;
+  const int w = std::max(1, (camera.width + factor / 2) / factor);
+  const int h = std::max(1, (camera.height + factor / 2) / factor);
+  camera = camera.Resized(w, h);
+  if (!rgb.empty()) cv::resize(rgb, rgb, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  if (!alpha.empty()) cv::resize(alpha, alpha, cv::Size(w, h), 0, 0, cv::INTER_AREA);
 }
 
 std::string View::FileStem() const {
@@ -171,6 +173,7 @@ LanguageMasks Dataset::LanguageFor(int view) const {
 }
 
 cv::Mat Dataset::SemanticFor(int view) const {
+  if (scannet) return ScanNetSemanticFor(*this, view);
   if (!class_map) throw Error(root, "scene has no semantic/classes.json");
   const fs::path path = semantic_dir / (views.at(view).name + ".png");
   cv::Mat semantic = ReadSemanticLabels(path, *class_map);
@@ -179,6 +182,11 @@ cv::Mat Dataset::SemanticFor(int view) const {
   if (semantic.cols != W || semantic.rows != H)
     throw Error(path, "label image size differs from the view's image");
   return semantic;
+}
+
+cv::Mat Dataset::DepthFor(int view) const {
+  if (!scannet || scannet->depth_dir.empty()) throw Error(root, "scene has no depth/ folder");
+  return ReadScanNetDepth(scannet->depth_dir / (views.at(view).name + ".png"));
 }
 
 Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
@@ -190,7 +198,11 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
   d.image_downscale = options.image_downscale;
   const bool blender = fs::exists(root / "transforms_train.json");
   const bool colmap = fs::is_directory(root / "sparse");
-  if (options.format == "blender" || (options.format == "auto" && blender)) {
+  if (options.format == "scannet" ||
+      (options.format == "auto" && !blender && !colmap && IsScanNetExport(root))) {
+    d.format = "scannet";
+    LoadScanNetFrames(root, options, &d);
+  } else if (options.format == "blender" || (options.format == "auto" && blender)) {
     d.format = "blender";
     LoadBlender(root, options, &d);
   } else if (options.format == "colmap" || (options.format == "auto" && colmap)) {
@@ -198,11 +210,12 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
     LoadColmap(root, options, &d);
   } else if (options.format != "auto") {
     throw Error("scene.format",
-                "unknown format '" + options.format + "' (valid: auto, colmap, blender)");
+                "unknown format '" + options.format + "' (valid: auto, colmap, blender, scannet)");
   } else {
     throw Error(root,
-                "neither a COLMAP scene (sparse/, images/) nor a Blender scene "
-                "(transforms_train.json)");
+                "neither a COLMAP scene (sparse/, images/), a Blender scene "
+                "(transforms_train.json) nor ScanNet's exported frames (color/, pose/, "
+                "intrinsic/)");
   }
   if (d.views.empty()) throw Error(root, "scene has no views");
 
@@ -252,7 +265,7 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
                     ? "every " + std::to_string(options.test_every) + "-th image held out"
                     : "every image trains, none held out";
     }
-  } else {
+  } else if (d.format == "blender") {
     d.split = "the scene's transforms_train.json and transforms_test.json";
   }
   if (d.train.empty()) throw Error(root, "no training views");
@@ -279,7 +292,7 @@ Dataset LoadDataset(const fs::path& root, const DatasetOptions& options) {
     }
   }
   const fs::path semantic = Under(root, options.semantic);
-  if (fs::exists(semantic / "classes.json")) {
+  if (!d.scannet && fs::exists(semantic / "classes.json")) {
     d.class_map = ReadClassMap(semantic / "classes.json");
     d.semantic_dir = semantic;
   }
@@ -326,6 +339,7 @@ std::string DescribeDataset(const Dataset& d) {
     s << "  text features: " << d.text_features->names.size() << " names, dim "
       << d.text_features->embeddings.cols() << "\n";
   if (d.class_map) s << "  semantic classes: " << d.class_map->classes.size() << "\n";
+  if (d.scannet) s << DescribeScanNetParts(*d.scannet);
   return s.str();
 }
 

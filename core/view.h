@@ -19,6 +19,8 @@ struct View {
 
   // The name as one file name (a name may hold folders, e.g. "images/r_0"): '/' becomes '_'.
   std::string FileStem() const;
+  // Shrinks the image (area filter) and the camera by an integer factor, as 3DGS's -r option does.
+  void Downscale(int factor);
 };
 
 }  // namespace sg

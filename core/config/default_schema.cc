@@ -68,8 +68,9 @@ void AddScene(SchemaBuilder& b) {
   b.String("scene.path", "",
            "scene folder (COLMAP sparse/0 + images/, or NeRF transforms_*.json); empty: generate "
            "the embedded synthetic scene from synth.*");
-  b.Choice("scene.format", "auto", {"auto", "colmap", "blender"},
-           "scene layout; auto detects sparse/0 (COLMAP) or transforms_train.json (Blender)");
+  b.Choice("scene.format", "auto", {"auto", "colmap", "blender", "scannet"},
+           "scene layout; auto detects transforms_train.json (Blender), sparse/ (COLMAP) or "
+           "color/, pose/ and intrinsic/ (ScanNet's exported frames)");
   b.String("scene.images", "images", "image folder inside the scene (COLMAP/3DGS convention)");
   b.String("scene.language_features", "language_features",
            "folder of LangSplat preprocessing output <stem>_s.npy / <stem>_f.npy inside the scene");
@@ -97,6 +98,16 @@ void AddScene(SchemaBuilder& b) {
   b.String("scene.split_file", "",
            "JSON {\"train\": [...], \"test\": [...]} of view names; empty: <scene>/split.json when "
            "present");
+  b.Int("scene.scannet_train_every", 20, 1, 1e6,
+        "ScanNet: frames whose index is a multiple of n train, the frames in between are test "
+        "(SuperGSeg paper: 20)");
+  b.Int(
+      "scene.scannet_test_every", 1, 1, 1e6,
+      "ScanNet: keep every n-th test frame, in frame order (1: all, as the paper; a real scan has "
+      "thousands, each image held in memory, so 10 or more on a CPU)");
+  b.String("scene.scannet_labels_tsv", "",
+           "ScanNet: scannetv2-labels.combined.tsv mapping label-filt's raw ids to NYU40 ids; "
+           "empty: <scene>/scannetv2-labels.combined.tsv, else the one beside the scene folder");
 }
 
 void AddStage1(SchemaBuilder& b) {

@@ -1,7 +1,7 @@
 #include "experiments/cli/flags.h"
 
 DEFINE_string(out, "", "output folder");
-DEFINE_string(data, "", "scene folder (COLMAP or NeRF/Blender layout)");
+DEFINE_string(data, "", "scene folder (COLMAP, NeRF/Blender or ScanNet layout)");
 DEFINE_string(run, "", "run folder written by an earlier command");
 DEFINE_string(config, "", "YAML config (default: experiments/configs/default.yaml)");
 DEFINE_string(preset, "default", "synthetic scene preset (see `supergseg plugins`)");
