@@ -347,8 +347,10 @@ void AddQuery(SchemaBuilder& b) {
 }
 
 void AddEval(SchemaBuilder& b) {
-  b.Choice("eval.protocol", "lerf-ovs", {"lerf-ovs", "semantic"},
-           "lerf-ovs: 3D object selection IoU; semantic: 2D per-pixel segmentation (ScanNet)");
+  b.Choice("eval.protocol", "lerf-ovs", {"lerf-ovs", "semantic", "scannet", "scannet-3d"},
+           "lerf-ovs: 3D object selection IoU; semantic: 2D per-pixel segmentation; scannet: the "
+           "same on a ScanNet scene's label-filt (SuperGSeg); scannet-3d: mesh vertex labels "
+           "(OpenGaussian)");
   b.Double("eval.acc_iou_threshold", "0.25", 0.0, 1.0,
            "IoU above which a (frame, query) pair counts for mAcc (OpenGaussian: 0.25)");
 }

@@ -141,8 +141,9 @@ const std::vector<Command>& Commands() {
         "set"},
        &RunQuery},
       {"eval",
-       "LERF-OVS or semantic-segmentation evaluation (JSON + Markdown)",
-       "--run RUN --protocol lerf-ovs|semantic [--text-features FILE] [--set KEY=VALUE]...",
+       "LERF-OVS, semantic-segmentation or ScanNet (2D, 3D) evaluation (JSON + Markdown)",
+       "--run RUN --protocol lerf-ovs|semantic|scannet|scannet-3d [--text-features FILE] [--set "
+       "KEY=VALUE]...",
        {"run", "protocol", "text_features", "set"},
        &RunEval},
       {"report",

@@ -24,7 +24,9 @@ DEFINE_string(export, "",
               "masks in every view into this folder");
 DEFINE_string(pixel, "", "pixel as X,Y");
 DEFINE_string(level, "instance", "click level: instance or part");
-DEFINE_string(protocol, "lerf-ovs", "evaluation protocol: lerf-ovs or semantic");
+DEFINE_string(protocol, "lerf-ovs",
+              "evaluation protocol: lerf-ovs, semantic, scannet (2D, SuperGSeg) or scannet-3d "
+              "(mesh vertices, OpenGaussian)");
 DEFINE_string(ply, "", "3DGS PLY file");
 DEFINE_bool(resume, false,
             "continue interrupted work (train: from the latest checkpoint; table: skipping "

@@ -1,5 +1,6 @@
 // `supergseg query --run RUN --text "..." [--text-features FILE] [--out DIR] [--export DIR]` and
-// `supergseg eval --run RUN --protocol lerf-ovs|semantic [--text-features FILE]`.
+// `supergseg eval --run RUN --protocol lerf-ovs|semantic|scannet|scannet-3d [--text-features
+// FILE]`.
 #include <chrono>
 #include <filesystem>
 #include <iomanip>
@@ -172,8 +173,10 @@ int RunQuery(const Invocation& invocation) {
 
 int RunEval(const Invocation& invocation) {
   if (FLAGS_run.empty()) throw Error("--run", "required: a run folder with stages 1 to 3");
-  if (FLAGS_protocol != "lerf-ovs" && FLAGS_protocol != "semantic")
-    throw Error("--protocol", "must be lerf-ovs or semantic, got '" + FLAGS_protocol + "'");
+  const std::string& p = FLAGS_protocol;
+  if (p != "lerf-ovs" && p != "semantic" && p != "scannet" && p != "scannet-3d")
+    throw Error("--protocol",
+                "must be lerf-ovs, semantic, scannet or scannet-3d, got '" + FLAGS_protocol + "'");
   const fs::path run = FLAGS_run;
   const FolderLock hold(run, CommandLine());
   const RunScene rs = LoadRunScene(run, invocation);
@@ -189,11 +192,18 @@ int RunEval(const Invocation& invocation) {
                                          : std::to_string(r.classes.size()) + " classes")
             << std::setprecision(1) << "; " << 1000 * r.seconds_per_query
             << " ms per query, peak memory " << r.peak_rss_mb << " MB\n";
+  for (const SubsetScore& s : r.subsets)
+    std::cout << std::setprecision(2) << "  " << s.name << ": mIoU " << 100 * s.miou << ", mAcc "
+              << 100 * s.macc << " over " << s.vertices << " vertices\n";
+  if (r.unmapped_label_pixels > 0)
+    std::cout << "  " << r.unmapped_label_pixels << " label pixels of "
+              << r.unmapped_label_ids.size() << " raw ids the label tsv lacks were ignored\n";
   for (const AmodalScore& a : r.amodal)
     std::cout << std::setprecision(2) << "  partly hidden " << a.category << ": amodal IoU "
               << 100 * a.amodal_iou << " vs visible-only " << 100 * a.visible_only_iou
               << " (against its amodal mask)\n";
-  std::cout << "  wrote " << out.string() << "/ (metrics.json, results.md, overlays/)\n";
+  std::cout << "  wrote " << out.string() << "/ (metrics.json, results.md, "
+            << (r.protocol == "scannet-3d" ? "vertex_classes.ply" : "overlays/") << ")\n";
   return 0;
 }
 

@@ -12,6 +12,8 @@
 #include "core/io/image.h"
 #include "core/io/json_file.h"
 #include "core/io/npy.h"
+#include "core/io/scannet.h"
+#include "core/model/anchor_model.h"
 #include "core/progress.h"
 #include "core/raster_camera.h"
 #include "core/visualize.h"
@@ -55,18 +57,20 @@ cv::Mat ObjectMask(const fs::path& path, int object, int height, int width) {
   return AtSize(m != 0, height, width);
 }
 
-// The per-query (LERF-OVS) or per-class (semantic) table with the means, in percent.
-void AddResultsTable(const EvalResult& r, Document* doc) {
-  const bool lerf = r.protocol == "lerf-ovs";
+// The per-query (LERF-OVS) or per-class (the others) table with the means, in percent.
+void AddResultsTable(const std::string& protocol, const std::vector<ClassScore>& classes,
+                     double miou, double macc, int pairs, Document* doc) {
+  const bool lerf = protocol == "lerf-ovs";
   std::vector<Document::Row> rows;
-  for (const ClassScore& c : r.classes)
+  for (const ClassScore& c : classes)
     rows.push_back(
         {c.name, std::to_string(c.frames), Fixed(100 * c.iou, 2), Fixed(100 * c.accuracy, 2)});
-  rows.push_back({lerf ? "**mean over " + std::to_string(r.pairs) + " pairs**"
-                       : "**mean over " + std::to_string(r.classes.size()) + " classes**",
-                  "", "**" + Fixed(100 * r.miou, 2) + "**", "**" + Fixed(100 * r.macc, 2) + "**"});
+  rows.push_back({lerf ? "**mean over " + std::to_string(pairs) + " pairs**"
+                       : "**mean over " + std::to_string(classes.size()) + " classes**",
+                  "", "**" + Fixed(100 * miou, 2) + "**", "**" + Fixed(100 * macc, 2) + "**"});
   doc->Table(lerf ? Document::Row{"query", "frames", "mIoU", "mAcc"}
-                  : Document::Row{"class", "views", "IoU", "recall"},
+                  : Document::Row{"class", protocol == "scannet-3d" ? "vertices" : "views", "IoU",
+                                  "recall"},
              rows);
 }
 
@@ -162,22 +166,31 @@ void EvaluateLerfOvs(const Dataset& d, const LanguageScene& scene, const Config&
   }
 }
 
+// The semantic protocol, or scannet (the same on a ScanNet scene's label-filt).
 void EvaluateSemantic(const Dataset& d, const LanguageScene& scene, const TextFeatures& texts,
                       const fs::path& out, EvalResult* r) {
+  const bool scannet = r->protocol == "scannet";
+  if (scannet && !d.scannet)
+    throw Error("--protocol",
+                "scannet needs a ScanNet scene (color/, pose/, intrinsic/, "
+                "label-filt/); use semantic for semantic/ label images");
   if (!d.class_map)
-    throw Error(d.root / "semantic" / "classes.json",
-                "missing: the semantic protocol needs label images");
+    throw Error(scannet ? d.root / "label-filt" : d.root / "semantic" / "classes.json",
+                scannet ? "missing: the scannet protocol needs ScanNet's label-filt images "
+                          "(<scene>_2d-label-filt.zip)"
+                        : "missing: the semantic protocol needs label images");
   const std::vector<std::string>& names = d.class_map->classes;
+  const std::string where =
+      scannet ? "text features (the 20 ScanNet classes)" : "semantic class map";
   RowMatrix<float> classes(names.size(), texts.embeddings.cols());
   for (size_t c = 0; c < names.size(); ++c)
-    classes.row(c) =
-        texts.embeddings.row(texts.Require(names[c], "semantic class map")).cast<float>();
+    classes.row(c) = texts.embeddings.row(texts.Require(names[c], where)).cast<float>();
   const int C = static_cast<int>(names.size());
-  std::vector<double> intersection(C, 0), gt_pixels(C, 0), predicted(C, 0);
+  ClassTally tally(C);
   std::vector<int> views_present(C, 0);
   double seconds = 0;
   int done = 0;
-  Progress progress("eval semantic");
+  Progress progress("eval " + r->protocol);
   for (int v : d.test) {
     const View& view = d.views[v];
     const raster::RasterCamera camera = ToRasterCamera(view.camera, view.pose);
@@ -187,12 +200,9 @@ void EvaluateSemantic(const Dataset& d, const LanguageScene& scene, const TextFe
     const cv::Mat gt = AtSize(d.SemanticFor(v), camera.height, camera.width);
     std::vector<uint8_t> present(C, 0);
     for (int k = 0; k < camera.height * camera.width; ++k) {
-      const int g = gt.ptr<int>()[k], p = labels.ptr<int>()[k];
-      if (g < 0 || g >= C) continue;  // ignore label
-      present[g] = 1;
-      ++gt_pixels[g];
-      if (p >= 0) ++predicted[p];
-      if (p == g) ++intersection[g];
+      const int g = gt.ptr<int>()[k];
+      if (g >= 0 && g < C) present[g] = 1;
+      tally.Add(g, labels.ptr<int>()[k]);
     }
     for (int c = 0; c < C; ++c) views_present[c] += present[c];
     cv::Mat shown_gt = gt.clone(), shown = labels.clone();
@@ -208,20 +218,69 @@ void EvaluateSemantic(const Dataset& d, const LanguageScene& scene, const TextFe
     progress.Update(++done, static_cast<int>(d.test.size()));
   }
   if (r->pairs == 0) throw Error(d.root, "no test views to evaluate");
-  for (int c = 0; c < C; ++c) {
-    if (gt_pixels[c] == 0) continue;
-    ClassScore s;
-    s.name = names[c];
-    s.frames = views_present[c];
-    s.iou = intersection[c] / (gt_pixels[c] + predicted[c] - intersection[c]);
-    s.accuracy = intersection[c] / gt_pixels[c];
-    r->classes.push_back(s);
-    r->miou += s.iou;
-    r->macc += s.accuracy;
-  }
-  r->miou /= std::max<size_t>(1, r->classes.size());
-  r->macc /= std::max<size_t>(1, r->classes.size());
+  r->classes = tally.Scores(names, views_present);
+  MeanScores(r->classes, &r->miou, &r->macc);
   r->seconds_per_query = seconds / r->pairs;
+  if (scannet) {
+    r->unmapped_label_pixels = d.scannet->unmapped->pixels;
+    r->unmapped_label_ids.assign(d.scannet->unmapped->ids.begin(), d.scannet->unmapped->ids.end());
+  }
+}
+
+// OpenGaussian's point protocol on the mesh vertices (vertex_labels.h).
+void EvaluateScanNet3d(const Dataset& d, const LanguageScene& scene, const TextFeatures& texts,
+                       const fs::path& out, EvalResult* r) {
+  if (!d.scannet)
+    throw Error("--protocol",
+                "scannet-3d needs a ScanNet scene (color/, pose/, intrinsic/ and "
+                "<scene>_vh_clean_2.labels.ply)");
+  if (d.scannet->mesh_labels.empty())
+    throw Error(d.root / (d.root.filename().string() + "_vh_clean_2.labels.ply"),
+                "missing: the scannet-3d protocol needs the mesh's vertex labels");
+  const ScanNetMesh mesh = ReadScanNetMesh(d.scannet->mesh_labels);
+  if (mesh.labels.empty())
+    throw Error(d.scannet->mesh_labels, "vertex property 'label' is missing");
+  const auto start = Clock::now();
+  const std::vector<int> gaussian =
+      NearestPoints(mesh.points, NeuralGaussianPositions(scene.run.stage1));
+  const int k = AnchorModel::ReadOptions(scene.run.stage1).num_offsets;
+  std::vector<int> superg(gaussian.size());
+  for (size_t v = 0; v < gaussian.size(); ++v)
+    superg[v] = scene.run.superg.superg_of_anchor[static_cast<size_t>(gaussian[v] / k)];
+  const double nearest_seconds = Since(start);
+  double seconds = 0;
+  std::vector<int> shown;  // the 19 classes' prediction per vertex, as NYU40 ids
+  for (const ClassSubset& subset : OpenGaussianSubsets()) {
+    const std::vector<std::string> names = subset.Names();
+    const auto t = Clock::now();
+    RowMatrix<float> classes(names.size(), texts.embeddings.cols());
+    for (size_t c = 0; c < names.size(); ++c)
+      classes.row(c) =
+          texts.embeddings
+              .row(texts.Require(names[c], "text features (ScanNet, " + subset.name + ")"))
+              .cast<float>();
+    const std::vector<int> superg_class = BestClass(scene.language, classes);
+    std::vector<int> predicted(superg.size());
+    for (size_t v = 0; v < superg.size(); ++v) predicted[v] = superg_class[superg[v]];
+    seconds += Since(t);
+    r->subsets.push_back(ScoreVertices(mesh.labels, predicted, subset));
+    if (shown.empty())
+      for (int c : predicted) shown.push_back(subset.nyu40[c]);
+  }
+  r->miou = r->subsets[0].miou;
+  r->macc = r->subsets[0].macc;
+  r->classes = r->subsets[0].classes;
+  r->pairs = static_cast<int>(mesh.points.size());
+  r->seconds_per_query = nearest_seconds + seconds / static_cast<double>(r->subsets.size());
+  // The 19 classes' prediction as a labelled mesh (NYU40 ids, coloured by them) for viewers.
+  ScanNetMesh predicted_mesh;
+  predicted_mesh.points = mesh.points;
+  predicted_mesh.labels = shown;
+  for (int id : shown) {
+    const cv::Vec3f c = IdColor(id);
+    predicted_mesh.colors.emplace_back(c[0], c[1], c[2]);
+  }
+  WriteScanNetMesh(out / "vertex_classes.ply", predicted_mesh);
 }
 
 }  // namespace
@@ -242,10 +301,13 @@ EvalResult Evaluate(const Dataset& d, const LanguageScene& scene, const Config& 
   StageFolder out(out_dir);
   if (protocol == "lerf-ovs")
     EvaluateLerfOvs(d, scene, config, texts, out.path(), &r);
-  else if (protocol == "semantic")
+  else if (protocol == "semantic" || protocol == "scannet")
     EvaluateSemantic(d, scene, texts, out.path(), &r);
+  else if (protocol == "scannet-3d")
+    EvaluateScanNet3d(d, scene, texts, out.path(), &r);
   else
-    throw Error("--protocol", "unknown protocol '" + protocol + "' (valid: lerf-ovs, semantic)");
+    throw Error("--protocol", "unknown protocol '" + protocol +
+                                  "' (valid: lerf-ovs, semantic, scannet, scannet-3d)");
   r.scene_state_mb = scene.bytes() / 1e6;
   r.peak_rss_mb = PeakResidentMb();
 
@@ -261,6 +323,21 @@ EvalResult Evaluate(const Dataset& d, const LanguageScene& scene, const Config& 
   for (const ClassScore& c : r.classes)
     j["classes"].push_back(
         {{"name", c.name}, {"iou", c.iou}, {"accuracy", c.accuracy}, {"frames", c.frames}});
+  for (const SubsetScore& s : r.subsets) {
+    nlohmann::json subset{{"name", s.name},
+                          {"miou", s.miou},
+                          {"macc", s.macc},
+                          {"vertices", s.vertices},
+                          {"classes", nlohmann::json::array()}};
+    for (const ClassScore& c : s.classes)
+      subset["classes"].push_back(
+          {{"name", c.name}, {"iou", c.iou}, {"accuracy", c.accuracy}, {"vertices", c.frames}});
+    j["subsets"].push_back(subset);
+  }
+  if (protocol == "scannet") {
+    j["unmapped_label_pixels"] = r.unmapped_label_pixels;
+    j["unmapped_label_ids"] = r.unmapped_label_ids;
+  }
   for (const AmodalScore& a : r.amodal)
     j["amodal"].push_back({{"category", a.category},
                            {"frames", a.frames},
@@ -272,10 +349,27 @@ EvalResult Evaluate(const Dataset& d, const LanguageScene& scene, const Config& 
   Document doc("Evaluation: " + protocol);
   doc.Text("Views: " + std::to_string(d.test.size()) + " evaluated, " +
            std::to_string(d.train.size()) + " trained; split: " + d.split + ".");
-  AddResultsTable(r, &doc);
-  doc.Text("Time per query (text to " + std::string(protocol == "lerf-ovs" ? "mask" : "label map") +
-           ", one " + std::to_string(first.camera.width) + "x" +
-           std::to_string(first.camera.height) + " view): " + Fixed(1000 * r.seconds_per_query, 1) +
+  if (r.subsets.empty()) {
+    AddResultsTable(protocol, r.classes, r.miou, r.macc, r.pairs, &doc);
+  } else {
+    doc.Text("Mesh vertices: " + std::to_string(r.pairs) +
+             ", each with the class of its nearest neural Gaussian's SuperG; per subset of "
+             "OpenGaussian's, the argmax over its classes only, vertices of other classes "
+             "ignored.");
+    for (const SubsetScore& s : r.subsets) {
+      doc.Heading(s.name + " (" + std::to_string(s.vertices) + " vertices)");
+      AddResultsTable(protocol, s.classes, s.miou, s.macc, s.vertices, &doc);
+    }
+  }
+  if (protocol == "scannet")
+    doc.Text("Label pixels whose raw id the label tsv lacks (ignored): " +
+             std::to_string(r.unmapped_label_pixels) + ".");
+  const std::string per_query = protocol == "scannet-3d"
+                                    ? "all vertices' classes, one subset"
+                                    : std::string(protocol == "lerf-ovs" ? "mask" : "label map") +
+                                          ", one " + std::to_string(first.camera.width) + "x" +
+                                          std::to_string(first.camera.height) + " view";
+  doc.Text("Time per query (text to " + per_query + "): " + Fixed(1000 * r.seconds_per_query, 1) +
            " ms. Query-time scene state " + Fixed(r.scene_state_mb, 1) +
            " MB; peak resident memory " + Fixed(r.peak_rss_mb, 1) + " MB.");
   for (const AmodalScore& a : r.amodal)
@@ -287,11 +381,16 @@ EvalResult Evaluate(const Dataset& d, const LanguageScene& scene, const Config& 
              Fixed(100 * a.visible_only_iou, 2) + "; visible vs visible " +
              Fixed(100 * a.visible_iou, 2) + "; protocol mask vs visible ground truth " +
              Fixed(100 * a.protocol_iou, 2) + ".");
-  doc.Text("`overlays/`: " +
-           std::string(protocol == "lerf-ovs"
-                           ? "per frame and query, green: ground truth, red: selection"
-                           : "per view, image, ground-truth classes, predicted classes") +
-           ".");
+  if (protocol == "scannet-3d")
+    doc.Text(
+        "`vertex_classes.ply`: the mesh vertices with the 19 classes' prediction (NYU40 id in "
+        "`label`, coloured by it).");
+  else
+    doc.Text("`overlays/`: " +
+             std::string(protocol == "lerf-ovs"
+                             ? "per frame and query, green: ground truth, red: selection"
+                             : "per view, image, ground-truth classes, predicted classes") +
+             ".");
   out.Commit(j, doc, "results.md", config);
   return r;
 }

@@ -1,5 +1,5 @@
-// `supergseg eval`: the open-vocabulary protocols (LERF-OVS 3D selection, 2D semantic segmentation)
-// on a trained run's test views.
+// `supergseg eval`: the open-vocabulary protocols (LERF-OVS 3D selection, 2D semantic segmentation,
+// ScanNet's 2D and 3D protocols) on a trained run.
 //
 // lerf-ovs (OpenGaussian's 3D selection): per (frame, query) pair, the categories of the frame's
 // LERF label JSON as queries, the 3D selection's mask (experiments/pipeline/query.h) against the
@@ -11,8 +11,16 @@
 // semantic label images; per class IoU and recall summed over the test views, averaged over the
 // classes present in the ground truth.
 //
-// Both write RUN/eval/<protocol>/ (metrics.json, results.md, overlays/ PNGs, and masks/: each
-// scored mask or label map as a PNG) and report the time per query and the peak memory.
+// scannet (the SuperGSeg paper's ScanNet protocol): the semantic protocol on a ScanNet scene's test
+// frames, against label-filt mapped to the 20 benchmark classes, the 20 class names' text
+// embeddings as the classes; label pixels whose raw id the tsv lacks are ignored and counted.
+//
+// scannet-3d (OpenGaussian's ScanNet numbers): the mesh vertices' classes, for the 19, 15 and 10
+// class subsets (experiments/pipeline/vertex_labels.h); mIoU and mAcc are the 19 classes'.
+//
+// Each writes RUN/eval/<protocol>/ (metrics.json, results.md; the 2D protocols overlays/ PNGs and
+// masks/: each scored mask or label map as a PNG; scannet-3d vertex_classes.ply) and reports the
+// time per query and the peak memory.
 #pragma once
 
 #include <filesystem>
@@ -22,18 +30,12 @@
 
 #include "core/config/config.h"
 #include "core/dataset.h"
+#include "experiments/pipeline/class_tally.h"
 #include "experiments/pipeline/phase_report.h"
 #include "experiments/pipeline/query.h"
+#include "experiments/pipeline/vertex_labels.h"
 
 namespace sg {
-
-struct ClassScore {
-  std::string name;
-  double iou = 0,
-         accuracy =
-             0;    // lerf-ovs: mean IoU over frames, share of frames passing; semantic: IoU, recall
-  int frames = 0;  // lerf-ovs: frames the category is labelled in; semantic: views it is present in
-};
 
 struct AmodalScore {
   std::string category;
@@ -47,10 +49,16 @@ struct AmodalScore {
 struct EvalResult {
   std::string protocol;
   double miou = 0, macc = 0;
-  int pairs = 0;  // lerf-ovs: (frame, query) pairs; semantic: test views
+  int pairs = 0;  // lerf-ovs: (frame, query) pairs; semantic, scannet: test views; 3d: vertices
   std::vector<ClassScore> classes;
-  std::vector<AmodalScore> amodal;  // lerf-ovs on scenes with amodal ground truth
-  double seconds_per_query = 0;     // text to mask (lerf-ovs) or to label map (semantic), one view
+  std::vector<AmodalScore> amodal;   // lerf-ovs on scenes with amodal ground truth
+  std::vector<SubsetScore> subsets;  // scannet-3d: OpenGaussian's 19, 15 and 10 classes
+  // scannet: label pixels whose raw id the tsv lacks (ignored), and those ids
+  int64_t unmapped_label_pixels = 0;
+  std::vector<int> unmapped_label_ids;
+  // text to mask (lerf-ovs), to label map (semantic, scannet; one view), to all vertices' classes
+  // (scannet-3d, one subset)
+  double seconds_per_query = 0;
   double scene_state_mb = 0, peak_rss_mb = 0;
 };
 

@@ -112,8 +112,9 @@ TableSpec ReadTableSpec(const fs::path& file, const fs::path& config_dir) {
   if (root["protocols"]) {
     spec.protocols = r.Strings(root["protocols"], "protocols");
     for (const std::string& p : spec.protocols)
-      if (p != "lerf-ovs" && p != "semantic")
-        r.Fail(root["protocols"], "unknown protocol '" + p + "' (valid: lerf-ovs, semantic)");
+      if (p != "lerf-ovs" && p != "semantic" && p != "scannet" && p != "scannet-3d")
+        r.Fail(root["protocols"],
+               "unknown protocol '" + p + "' (valid: lerf-ovs, semantic, scannet, scannet-3d)");
   }
   if (!root["metrics"]) throw Error(file, "metrics: missing (the columns of the table)");
   spec.metrics = r.Strings(root["metrics"], "metrics");
