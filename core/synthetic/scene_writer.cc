@@ -12,20 +12,13 @@
 #include "core/io/semantic_labels.h"
 #include "core/synthetic/clip_vocabulary.h"
 #include "core/synthetic/ray_caster.h"
+#include "core/synthetic/scannet_writer.h"
+#include "core/synthetic/scene_files.h"
 
 namespace fs = std::filesystem;
 
 namespace sg::synthetic {
 namespace {
-
-constexpr int kGeneratorVersion = 1;
-
-NpyArray StackMasks(const std::vector<cv::Mat>& masks, int H, int W) {
-  std::vector<uint8_t> data(masks.size() * H * W);
-  for (size_t o = 0; o < masks.size(); ++o)
-    std::memcpy(&data[o * H * W], masks[o].ptr<uint8_t>(), size_t(H) * W);
-  return NpyArray::FromVector({static_cast<int64_t>(masks.size()), H, W}, data);
-}
 
 // LERF-style polygons of each visible object (stuff excluded): one polygon per outer contour.
 LerfFrameLabel MakeLerfLabel(const SceneLayout& layout, const CameraView& view,
@@ -49,46 +42,6 @@ LerfFrameLabel MakeLerfLabel(const SceneLayout& layout, const CameraView& view,
     }
   }
   return label;
-}
-
-ClassMap MakeClassMap(const SceneLayout& layout) {
-  ClassMap map;
-  for (const SceneObject& o : layout.objects)
-    if (map.Find(o.category) < 0) map.classes.push_back(o.category);
-  map.ignore_label = 255;
-  return map;
-}
-
-nlohmann::json SceneJson(const SceneLayout& layout, const SynthOptions& options,
-                         const Preset& preset) {
-  nlohmann::json j;
-  j["generator"] = "supergseg synth";
-  j["generator_version"] = kGeneratorVersion;
-  j["preset"] = options.preset;
-  j["seed"] = options.seed;
-  j["width"] = preset.width;
-  j["height"] = preset.height;
-  j["textured_detail"] = preset.detail;
-  j["layout"] = preset.release_scene.empty() ? "scene folder" : "LERF-OVS release";
-  j["ground_truth_every"] = preset.ground_truth_every;
-  j["partly_hidden_object"] = layout.partly_hidden_object;
-  j["objects"] = nlohmann::json::array();
-  for (size_t o = 0; o < layout.objects.size(); ++o) {
-    nlohmann::json obj{
-        {"id", o}, {"category", layout.objects[o].category}, {"stuff", layout.objects[o].stuff}};
-    obj["parts"] = nlohmann::json::array();
-    for (int p : layout.objects[o].parts)
-      obj["parts"].push_back({{"id", p}, {"name", layout.parts[p].name}});
-    j["objects"].push_back(obj);
-  }
-  j["gt_files"] = {
-      {"depth", "gt/<view>_depth.npy: float32 (H, W) camera z, 0 where nothing is hit"},
-      {"instance", "gt/<view>_instance.png: object id + 1, 0 for none"},
-      {"part", "gt/<view>_part.png: global part id + 1, 0 for none"},
-      {"visible", "gt/<view>_visible.npy: uint8 (objects, H, W) visible masks"},
-      {"amodal", "gt/<view>_amodal.npy: uint8 (objects, H, W) unoccluded masks"},
-      {"views", "every test view and every ground_truth_every-th training view"}};
-  return j;
 }
 
 // Seed points: surface points seen in training views, with COLMAP-style tracks.
@@ -149,7 +102,19 @@ SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const SynthOptions&
 SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const Preset& preset,
                                     const SynthOptions& options) {
   if (preset.ground_truth_every < 1) throw Error("scene preset", "ground_truth_every must be >= 1");
+  if (options.layout != "scene" && options.layout != "scannet")
+    throw Error("--layout", "unknown layout '" + options.layout + "' (valid: scene, scannet)");
   const SceneLayout layout = MakeSceneLayout(preset, options.seed);
+  if (options.layout == "scannet") {
+    StagedDirectory staged(out_dir, options.overwrite);
+    fs::path name = out_dir.lexically_normal();
+    if (name.filename().empty()) name = name.parent_path();
+    SynthSummary summary =
+        WriteScanNetScene(staged.path(), name.filename().string(), layout, preset, options);
+    summary.scene = out_dir;
+    staged.Commit();
+    return summary;
+  }
   const TextFeatures& vocabulary = ClipVocabulary();
   const Eigen::VectorXf gap = ModalityGapDirection(vocabulary, options.seed);
   const ClassMap classes = MakeClassMap(layout);
@@ -200,18 +165,8 @@ SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const Preset& prese
     }
     WriteSemanticLabels(dir / "semantic" / (view.name + ".png"), semantic, classes);
 
-    if (view.test || train_index++ % preset.ground_truth_every == 0) {
-      WriteNpy(dir / "gt" / (view.name + "_depth.npy"),
-               NpyArray::FromVector(
-                   {H, W}, std::vector<float>(r.depth.begin<float>(), r.depth.end<float>())));
-      WritePng(dir / "gt" / (view.name + "_instance.png"), r.object_ids + 1);
-      WritePng(dir / "gt" / (view.name + "_part.png"), r.part_ids + 1);
-      std::vector<cv::Mat> visible(layout.objects.size());
-      for (size_t o = 0; o < visible.size(); ++o)
-        visible[o] = (r.object_ids == static_cast<int>(o)) / 255;
-      WriteNpy(dir / "gt" / (view.name + "_visible.npy"), StackMasks(visible, H, W));
-      WriteNpy(dir / "gt" / (view.name + "_amodal.npy"), StackMasks(r.amodal, H, W));
-    }
+    if (view.test || train_index++ % preset.ground_truth_every == 0)
+      WriteGroundTruth(dir / "gt", view.name, layout, r);
 
     if (view.test) {
       WriteLerfLabel(label_dir / (view.name + ".json"), MakeLerfLabel(layout, view, r, ext));
@@ -242,7 +197,10 @@ SynthSummary GenerateSyntheticScene(const fs::path& out_dir, const Preset& prese
   WriteClassMap(dir / "semantic" / "classes.json", classes);
   // The release has no split file: its labelled frames are the evaluated ones.
   if (!release) WriteFileAtomic(dir / "split.json", split.dump(2) + "\n");
-  WriteFileAtomic(dir / "scene.json", SceneJson(layout, options, preset).dump(2) + "\n");
+  WriteFileAtomic(
+      dir / "scene.json",
+      SceneJson(layout, options, preset, release ? "LERF-OVS release" : "scene folder").dump(2) +
+          "\n");
   staged.Commit();
   return summary;
 }

@@ -1,8 +1,8 @@
 // `supergseg synth`: renders the synthetic scene and writes it in the formats real data comes in
 // (COLMAP text model, PNG images, LangSplat language_features, LERF-OVS label JSONs,
 // text_features.json, semantic label PNGs), plus ground truth per view, either as one scene folder
-// or in the LERF-OVS release layout (OUT/<scene>/ and OUT/label/<scene>/). The folder appears only
-// when complete.
+// or in the LERF-OVS release layout (OUT/<scene>/ and OUT/label/<scene>/), or as ScanNet's
+// exported frames (core/synthetic/scannet_writer.h). The folder appears only when complete.
 #pragma once
 
 #include <cstdint>
@@ -16,6 +16,8 @@ namespace sg::synthetic {
 
 struct SynthOptions {
   std::string preset = "default";
+  // "scene": one scene folder, or the release layout of a preset that has one; "scannet".
+  std::string layout = "scene";
   uint64_t seed = 0;
   SamFaults faults;
   bool overwrite = false;  // replace an existing non-empty output folder

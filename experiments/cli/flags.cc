@@ -27,6 +27,9 @@ DEFINE_string(level, "instance", "click level: instance or part");
 DEFINE_string(protocol, "lerf-ovs",
               "evaluation protocol: lerf-ovs, semantic, scannet (2D, SuperGSeg) or scannet-3d "
               "(mesh vertices, OpenGaussian)");
+DEFINE_string(layout, "scene",
+              "synth: scene (COLMAP, semantic/; the lerf preset: the LERF-OVS release) or scannet "
+              "(ScanNet's exported frames)");
 DEFINE_string(ply, "", "3DGS PLY file");
 DEFINE_bool(resume, false,
             "continue interrupted work (train: from the latest checkpoint; table: skipping "

@@ -24,6 +24,7 @@ DECLARE_double(tau_hier);
 DECLARE_string(pixel);
 DECLARE_string(level);
 DECLARE_string(protocol);
+DECLARE_string(layout);
 DECLARE_string(ply);
 DECLARE_bool(resume);
 DECLARE_string(scenes);

@@ -13,6 +13,7 @@ int RunSynth(const Invocation&) {
   if (FLAGS_seed < 0) throw Error("--seed", "must be non-negative");
   synthetic::SynthOptions options;
   options.preset = FLAGS_preset;
+  options.layout = FLAGS_layout;
   options.seed = static_cast<uint64_t>(FLAGS_seed);
   options.overwrite = FLAGS_overwrite;
   Progress progress("synth: rendering view");
@@ -22,6 +23,10 @@ int RunSynth(const Invocation&) {
             << " test views at " << s.width << "x" << s.height << ", " << s.objects
             << " objects and " << s.stuff << " stuff classes (" << s.parts << " parts), " << s.masks
             << " SAM masks, " << s.points << " seed points\n";
+  if (options.layout == "scannet")
+    std::cout << "ScanNet layout: frames with index % 20 == 0 train, frame 1 has a lost-tracking "
+                 "pose; train with --data "
+              << s.scene.string() << "\n";
   if (!s.labels.empty())
     std::cout << "LERF-OVS release layout: labels in "
               << (s.scene / s.labels).lexically_normal().string() << "; train with --data "
