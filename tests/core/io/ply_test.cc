@@ -272,5 +272,32 @@ TEST(Ply, RgbToShDc) {
   EXPECT_NEAR(0.5 + 0.28209479177387814 * RgbToShDc(0.3f), 0.3, 1e-7);
 }
 
+TEST(PlyVertexTable, TypedPropertiesRoundTripAndBadFilesAreRefused) {
+  const fs::path dir = testing::MakeTempDir("ply_table");
+  PlyVertexTable t;
+  t.names = {"x", "flag", "count", "weight"};
+  t.types = {"float", "char", "uint", "double"};
+  t.count = 2;
+  t.values = {1.5, -3, 4000000000.0, 0.1, -2.25, 127, 0, 1e-300};
+  WritePlyVertexTable(dir / "t.ply", t);
+  const PlyVertexTable back = ReadPlyVertexTable(dir / "t.ply");
+  EXPECT_EQ(back.names, t.names);
+  EXPECT_EQ(back.types, t.types);
+  EXPECT_EQ(back.values, t.values);
+  EXPECT_EQ(back.Find("count"), 2);
+  EXPECT_EQ(back.Find("nx"), -1);
+  ExpectError([&] { back.Require("label", "t.ply"); }, "t.ply", "'label' is missing");
+  // Cut inside the second vertex (17 bytes each, after the header).
+  const std::string bytes = ReadFileBytes(dir / "t.ply");
+  const size_t header = bytes.find("end_header\n") + 11;
+  WriteFileAtomic(dir / "cut.ply", bytes.substr(0, header + 20));
+  ExpectError([&] { ReadPlyVertexTable(dir / "cut.ply"); }, "cut.ply", "truncated");
+  WriteFileAtomic(dir / "list.ply",
+                  "ply\nformat binary_little_endian 1.0\nelement vertex 1\n"
+                  "property list uchar int idx\nend_header\n");
+  ExpectError([&] { ReadPlyVertexTable(dir / "list.ply"); }, "list.ply", "only scalar");
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace sg
