@@ -1,6 +1,6 @@
-// The evaluation's numbers on inputs small enough to compute by hand: MaskIoU, and how Evaluate
-// turns per-pair IoUs (lerf-ovs) and per-pixel labels (semantic) into its means, on a hand-built
-// scene whose renders are known exactly.
+// The evaluation's numbers on inputs small enough to compute by hand: MaskIoU, the class tallies,
+// and how Evaluate turns per-pair IoUs (lerf-ovs), per-pixel labels (semantic, scannet) and mesh
+// vertices (scannet-3d) into its means, on a hand-built scene whose renders are known exactly.
 #include "experiments/pipeline/evaluate.h"
 
 #include <gtest/gtest.h>
@@ -9,7 +9,9 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include "core/io/image.h"
 #include "core/io/json_file.h"
+#include "core/io/scannet.h"
 #include "core/io/semantic_labels.h"
 #include "core/model/anchor_model.h"
 #include "core/raster_camera.h"
@@ -244,6 +246,174 @@ TEST_F(EvaluateTest, SemanticSumsPixelsOverViewsAndAveragesThePresentClasses) {
   const nlohmann::json j = ReadJsonFile(root_ / "eval" / "semantic" / "metrics.json");
   EXPECT_EQ(j["classes"].size(), 3u);
   EXPECT_NEAR(j["miou"].get<double>(), 1.0 / 7.0, 1e-15);
+}
+
+TEST(ClassTally, IgnoresTruthOutsideTheClassesAndCountsEveryPredictionElse) {
+  // Truth / prediction over 3 classes: (0,0) (0,1) (1,1) (2,-1) (255,0) (-1,2).
+  ClassTally t(3);
+  for (const auto& [truth, predicted] :
+       std::vector<std::pair<int, int>>{{0, 0}, {0, 1}, {1, 1}, {2, -1}, {255, 0}, {-1, 2}})
+    t.Add(truth, predicted);
+  // Class 0: truth 2, predicted 1, hit 1: IoU 1/2, recall 1/2. Class 1: truth 1, predicted 2, hit
+  // 1: IoU 1/2, recall 1. Class 2: truth 1, no prediction counted: IoU 0, recall 0.
+  const std::vector<ClassScore> s = t.Scores({"a", "b", "c"});
+  ASSERT_EQ(s.size(), 3u);
+  EXPECT_DOUBLE_EQ(s[0].iou, 0.5);
+  EXPECT_DOUBLE_EQ(s[0].accuracy, 0.5);
+  EXPECT_EQ(s[0].frames, 2);
+  EXPECT_DOUBLE_EQ(s[1].iou, 0.5);
+  EXPECT_DOUBLE_EQ(s[1].accuracy, 1.0);
+  EXPECT_DOUBLE_EQ(s[2].iou, 0.0);
+  double miou = 0, macc = 0;
+  MeanScores(s, &miou, &macc);
+  EXPECT_DOUBLE_EQ(miou, 1.0 / 3.0);
+  EXPECT_DOUBLE_EQ(macc, 0.5);
+}
+
+TEST(VertexLabels, OpenGaussiansSubsets) {
+  const std::vector<ClassSubset>& s = OpenGaussianSubsets();
+  ASSERT_EQ(s.size(), 3u);
+  EXPECT_EQ(s[0].nyu40.size(), 19u);
+  EXPECT_EQ(s[1].nyu40.size(), 15u);
+  EXPECT_EQ(s[2].nyu40.size(), 10u);
+  const std::vector<std::string> ten = s[2].Names();
+  EXPECT_EQ(ten, (std::vector<std::string>{"wall", "floor", "bed", "chair", "sofa", "table", "door",
+                                           "window", "bookshelf", "toilet"}));
+  for (const std::string& name : s[0].Names()) EXPECT_NE(name, "otherfurniture");
+  for (const std::string& name : s[1].Names())
+    for (const char* dropped : {"picture", "refrigerator", "shower curtain", "bathtub"})
+      EXPECT_NE(name, dropped);
+}
+
+TEST(VertexLabels, NearestPointsBestClassAndScores) {
+  EXPECT_EQ(
+      NearestPoints({{0, 0, 0.9f}, {5, 5, 5}, {0, 0, -1}}, {{0, 0, 1}, {0, 0, -2}, {4, 4, 4}}),
+      (std::vector<int>{0, 2, 1}));
+  RowMatrix<float> features(2, 2), classes(3, 2);
+  features << 1, 0, 0.6f, 0.8f;
+  classes << 0, 1, 1, 0, -1, 0;
+  EXPECT_EQ(BestClass(features, classes), (std::vector<int>{1, 0}));
+  // Subset {wall 1, floor 2}: truth wall, wall, floor, chair (ignored), 0 (ignored); predicted
+  // (subset indices) wall, floor, floor, wall, wall. Wall: truth 2, predicted 1, hit 1: IoU 1/2,
+  // recall 1/2; floor: truth 1, predicted 2, hit 1: IoU 1/2, recall 1.
+  const ClassSubset subset{"two", {1, 2}};
+  const SubsetScore s = ScoreVertices({1, 1, 2, 5, 0}, {0, 1, 1, 0, 0}, subset);
+  EXPECT_EQ(s.vertices, 3);
+  ASSERT_EQ(s.classes.size(), 2u);
+  EXPECT_EQ(s.classes[0].name, "wall");
+  EXPECT_DOUBLE_EQ(s.miou, 0.5);
+  EXPECT_DOUBLE_EQ(s.macc, 0.75);
+}
+
+// The scannet protocols on the hand-built scene: the same views, as a ScanNet scene with raw
+// label ids, and a mesh about the two anchors.
+class ScanNetEvaluateTest : public EvaluateTest {
+ protected:
+  void SetUp() override {
+    EvaluateTest::SetUp();
+    ScanNetParts parts;
+    parts.label_dir = d_.root / "label-filt";
+    // Raw 1 wall, 2 chair, 3 floor; 999 is not in the tsv.
+    parts.nyu40_of_raw = {{1, 1}, {2, 5}, {3, 2}};
+    // v0: wall on the left two columns (8), chair top right (4), raw 999 bottom right (4);
+    // v1: wall on the top row (4), floor below (12): the semantic test's labels.
+    cv::Mat r0(4, 4, CV_16U, cv::Scalar(1)), r1(4, 4, CV_16U, cv::Scalar(3));
+    r0(cv::Rect(2, 0, 2, 2)).setTo(2);
+    r0(cv::Rect(2, 2, 2, 2)).setTo(999);
+    r1(cv::Rect(0, 0, 4, 1)).setTo(1);
+    WritePng(parts.label_dir / "v0.png", r0);
+    WritePng(parts.label_dir / "v1.png", r1);
+    // Vertices: two at the front anchor (SuperG 0), three at the one behind (SuperG 1), and one
+    // unannotated.
+    ScanNetMesh mesh;
+    mesh.points = {{0, 0, 2.1f},  {0, 0, 1.9f},  {0, 0, -5},
+                   {0, 0, -4.8f}, {0, 0, -5.2f}, {0.1f, 0, 2}};
+    mesh.labels = {1, 5, 2, 39, 11, 0};  // wall, chair, floor, otherfurniture, picture, none
+    mesh.colors.assign(mesh.points.size(), Eigen::Vector3f(0.5f, 0.5f, 0.5f));
+    parts.mesh_labels = d_.root / "scene_vh_clean_2.labels.ply";
+    WriteScanNetMesh(parts.mesh_labels, mesh);
+    d_.scannet = parts;
+    ClassMap map;
+    map.classes.assign(ScanNetClassNames().begin(), ScanNetClassNames().end());
+    d_.class_map = map;
+    // Text features: wall (1, 0), floor (0, 1), every other class (-1, 0), so that SuperG 0
+    // (1, 0) is wall and SuperG 1 (0, 1) floor in every subset.
+    scannet_texts_.names.assign(ScanNetClassNames().begin(), ScanNetClassNames().end());
+    scannet_texts_.embeddings.resize(kScanNetClasses, 2);
+    for (int c = 0; c < kScanNetClasses; ++c)
+      scannet_texts_.embeddings.row(c) << (c == 1   ? 0.0f
+                                           : c == 0 ? 1.0f
+                                                    : -1.0f),
+          (c == 1 ? 1.0f : 0.0f);
+  }
+  TextFeatures scannet_texts_;
+};
+
+TEST_F(ScanNetEvaluateTest, ScanNetIsTheSemanticProtocolOnLabelFilt) {
+  // Every pixel is predicted wall; the raw-999 pixels count nowhere. As the semantic test: wall
+  // IoU 12 / 28 = 3/7, recall 1; chair and floor 0. mIoU 1/7, mAcc 1/3.
+  Config c;
+  ::testing::internal::CaptureStderr();
+  const EvalResult r =
+      Evaluate(d_, scene_, c, "scannet", scannet_texts_, root_ / "eval" / "scannet");
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  ASSERT_EQ(r.classes.size(), 3u);
+  EXPECT_DOUBLE_EQ(Class(r, "wall").iou, 3.0 / 7.0);
+  EXPECT_DOUBLE_EQ(Class(r, "wall").accuracy, 1.0);
+  EXPECT_DOUBLE_EQ(Class(r, "chair").iou, 0.0);
+  EXPECT_DOUBLE_EQ(Class(r, "floor").accuracy, 0.0);
+  EXPECT_NEAR(r.miou, 1.0 / 7.0, 1e-15);
+  EXPECT_NEAR(r.macc, 1.0 / 3.0, 1e-15);
+  EXPECT_EQ(r.unmapped_label_pixels, 4);
+  EXPECT_NE(err.find("999"), std::string::npos) << err;
+  const nlohmann::json j = ReadJsonFile(root_ / "eval" / "scannet" / "metrics.json");
+  EXPECT_EQ(j["protocol"], "scannet");
+  EXPECT_EQ(j["unmapped_label_pixels"].get<int>(), 4);
+
+  // A class without a text embedding is named.
+  TextFeatures missing = scannet_texts_.Subset({"wall", "floor"}, "test");
+  ExpectError([&] { Evaluate(d_, scene_, c, "scannet", missing, root_ / "eval" / "missing"); },
+              "'cabinet'");
+  // A scene that is not ScanNet's is refused.
+  Dataset plain = d_;
+  plain.scannet.reset();
+  ExpectError([&] { Evaluate(plain, scene_, c, "scannet", scannet_texts_, root_ / "eval" / "x"); },
+              "--protocol", "ScanNet scene");
+}
+
+TEST_F(ScanNetEvaluateTest, ScanNet3dScoresTheVerticesPerSubset) {
+  // Vertices at the front anchor are predicted wall, those behind floor; otherfurniture (not in
+  // any subset) and the unannotated vertex are ignored.
+  // 19 classes: wall truth {0} predicted {0, 1}: IoU 1/2, recall 1; chair truth {1}: 0, 0;
+  //   floor truth {2} predicted {2, 4}: IoU 1/2, recall 1; picture truth {4}: 0, 0.
+  //   mIoU (1/2 + 0 + 1/2 + 0) / 4 = 1/4, mAcc 2/4.
+  // 15 and 10 classes: picture is not in them, so vertex 4 is ignored: floor IoU 1;
+  //   mIoU (1/2 + 0 + 1) / 3 = 1/2, mAcc 2/3.
+  Config c;
+  const EvalResult r = Evaluate(d_, scene_, c, "scannet-3d", scannet_texts_, root_ / "eval" / "3d");
+  ASSERT_EQ(r.subsets.size(), 3u);
+  EXPECT_EQ(r.subsets[0].name, "19 classes");
+  EXPECT_EQ(r.subsets[0].vertices, 4);
+  EXPECT_DOUBLE_EQ(r.subsets[0].miou, 0.25);
+  EXPECT_DOUBLE_EQ(r.subsets[0].macc, 0.5);
+  for (int s : {1, 2}) {
+    EXPECT_EQ(r.subsets[s].vertices, 3);
+    EXPECT_DOUBLE_EQ(r.subsets[s].miou, 0.5);
+    EXPECT_DOUBLE_EQ(r.subsets[s].macc, 2.0 / 3.0);
+  }
+  EXPECT_DOUBLE_EQ(r.miou, 0.25);  // the 19 classes'
+  EXPECT_EQ(r.pairs, 6);
+  const nlohmann::json j = ReadJsonFile(root_ / "eval" / "3d" / "metrics.json");
+  EXPECT_EQ(j["subsets"].size(), 3u);
+  EXPECT_DOUBLE_EQ(j["subsets"][2]["miou"].get<double>(), 0.5);
+  // The 19 classes' prediction as NYU40 ids on the mesh.
+  EXPECT_EQ(ReadScanNetMesh(root_ / "eval" / "3d" / "vertex_classes.ply").labels,
+            (std::vector<int>{1, 1, 2, 2, 2, 1}));
+  Dataset unlabelled = d_;
+  unlabelled.scannet->mesh_labels.clear();
+  ExpectError(
+      [&] { Evaluate(unlabelled, scene_, c, "scannet-3d", scannet_texts_, root_ / "eval" / "y"); },
+      "labels.ply", "missing");
 }
 
 }  // namespace

@@ -167,8 +167,11 @@ TEST_F(Stage3Test, TrainsWritesCheckpointThreeAndEvaluates) {
       EXPECT_GT(e.amodal[0].frames, 0);
     }
   }
-  testing::ExpectError([&] { Evaluate(d, scene, c, "scannet", texts, root_ / "x"); }, "--protocol",
-                       "lerf-ovs, semantic");
+  testing::ExpectError([&] { Evaluate(d, scene, c, "coco", texts, root_ / "x"); }, "--protocol",
+                       "lerf-ovs, semantic, scannet, scannet-3d");
+  // The ScanNet protocols need a ScanNet scene.
+  testing::ExpectError([&] { Evaluate(d, scene, c, "scannet-3d", texts, root_ / "y"); },
+                       "--protocol", "ScanNet scene");
   EXPECT_FALSE(fs::exists(root_ / "x"));
 
   // The run report shows every stage's pictures and the evaluations' tables, self-contained in
