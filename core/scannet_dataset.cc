@@ -122,8 +122,7 @@ void LoadScanNetFrames(const fs::path& root, const DatasetOptions& options, Data
   const ScanNetIntrinsics k = ReadScanNetIntrinsics(intrinsic_file);
 
   const std::vector<std::pair<int, fs::path>> frames = ColorFrames(root / "color");
-  int skipped = 0, width = 0, height = 0;
-  std::vector<int> test_candidates;
+  int skipped = 0, width = 0, height = 0, test_candidates = 0;
   for (const auto& [index, image_path] : frames) {
     const fs::path pose_file = root / "pose" / (std::to_string(index) + ".txt");
     if (!fs::exists(pose_file))
@@ -135,6 +134,9 @@ void LoadScanNetFrames(const fs::path& root, const DatasetOptions& options, Data
                   << " is not finite (ScanNet's mark of lost tracking)\n";
       continue;
     }
+    // A test frame that scene.scannet_test_every leaves out is not read at all.
+    const bool train = index % options.scannet_train_every == 0;
+    if (!train && test_candidates++ % options.scannet_test_every != 0) continue;
     View view;
     view.name = std::to_string(index);
     view.image_path = image_path;
@@ -161,17 +163,11 @@ void LoadScanNetFrames(const fs::path& root, const DatasetOptions& options, Data
     view.camera.cx = k.cx + 0.5;
     view.camera.cy = k.cy + 0.5;
     view.Downscale(options.image_downscale);
-    const int v = static_cast<int>(d->views.size());
-    if (index % options.scannet_train_every == 0)
-      d->train.push_back(v);
-    else
-      test_candidates.push_back(v);
+    (train ? d->train : d->test).push_back(static_cast<int>(d->views.size()));
     d->views.push_back(std::move(view));
   }
   if (skipped > kNamedSkips)
     std::cerr << "scene: skipped " << skipped << " frames with non-finite poses in all\n";
-  for (size_t i = 0; i < test_candidates.size(); i += options.scannet_test_every)
-    d->test.push_back(test_candidates[i]);
   const std::string n = std::to_string(options.scannet_train_every);
   d->split =
       "frames with index % " + n + " == 0 train (SuperGSeg's ScanNet split), " +

@@ -17,7 +17,8 @@ namespace sg {
 bool IsScanNetExport(const std::filesystem::path& root);
 
 // Fills the views, the split, the seed points, the class map and d->scannet. A frame whose pose
-// is not finite is skipped with a one-line notice naming its file.
+// is not finite is skipped with a one-line notice naming its file; test frames that
+// scene.scannet_test_every leaves out are not views at all (a scan has thousands of frames).
 void LoadScanNetFrames(const std::filesystem::path& root, const DatasetOptions& options,
                        Dataset* d);
 

@@ -95,6 +95,7 @@ TEST_F(ScanNetExport, TheSplitIsEveryTwentiethFrameAndTestFramesSubsample) {
   const Dataset sub = LoadDataset(root_, o);
   ::testing::internal::GetCapturedStderr();
   EXPECT_EQ(Names(sub, sub.test), (std::vector<std::string>{"1", "4"}));
+  EXPECT_EQ(sub.views.size(), 3u);  // frame 3 is not read
 }
 
 TEST_F(ScanNetExport, PosesInvertAndIntrinsicsShiftToPixelCentres) {
