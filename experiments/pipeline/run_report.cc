@@ -55,7 +55,9 @@ int WriteRunReport(const fs::path& run, const RunReportOptions& options) {
                        s2 = Metrics(run / "stage2" / "metrics.json"),
                        s3 = Metrics(run / "stage3" / "metrics.json"),
                        lerf = Metrics(run / "eval" / "lerf-ovs" / "metrics.json"),
-                       semantic = Metrics(run / "eval" / "semantic" / "metrics.json");
+                       semantic = Metrics(run / "eval" / "semantic" / "metrics.json"),
+                       scannet = Metrics(run / "eval" / "scannet" / "metrics.json"),
+                       scannet3d = Metrics(run / "eval" / "scannet-3d" / "metrics.json");
   const size_t n = static_cast<size_t>(std::max(options.views, 1));
   const std::string name = options.name.empty()
                                ? fs::absolute(run).lexically_normal().filename().string()
@@ -93,6 +95,15 @@ int WriteRunReport(const fs::path& run, const RunReportOptions& options) {
     headline.push_back({"2D semantic segmentation", "mIoU " + Number(semantic, "miou", 100, 2) +
                                                         ", mAcc " +
                                                         Number(semantic, "macc", 100, 2)});
+  if (!scannet.is_null())
+    headline.push_back(
+        {"ScanNet 2D (20 classes)",
+         "mIoU " + Number(scannet, "miou", 100, 2) + ", mAcc " + Number(scannet, "macc", 100, 2)});
+  if (scannet3d.contains("subsets"))
+    for (const nlohmann::json& subset : scannet3d["subsets"])
+      headline.push_back(
+          {"ScanNet 3D (" + subset.value("name", std::string("?")) + ")",
+           "mIoU " + Number(subset, "miou", 100, 2) + ", mAcc " + Number(subset, "macc", 100, 2)});
   if (lerf.contains("amodal"))
     for (const nlohmann::json& a : lerf["amodal"])
       headline.push_back({"partly hidden " + a.value("category", std::string("object")),
@@ -137,7 +148,8 @@ int WriteRunReport(const fs::path& run, const RunReportOptions& options) {
   }
   for (const auto& [j, title, score] :
        {std::tuple{&lerf, "Per query (3D selection)", "mAcc@0.25"},
-        std::tuple{&semantic, "Per class (semantic segmentation)", "recall"}}) {
+        std::tuple{&semantic, "Per class (semantic segmentation)", "recall"},
+        std::tuple{&scannet, "Per class (ScanNet 2D)", "recall"}}) {
     if (j->is_null() || !j->contains("classes")) continue;
     std::vector<Document::Row> rows;
     for (const nlohmann::json& c : (*j)["classes"])

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "core/io/file.h"
 #include "core/io/json_file.h"
 #include "tests/cli_runner.h"
 #include "tests/test_paths.h"
@@ -74,6 +75,11 @@ TEST(ScanNetCli, SynthTrainAndEvaluateBothProtocols) {
   ASSERT_EQ(j["subsets"].size(), 3u);
   for (const auto& s : j["subsets"]) EXPECT_TRUE(std::isfinite(s["miou"].get<double>()));
   EXPECT_TRUE(fs::exists(run / "eval" / "scannet-3d" / "vertex_classes.ply"));
+  const CliResult report = RunCli("report --run " + Q(run), root);
+  ASSERT_EQ(report.exit_code, 0) << report.err;
+  const std::string md = ReadFileBytes(run / "report.md");
+  EXPECT_NE(md.find("ScanNet 2D (20 classes)"), std::string::npos);
+  EXPECT_NE(md.find("ScanNet 3D (10 classes)"), std::string::npos);
 
   // An unknown layout is one line naming the flag, and writes nothing.
   const CliResult bad =
