@@ -138,6 +138,7 @@ SynthSummary WriteScanNetScene(const fs::path& dir, const std::string& scene_nam
   ScanNetMesh mesh;
   std::mt19937_64 rng(options.seed ^ 0x3e5a1cULL);
   const int per_view = std::max(1, preset.seed_points / static_cast<int>(layout.views.size()));
+  int train_seen = 0;
   for (size_t v = 0; v < layout.views.size(); ++v) {
     const CameraView& view = layout.views[v];
     const RenderedView r = RenderView(layout, view, preset.supersampling);
@@ -165,7 +166,8 @@ SynthSummary WriteScanNetScene(const fs::path& dir, const std::string& scene_nam
         SimulateSam(layout, r, vocabulary, gap, options.faults, options.seed * 7919 + v);
     WriteLangSplatFeatures(dir / "language_features", name, masks);
     summary.masks += static_cast<int>(masks.features.rows());
-    WriteGroundTruth(dir / "gt", name, layout, r);
+    if (view.test || train_seen++ % preset.ground_truth_every == 0)
+      WriteGroundTruth(dir / "gt", name, layout, r);
     // Mesh vertices: surface points hit by this view's pixel centres.
     for (int n = 0, attempt = 0; n < per_view && attempt < 20 * per_view; ++attempt) {
       const int x = std::uniform_int_distribution<int>(0, W - 1)(rng);

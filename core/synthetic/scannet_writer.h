@@ -4,7 +4,8 @@
 // label-filt/<i>.png with raw ids and a scannetv2-labels.combined.tsv mapping each synthetic
 // category onto the ScanNet class of its name (wall, floor, table), otherfurniture otherwise;
 // <scene>_vh_clean_2.ply and .labels.ply from surface points of every view; language_features/,
-// text_features.json (the vocabulary and the 20 ScanNet class names), gt/ and scene.json.
+// text_features.json (the vocabulary and the 20 ScanNet class names), gt/ (test views and every
+// preset.ground_truth_every-th training view) and scene.json.
 //
 // Frames are numbered so that the paper's split (every 20th frame trains) gives the preset's: the
 // k-th training view is frame 20k and the test views fall in between. Frame 1 repeats frame 0 with

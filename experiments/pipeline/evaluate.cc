@@ -244,6 +244,9 @@ void EvaluateScanNet3d(const Dataset& d, const LanguageScene& scene, const TextF
   const std::vector<int> gaussian =
       NearestPoints(mesh.points, NeuralGaussianPositions(scene.run.stage1));
   const int k = AnchorModel::ReadOptions(scene.run.stage1).num_offsets;
+  if (scene.run.superg.superg_of_anchor.size() !=
+      static_cast<size_t>(AnchorModel::Count(scene.run.stage1)))
+    throw Error("scannet-3d", "the SuperG assignment does not cover the stage-1 anchors");
   std::vector<int> superg(gaussian.size());
   for (size_t v = 0; v < gaussian.size(); ++v)
     superg[v] = scene.run.superg.superg_of_anchor[static_cast<size_t>(gaussian[v] / k)];
