@@ -375,7 +375,7 @@ TEST(Config, ToYamlIsNestedInSchemaOrderWithDocs) {
   EXPECT_NE(
       yaml.find("\n  losses: [photometric, instance_contrastive, hierarchical_contrastive]\n"),
       std::string::npos);
-  EXPECT_NE(yaml.find("(one of: lerf-ovs, semantic)"), std::string::npos);
+  EXPECT_NE(yaml.find("(one of: lerf-ovs, semantic, scannet, scannet-3d)"), std::string::npos);
   EXPECT_NE(yaml.find("  path: \"\"\n"), std::string::npos);
 }
 
