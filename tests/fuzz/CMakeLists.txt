@@ -14,7 +14,8 @@ target_compile_options(sg_fuzz_readers PUBLIC ${SG_FUZZ_FLAGS} PRIVATE -fsanitiz
 target_link_options(sg_fuzz_readers PUBLIC -fsanitize=address,undefined)
 target_link_libraries(sg_fuzz_readers PUBLIC Eigen3::Eigen sg_opencv_core sg_opencv_imgproc sg_opencv_imgcodecs
                                              yaml-cpp nlohmann_json::nlohmann_json TBB::tbb)
-foreach(target npy colmap_text colmap_binary blender lerf_label text_features ply config checkpoint)
+foreach(target npy colmap_text colmap_binary blender lerf_label text_features ply scannet config
+               checkpoint)
   add_executable(fuzz_${target} fuzz_${target}.cc)
   target_link_libraries(fuzz_${target} PRIVATE sg_fuzz_readers)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)

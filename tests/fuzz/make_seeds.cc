@@ -9,6 +9,7 @@
 #include "core/io/colmap.h"
 #include "core/io/file.h"
 #include "core/io/ply.h"
+#include "core/io/scannet.h"
 #include "core/optim/parameter_store.h"
 
 namespace fs = std::filesystem;
@@ -55,6 +56,14 @@ int main(int argc, char** argv) {
       for (float q : {1.0f, 0.0f, 0.0f, 0.0f}) cloud.rotations.push_back(q);
     }
     sg::WriteGaussianPly(out / "ply" / "two_gaussians.ply", cloud);
+
+    sg::ScanNetMesh mesh;
+    mesh.points = {{0, 0, 1}, {1, 0.5f, 2}};
+    mesh.colors = {{1, 0, 0}, {0, 0.5f, 1}};
+    mesh.labels = {1, 39};
+    sg::WriteScanNetMesh(out / "scannet" / "scene_vh_clean_2.labels.ply", mesh);
+    sg::WriteScanNetMatrix(out / "scannet" / "intrinsic_color.txt", Eigen::Matrix4d::Identity());
+    sg::WriteScanNetLabelTsv(out / "scannet" / "labels.tsv", {{1, "wall", 1, "wall"}});
 
     sg::ParameterStore store;
     store.Add("anchor.position", 2, 3, {0, 1, 2, 3, 4, 5});

@@ -42,7 +42,7 @@ mkdir -p "$run/corpus/blender"
 [ -d "$shared" ] || echo "fuzz: $shared absent; seeding from the synthetic scene and generated files only"
 
 status=0
-for target in ${FUZZ_TARGETS:-npy colmap_text colmap_binary blender lerf_label text_features ply config checkpoint}; do
+for target in ${FUZZ_TARGETS:-npy colmap_text colmap_binary blender lerf_label text_features ply scannet config checkpoint}; do
   mkdir -p "$run/findings/$target"
   log="$run/findings/$target/log.txt"
   if "$build/tests/fuzz/fuzz_$target" "$run/corpus/$target" -max_total_time="$seconds" -rss_limit_mb=2048 \
