@@ -68,6 +68,15 @@ int ScanNetClassOfNyu40(int nyu40) {
   return -1;
 }
 
+int ScanNetTextRow(const TextFeatures& texts, const std::string& name, const std::string& where) {
+  if (texts.Find(name) < 0) {
+    std::string joined = name;
+    joined.erase(std::remove(joined.begin(), joined.end(), ' '), joined.end());
+    if (texts.Find(joined) >= 0) return texts.Find(joined);
+  }
+  return texts.Require(name, where);
+}
+
 Eigen::Matrix4d ReadScanNetMatrix(const fs::path& path) {
   std::vector<std::string> rows;
   for (const std::string& line : Lines(ReadFileBytes(path)))

@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "core/io/text_features.h"
+
 namespace sg {
 
 // The ScanNet benchmark's 20 classes in its order (its evaluation scripts' CLASS_LABELS and
@@ -24,6 +26,9 @@ constexpr int kScanNetClasses = 20;
 const std::array<std::string, kScanNetClasses>& ScanNetClassNames();
 const std::array<int, kScanNetClasses>& ScanNetNyu40Ids();
 int ScanNetClassOfNyu40(int nyu40);  // index into the 20, or -1
+// The row of a ScanNet class name in text features: the name, else its NYU40 spelling
+// ("showercurtain", as OpenGaussian's text_features.json has it); an error naming it when absent.
+int ScanNetTextRow(const TextFeatures& texts, const std::string& name, const std::string& where);
 
 // A 4x4 matrix as ScanNet writes poses and intrinsics: 4 lines of 4 numbers. Another shape or a
 // token that is not a number is an error naming the file; -inf and nan are read as they are.

@@ -184,7 +184,10 @@ void EvaluateSemantic(const Dataset& d, const LanguageScene& scene, const TextFe
       scannet ? "text features (the 20 ScanNet classes)" : "semantic class map";
   RowMatrix<float> classes(names.size(), texts.embeddings.cols());
   for (size_t c = 0; c < names.size(); ++c)
-    classes.row(c) = texts.embeddings.row(texts.Require(names[c], where)).cast<float>();
+    classes.row(c) =
+        texts.embeddings
+            .row(scannet ? ScanNetTextRow(texts, names[c], where) : texts.Require(names[c], where))
+            .cast<float>();
   const int C = static_cast<int>(names.size());
   ClassTally tally(C);
   std::vector<int> views_present(C, 0);
@@ -260,7 +263,7 @@ void EvaluateScanNet3d(const Dataset& d, const LanguageScene& scene, const TextF
     for (size_t c = 0; c < names.size(); ++c)
       classes.row(c) =
           texts.embeddings
-              .row(texts.Require(names[c], "text features (ScanNet, " + subset.name + ")"))
+              .row(ScanNetTextRow(texts, names[c], "text features (ScanNet, " + subset.name + ")"))
               .cast<float>();
     const std::vector<int> superg_class = BestClass(scene.language, classes);
     std::vector<int> predicted(superg.size());

@@ -370,6 +370,11 @@ TEST_F(ScanNetEvaluateTest, ScanNetIsTheSemanticProtocolOnLabelFilt) {
   EXPECT_EQ(j["protocol"], "scannet");
   EXPECT_EQ(j["unmapped_label_pixels"].get<int>(), 4);
 
+  // OpenGaussian's text_features.json spells shower curtain the NYU40 way; either is found.
+  TextFeatures nyu40_spelling = scannet_texts_;
+  nyu40_spelling.names[15] = "showercurtain";
+  EXPECT_NEAR(Evaluate(d_, scene_, c, "scannet", nyu40_spelling, root_ / "eval" / "spelling").miou,
+              1.0 / 7.0, 1e-15);
   // A class without a text embedding is named.
   TextFeatures missing = scannet_texts_.Subset({"wall", "floor"}, "test");
   ExpectError([&] { Evaluate(d_, scene_, c, "scannet", missing, root_ / "eval" / "missing"); },
