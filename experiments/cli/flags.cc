@@ -1,7 +1,7 @@
 #include "experiments/cli/flags.h"
 
 DEFINE_string(out, "", "output folder");
-DEFINE_string(data, "", "scene folder (COLMAP or NeRF/Blender layout)");
+DEFINE_string(data, "", "scene folder (COLMAP, NeRF/Blender or ScanNet layout)");
 DEFINE_string(run, "", "run folder written by an earlier command");
 DEFINE_string(config, "", "YAML config (default: experiments/configs/default.yaml)");
 DEFINE_string(preset, "default", "synthetic scene preset (see `supergseg plugins`)");
@@ -24,7 +24,12 @@ DEFINE_string(export, "",
               "masks in every view into this folder");
 DEFINE_string(pixel, "", "pixel as X,Y");
 DEFINE_string(level, "instance", "click level: instance or part");
-DEFINE_string(protocol, "lerf-ovs", "evaluation protocol: lerf-ovs or semantic");
+DEFINE_string(protocol, "lerf-ovs",
+              "evaluation protocol: lerf-ovs, semantic, scannet (2D, SuperGSeg) or scannet-3d "
+              "(mesh vertices, OpenGaussian)");
+DEFINE_string(layout, "scene",
+              "synth: scene (COLMAP, semantic/; the lerf preset: the LERF-OVS release) or scannet "
+              "(ScanNet's exported frames)");
 DEFINE_string(ply, "", "3DGS PLY file");
 DEFINE_bool(resume, false,
             "continue interrupted work (train: from the latest checkpoint; table: skipping "
