@@ -203,8 +203,7 @@ int RunEval(const Invocation& invocation) {
               << 100 * a.amodal_iou << " vs visible-only " << 100 * a.visible_only_iou
               << " (against its amodal mask)\n";
   std::cout << "  wrote " << out.string() << "/ (metrics.json, results.md, "
-            << (r.protocol == "scannet-3d" ? "vertex_classes.ply" : "overlays/, masks/") << ")
-";
+            << (r.protocol == "scannet-3d" ? "vertex_classes.ply" : "overlays/, masks/") << ")\n";
   return 0;
 }
 
