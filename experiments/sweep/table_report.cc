@@ -3,11 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
+#include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "core/config/config.h"
 #include "core/io/file.h"
 #include "core/io/image.h"
+#include "core/io/json_file.h"
 #include "experiments/pipeline/document.h"
 #include "experiments/sweep/line_plot.h"
 
@@ -58,6 +61,20 @@ std::string Ranking(const std::vector<std::pair<std::string, double>>& rows,
   return out;
 }
 
+// The train/test rules of the runs' scenes, as their evaluations recorded them (metrics.json
+// "split" of every protocol).
+std::set<std::string> SplitsOf(const fs::path& run) {
+  std::set<std::string> splits;
+  if (!fs::is_directory(run / "eval")) return splits;
+  for (const auto& protocol : fs::directory_iterator(run / "eval")) {
+    const fs::path file = protocol.path() / "metrics.json";
+    if (!fs::exists(file)) continue;
+    const nlohmann::json j = ReadJsonFile(file);
+    if (j.contains("split") && j["split"].is_string()) splits.insert(j["split"].get<std::string>());
+  }
+  return splits;
+}
+
 }  // namespace
 
 TableResults WriteTableResults(const TablePlan& plan) {
@@ -70,8 +87,10 @@ TableResults WriteTableResults(const TablePlan& plan) {
   std::vector<std::vector<std::vector<double>>> values(V, std::vector<std::vector<double>>(M));
   std::ostringstream runs_csv;
   runs_csv << "scene,seed,variant,metric,value,run\n";
+  std::set<std::string> splits;
   for (const TableRun& run : plan.runs) {
     const RunFolders folders = FoldersOf(plan, run);
+    for (const std::string& split : SplitsOf(folders.run)) splits.insert(split);
     for (size_t m = 0; m < M; ++m) {
       const std::optional<double> value = ReadMetric(metrics[m], folders);
       if (!value) continue;
@@ -125,6 +144,11 @@ TableResults WriteTableResults(const TablePlan& plan) {
                ? "Mean ± standard deviation over " + std::to_string(runs_per_variant) + " runs."
                : "One run.") +
           (spec.paper_source.empty() ? "" : " Paper numbers: " + spec.paper_source + "."));
+  if (!splits.empty()) {
+    std::string list;
+    for (const std::string& split : splits) list += (list.empty() ? "" : "; ") + split;
+    md.Text("Split: " + list + ".");
+  }
   Document::Row header{"variant"};
   csv << "variant";
   for (size_t m = 0; m < M; ++m) {

@@ -167,8 +167,9 @@ TEST(TableCommand, RunsATinyTableAndResumesIt) {
   EXPECT_NE(r.out.find("9 steps"), std::string::npos) << r.out;
 
   const std::string md = ReadFileBytes(out / "table.md");
-  for (const char* s : {"| registration |", "| learned |", "| S=20 |", "3D selection mIoU",
-                        "| paper |", "ordering", "selection_miou_vs_stage2.num_superg.png"})
+  for (const char* s :
+       {"| registration |", "| learned |", "| S=20 |", "3D selection mIoU", "| paper |", "ordering",
+        "selection_miou_vs_stage2.num_superg.png", "Split: the split file split.json."})
     EXPECT_NE(md.find(s), std::string::npos) << s << " not in\n" << md;
   const std::string csv = ReadFileBytes(out / "table.csv");
   EXPECT_EQ(CountLines(csv), 4);
