@@ -12,10 +12,18 @@ target_link_libraries(sg_experiments PUBLIC sg_core sg_losses sg_clustering gfla
 target_compile_definitions(sg_experiments PRIVATE SG_DEFAULT_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/configs")
 sg_set_warnings(sg_experiments)
 
+add_subdirectory(viewer)
+# Only `view` needs to know where the viewer's assets are built.
+set_source_files_properties(cli/view_command.cc PROPERTIES
+                            COMPILE_DEFINITIONS SG_VIEWER_ASSETS_DIR="${SG_VIEWER_ASSETS_DIR}")
+
 add_executable(supergseg cli/main.cc)
 target_link_libraries(supergseg PRIVATE sg_experiments)
 sg_set_warnings(supergseg)
 set_target_properties(supergseg PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+if(TARGET viewer)
+  add_dependencies(supergseg viewer)
+endif()
 
 if(SG_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

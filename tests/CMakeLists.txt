@@ -44,6 +44,7 @@ sg_test_folder(experiments/language unit sg_experiments)
 sg_test_folder(experiments/pipeline integration sg_experiments)
 sg_test_folder(experiments/cli integration sg_experiments)
 sg_test_folder(experiments/sweep integration sg_experiments)
+sg_test_folder(experiments/viewer integration sg_experiments)
 
 add_executable(sg_test_layering layering_test.cc)
 target_link_libraries(sg_test_layering PRIVATE sg_test_support GTest::gtest_main)

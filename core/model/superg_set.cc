@@ -1,5 +1,6 @@
 #include "core/model/superg_set.h"
 
+#include <algorithm>
 #include <numeric>
 #include <queue>
 #include <set>
@@ -8,6 +9,7 @@
 #include "core/config/config.h"
 #include "core/error.h"
 #include "core/model/anchor_model.h"
+#include "core/model/superg_graph.h"
 #include "core/spatial/point_index.h"
 
 namespace sg {
@@ -258,6 +260,15 @@ void GroupSuperGs(SuperGSet* s, const GroupingOptions& o) {
     }
     s->num_parts += most;
   }
+}
+
+std::vector<std::pair<int, int>> SuperGGraphEdges(const SuperGSet& s,
+                                                  const std::vector<int>& members, int k) {
+  std::vector<std::pair<int, int>> edges;
+  for (const auto& [a, b] : KnnEdges(s.centres, members, k))
+    edges.emplace_back(std::min(members[a], members[b]), std::max(members[a], members[b]));
+  std::sort(edges.begin(), edges.end());
+  return edges;
 }
 
 std::vector<std::vector<int>> SuperGSet::AnchorsOf() const {

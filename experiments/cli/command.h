@@ -35,5 +35,6 @@ int RunQuery(const Invocation&);
 int RunEval(const Invocation&);
 int RunTable(const Invocation&);
 int RunReport(const Invocation&);
+int RunView(const Invocation&);
 
 }  // namespace sg::cli

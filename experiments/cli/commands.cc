@@ -150,6 +150,11 @@ const std::vector<Command>& Commands() {
        "--run RUN",
        {"run"},
        &RunReport},
+      {"view",
+       "write a static browser page of a run: splats, text queries, clicks, regrouping",
+       "--run RUN [--out DIR] [--set KEY=VALUE]...",
+       {"run", "out", "set"},
+       &RunView},
       {"table",
        "run an ablation table file: its variants, shared stages once, Markdown/CSV tables and "
        "plots",

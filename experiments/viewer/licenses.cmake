@@ -1,0 +1,11 @@
+# The licences of the packages bundled into viewer.bundle.js, copied beside it into every page.
+set(text "viewer.bundle.js bundles these npm packages (versions in package-lock.json):\n")
+foreach(package three @sparkjsdev/spark)
+  file(READ ${DIR}/node_modules/${package}/package.json manifest)
+  string(JSON version GET "${manifest}" version)
+  string(JSON license GET "${manifest}" license)
+  string(APPEND text "\n==== ${package} ${version} (${license}) ====\n")
+  file(READ ${DIR}/node_modules/${package}/LICENSE body)
+  string(APPEND text "${body}")
+endforeach()
+file(WRITE ${OUT} "${text}")

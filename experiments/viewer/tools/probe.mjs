@@ -1,0 +1,78 @@
+// Loads a `supergseg view` page in headless Chromium and runs a plan on it, printing what the page
+// answered as JSON: the browser test and docs/benchmarks.md use it.
+//
+//   node --experimental-websocket probe.mjs PAGE_DIR PLAN.json > result.json
+//
+// PLAN: { "width": 960, "height": 600,
+//         "queries": ["sheep", ...] | "all",            text queries, in order
+//         "clicks": [{ "view": 0, "x": 80, "y": 60, "level": "instance" }],   real mouse clicks
+//         "regroup": [0.8, 0.95],                        tau_Hier values
+//         "screenshots": [{ "view": 0, "text": "sheep", "color": "mask", "file": "a.png" }],
+//         "export": "sheep" }                            the selection's PLY size after a query
+// A page that reports an error gives { "state": "error", "error": "..." }. Exit code 3 when
+// Chromium cannot start (the test then skips), 1 on other failures.
+import fs from 'node:fs';
+import path from 'node:path';
+import { pathToFileURL } from 'node:url';
+import { launch } from './chromium.mjs';
+
+const [dir, planFile] = process.argv.slice(2);
+if (!dir || !planFile) {
+  console.error('usage: probe.mjs PAGE_DIR PLAN.json');
+  process.exit(1);
+}
+const plan = JSON.parse(fs.readFileSync(planFile, 'utf8'));
+let browser;
+try {
+  browser = await launch({ width: plan.width || 960, height: plan.height || 600 });
+} catch (e) {
+  console.error(e.message);
+  process.exit(3);
+}
+const out = {};
+try {
+  const start = Date.now();
+  await browser.open(pathToFileURL(path.resolve(dir, 'index.html')).href + (plan.search || ''));
+  const state = await browser.waitFor(
+    "window.sgViewer && window.sgViewer.state !== 'loading' && window.sgViewer.state", plan.timeout_ms || 180000);
+  out.state = state;
+  if (state === 'error') {
+    out.error = await browser.eval('window.sgViewer.error');
+  } else {
+    out.first_frame_ms = await browser.waitFor('window.sgViewer.timings.first_frame_ms', plan.timeout_ms || 180000);
+    out.wall_to_first_frame_ms = Date.now() - start;
+    out.manifest = await browser.eval('({ superg: sgViewer.manifest.superg, gaussians: sgViewer.manifest.gaussians, queries: sgViewer.manifest.queries, queries_disabled: sgViewer.manifest.queries_disabled, views: sgViewer.manifest.views.length })');
+    let texts = plan.queries || [];
+    if (texts === 'all') texts = await browser.eval('sgViewer.manifest.vocabulary');
+    out.queries = [];
+    for (const t of texts) out.queries.push(await browser.eval(`sgViewer.query(${JSON.stringify(t)})`));
+    out.clicks = [];
+    for (const c of plan.clicks || []) {
+      await browser.eval(`(document.querySelector('input[name=level][value=${c.level || 'instance'}]').click(), sgViewer.setView(${c.view}), sgViewer.frames(1))`);
+      const p = await browser.eval(`sgViewer.pickPixel(${c.x}, ${c.y})`);
+      await browser.eval('window.sgViewer.lastClick = null');
+      await browser.click(p.x, p.y);
+      out.clicks.push({ ...c, ...(await browser.waitFor('window.sgViewer.lastClick', 10000)) });
+    }
+    out.regroup = [];
+    for (const tau of plan.regroup || []) out.regroup.push(await browser.eval(`sgViewer.regroup(${tau})`));
+    out.screenshots = [];
+    for (const s of plan.screenshots || []) {
+      await browser.eval(`(sgViewer.setView(${s.view}), document.getElementById('color').value = ${JSON.stringify(s.color || 'rgb')}, document.getElementById('color').onchange(), ${s.text ? `sgViewer.query(${JSON.stringify(s.text)})` : 'null'})`);
+      await browser.eval(`sgViewer.frames(${s.frames || 4})`);
+      const rect = await browser.eval("(() => { const r = document.getElementById('canvas').getBoundingClientRect(); return { x: r.left, y: r.top, width: r.width, height: r.height }; })()");
+      await browser.screenshot(s.file);
+      out.screenshots.push({ ...s, rect });
+    }
+    if (plan.export) {
+      await browser.eval(`sgViewer.query(${JSON.stringify(plan.export)})`);
+      out.export = await browser.eval('sgViewer.exportSelection()');
+    }
+  }
+} catch (e) {
+  out.failure = e.message;
+  out.console = browser.console;
+}
+await browser.close();
+console.log(JSON.stringify(out, null, 1));
+process.exit(out.failure ? 1 : 0);

@@ -1,0 +1,245 @@
+// The page of `supergseg view` in headless Chromium (experiments/viewer/tools/probe.mjs drives it)
+// against the command line on a short tiny run: every text query selects the instance `supergseg
+// query` selects, the highlighted pixels of a screenshot at a test view overlap `query --export`'s
+// visible mask, a click picks the SuperG `supergseg click` picks, regrouping at another tau_Hier
+// gives GroupSuperGs' parts, and missing or foreign files are reported in the page. Skips with a
+// message where node or Chromium cannot start.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+
+#include "core/config/config.h"
+#include "core/io/file.h"
+#include "core/model/superg_set.h"
+#include "experiments/pipeline/stage2.h"
+#include "tests/cli_runner.h"
+#include "tests/test_paths.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace sg::testing {
+namespace {
+
+class Viewer : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = new fs::path(MakeTempDir("viewer"));
+    const fs::path run = *root_ / "run";
+    // A tiny scene, trained briefly: the page and the command line must agree on any model.
+    for (const std::string& step :
+         {"synth --preset tiny --seed 3 --out " + Q(*root_ / "scene"),
+          "train --stage 1 --data " + Q(*root_ / "scene") + " --out " + Q(run) +
+              " --set stage1.iterations=300",
+          "train --stage 2 --out " + Q(run) + " --set stage2.iterations=30",
+          "train --stage 3 --out " + Q(run) + " --set stage3.iterations=100",
+          "view --run " + Q(run) + " --out " + Q(*root_ / "page")}) {
+      const CliResult r = RunCli(step, *root_);
+      if (r.exit_code != 0) {
+        setup_error_ = new std::string(step + ": " + r.err);
+        return;
+      }
+    }
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*root_);
+    delete root_;
+  }
+  void SetUp() override {
+    if (setup_error_) FAIL() << *setup_error_;
+  }
+
+  // Runs probe.mjs on `page` with `plan`; skips the test when the browser cannot start.
+  json Probe(const fs::path& page, const json& plan) {
+    static int count = 0;
+    const fs::path plan_file = *root_ / ("plan" + std::to_string(++count) + ".json");
+    std::ofstream(plan_file) << plan.dump();
+    const fs::path probe = SourceDir() / "experiments" / "viewer" / "tools" / "probe.mjs";
+    const fs::path out = *root_ / "probe.json", err = *root_ / "probe.err";
+    const std::string command = "node --no-warnings --experimental-websocket " + Q(probe) + " " +
+                                Q(page) + " " + Q(plan_file) + " >" + Q(out) + " 2>" + Q(err);
+    const int status = std::system(command.c_str());
+    const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    if (code == 3 || code == 127) {
+      skipped_ = "headless Chromium or node cannot start here (" + ReadFileBytes(err) +
+                 "); skipping the browser test";
+      return {};
+    }
+    EXPECT_EQ(code, 0) << ReadFileBytes(out) << ReadFileBytes(err);
+    return json::parse(ReadFileBytes(out));
+  }
+
+  static json QueryJson(const std::string& text, const fs::path& out, const std::string& extra = "") {
+    const CliResult r = RunCli("query --run " + Q(*root_ / "run") + " --text " + Q(text) +
+                                   " --out " + Q(out) + extra,
+                               *root_);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return json::parse(ReadFileBytes(out / "query.json"));
+  }
+
+  static fs::path* root_;
+  static std::string* setup_error_;
+  std::string skipped_;
+};
+fs::path* Viewer::root_ = nullptr;
+std::string* Viewer::setup_error_ = nullptr;
+
+// data/viewer.js is `SG.manifest(<json>);`.
+json ReadManifest(const fs::path& page) {
+  const std::string js = ReadFileBytes(page / "data" / "viewer.js");
+  const size_t begin = js.find('('), end = js.rfind(')');
+  return json::parse(js.substr(begin + 1, end - begin - 1));
+}
+
+#define SKIP_WITHOUT_BROWSER() \
+  if (!skipped_.empty()) GTEST_SKIP() << skipped_
+
+TEST_F(Viewer, QueriesSelectWhatTheQueryCommandSelects) {
+  const json page = Probe(*root_ / "page", {{"queries", "all"}});
+  SKIP_WITHOUT_BROWSER();
+  ASSERT_EQ(page.value("state", ""), "ready") << page.dump();
+  ASSERT_FALSE(page["queries"].empty());
+  std::cout << "first frame at " << page["first_frame_ms"].get<double>() << " ms\n";
+  int k = 0;
+  for (const json& q : page["queries"]) {
+    const std::string text = q["text"];
+    const json cli = QueryJson(text, *root_ / ("q" + std::to_string(k++)));
+    EXPECT_EQ(q["instance"].get<int>(), cli["instance"].get<int>()) << text;
+    EXPECT_EQ(q["superg"].get<int>(), cli["superg"].get<int>()) << text;
+    EXPECT_NEAR(q["relevance"].get<double>(), cli["relevance"].get<double>(), 2e-3) << text;
+  }
+}
+
+TEST_F(Viewer, HighlightOverlapsTheExportedMask) {
+  // The query of the first label category, in the colour mode that draws the selection white on
+  // black: a pixel's grey level is the selection's blend weight, thresholded as the C++ mask is.
+  const json manifest = ReadManifest(*root_ / "page");
+  const std::string text = "table";
+  const fs::path exported = *root_ / "export_table";
+  QueryJson(text, *root_ / "q_export", " --export " + Q(exported));
+  json shots = json::array();
+  for (size_t v = 0; v < manifest["views"].size(); ++v)
+    shots.push_back({{"view", v}, {"text", text}, {"color", "mask"}, {"frames", 6},
+                     {"file", (*root_ / ("shot" + std::to_string(v) + ".png")).string()}});
+  const json page = Probe(*root_ / "page", {{"screenshots", shots}});
+  SKIP_WITHOUT_BROWSER();
+  ASSERT_EQ(page.value("state", ""), "ready") << page.dump();
+  const double threshold = manifest["query"]["alpha_threshold"];
+  for (const json& s : page["screenshots"]) {
+    const json& view = manifest["views"][s["view"].get<int>()];
+    const int w = view["width"], h = view["height"];
+    cv::Mat shot = cv::imread(s["file"].get<std::string>(), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(shot.empty());
+    const json& r = s["rect"];
+    const cv::Rect rect(int(std::lround(r["x"].get<double>())), int(std::lround(r["y"].get<double>())),
+                        int(std::lround(r["width"].get<double>())), int(std::lround(r["height"].get<double>())));
+    cv::Mat small;
+    cv::resize(shot(rect), small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+    const cv::Mat highlighted = small > 255 * threshold;
+    std::string stem = view["name"];
+    for (char& c : stem)
+      if (c == '/') c = '_';
+    const cv::Mat mask = cv::imread((exported / "masks" / (stem + "_visible.png")).string(),
+                                    cv::IMREAD_GRAYSCALE) > 127;
+    ASSERT_EQ(mask.size(), highlighted.size());
+    const double both = cv::countNonZero(mask & highlighted),
+                 either = cv::countNonZero(mask | highlighted);
+    if (either == 0) continue;
+    std::cout << "view " << stem << ": IoU " << both / either << " over " << either << " pixels\n";
+    EXPECT_GE(both / either, 0.8) << stem;
+  }
+}
+
+TEST_F(Viewer, ClicksPickTheSuperGOfTheClickCommand) {
+  const json manifest = ReadManifest(*root_ / "page");
+  const json& view = manifest["views"][0];
+  const int w = view["width"], h = view["height"];
+  json clicks = json::array();
+  for (const auto& [fx, fy] : {std::pair{0.5, 0.5}, {0.3, 0.6}, {0.7, 0.4}, {0.5, 0.8}})
+    clicks.push_back({{"view", 0}, {"x", int(fx * w)}, {"y", int(fy * h)}, {"level", "instance"}});
+  const json page = Probe(*root_ / "page", {{"clicks", clicks}});
+  SKIP_WITHOUT_BROWSER();
+  ASSERT_EQ(page.value("state", ""), "ready") << page.dump();
+  int k = 0;
+  for (const json& c : page["clicks"]) {
+    const fs::path out = *root_ / ("click" + std::to_string(k++));
+    const std::string pixel = std::to_string(c["x"].get<int>()) + "," + std::to_string(c["y"].get<int>());
+    const CliResult r = RunCli("click --run " + Q(*root_ / "run") + " --view " +
+                                   std::to_string(view["index"].get<int>()) + " --pixel " + pixel +
+                                   " --level instance --out " + Q(out),
+                               *root_);
+    if (r.exit_code != 0) {  // nothing drawn there: the page must say so too
+      EXPECT_EQ(c["superg"].get<int>(), -1) << pixel << r.err;
+      continue;
+    }
+    const json cli = json::parse(ReadFileBytes(out / "click.json"));
+    EXPECT_EQ(c["superg"].get<int>(), cli["superg"].get<int>()) << pixel;
+    EXPECT_EQ(c["instance"].get<int>(), cli["instance"].get<int>()) << pixel;
+  }
+}
+
+TEST_F(Viewer, RegroupingGivesTheGroupingOfTheRun) {
+  SuperGRun run;
+  LoadSuperGRun(*root_ / "run", &run);
+  const Config config = Config::FromFile(*root_ / "run" / "config.yaml");
+  const GroupingOptions options = GroupingOptions::FromConfig(config);
+  const std::vector<double> taus = {options.tau_hier, 0.6, 0.97};
+  const json page = Probe(*root_ / "page", {{"regroup", taus}});
+  SKIP_WITHOUT_BROWSER();
+  ASSERT_EQ(page.value("state", ""), "ready") << page.dump();
+  for (size_t k = 0; k < taus.size(); ++k) {
+    GroupingOptions o = options;
+    o.tau_hier = taus[k];
+    SuperGSet g = run.superg;
+    GroupSuperGs(&g, o);
+    EXPECT_EQ(page["regroup"][k]["part"].get<std::vector<int>>(), g.part_of_superg) << taus[k];
+    EXPECT_EQ(page["regroup"][k]["parts"].get<int>(), g.num_parts) << taus[k];
+  }
+}
+
+TEST_F(Viewer, ReportsMissingAndForeignFilesInThePage) {
+  const fs::path broken = *root_ / "broken";
+  fs::copy(*root_ / "page", broken, fs::copy_options::recursive);
+  fs::remove(broken / "data" / "superg_part.js");
+  json page = Probe(broken, json::object());
+  SKIP_WITHOUT_BROWSER();
+  EXPECT_EQ(page.value("state", ""), "error");
+  EXPECT_NE(page.value("error", "").find("data/superg_part.js is missing"), std::string::npos)
+      << page.dump();
+  // A data file of another page (another run id).
+  std::string other = ReadFileBytes(*root_ / "page" / "data" / "superg_part.js");
+  const size_t at = other.find("\"run\":\"") + 7;
+  other.replace(at, 8, "00000000");
+  WriteFileAtomic(broken / "data" / "superg_part.js", other);
+  page = Probe(broken, json::object());
+  EXPECT_NE(page.value("error", "").find("belongs to another page"), std::string::npos)
+      << page.dump();
+  fs::remove(broken / "viewer.bundle.js");
+  page = Probe(broken, json::object());
+  EXPECT_NE(page.value("error", "").find("viewer.bundle.js is missing"), std::string::npos)
+      << page.dump();
+}
+
+TEST_F(Viewer, ARunWithoutStage3ShowsTheSceneWithQueriesDisabled) {
+  const fs::path run = *root_ / "run_no_stage3";
+  fs::create_directories(run / "checkpoints");
+  for (const char* f : {"config.yaml", "checkpoints/stage1.ckpt", "checkpoints/stage2.ckpt"})
+    fs::copy_file(*root_ / "run" / f, run / f);
+  const CliResult r = RunCli("view --run " + Q(run) + " --out " + Q(*root_ / "page_no_stage3"), *root_);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("queries disabled"), std::string::npos) << r.out;
+  const json page = Probe(*root_ / "page_no_stage3", json::object());
+  SKIP_WITHOUT_BROWSER();
+  EXPECT_EQ(page.value("state", ""), "ready") << page.dump();
+  EXPECT_FALSE(page["manifest"]["queries"].get<bool>());
+  EXPECT_NE(page["manifest"]["queries_disabled"].get<std::string>().find("stage-3"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace sg::testing
