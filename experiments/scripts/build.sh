@@ -10,7 +10,12 @@ packages=(build-essential cmake pkg-config
           libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
           libyaml-cpp-dev nlohmann-json3-dev libtbb-dev libnanoflann-dev libpcl-dev libgtest-dev libbenchmark-dev
           slurm-wlm munge  # the Slurm backend of `supergseg table` and its test
-          clang)           # the readers' fuzz targets (libFuzzer)
+          clang            # the readers' fuzz targets (libFuzzer)
+          chromium)        # the viewer's browser test (headless, software WebGL)
+# Node and npm bundle the browser viewer of `supergseg view` (npm ci, esbuild): Debian's packages
+# unless a node with npm is installed already (NodeSource's nodejs holds npm and conflicts with
+# Debian's npm package).
+command -v node >/dev/null && command -v npm >/dev/null || packages+=(nodejs npm)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

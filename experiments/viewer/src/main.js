@@ -12,7 +12,7 @@ import { loadData } from './data.js';
 import { regroupParts } from './grouping.js';
 import { pickAlongRay } from './pick.js';
 import { parsePly, plyOfSubset } from './ply.js';
-import { relevance as relevanceOf, selectByRelevance } from './query.js';
+import { negativeCosines, relevance as relevanceOf, selectByRelevance } from './query.js';
 
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
@@ -36,6 +36,7 @@ async function main() {
     $('status').textContent = `loading data ${done}/${total}`;
   });
   api.manifest = m;
+  api.timings.data_ms = performance.now();
   const ply = parsePly(arrays.get('scene.ply'));
   const S = m.superg;
   const views = m.views;
@@ -64,7 +65,9 @@ async function main() {
   renderer.setClearColor(new THREE.Color().setRGB(bg[0], bg[1], bg[2], THREE.SRGBColorSpace), 1);
   const scene = new THREE.Scene();
   const camera = new THREE.PerspectiveCamera(50, view0.width / view0.height, 0.05, 100);
-  scene.add(new SparkRenderer({ renderer }));
+  // As the project's rasterizer draws: splats cut at 3 sigma, alpha >= 1/255, sorted by view depth
+  // (not radially), no level of detail; Spark's default 0.3 px blur is 3DGS's low-pass already.
+  scene.add(new SparkRenderer({ renderer, maxStdDev: 3, minAlpha: 1 / 255, sortRadial: false, enableLod: false }));
   const mesh = new SplatMesh({ fileBytes: arrays.get('scene.ply').slice(), fileType: 'ply' });
   mesh.enableLod = false;
   scene.add(mesh);
@@ -78,6 +81,7 @@ async function main() {
   }
   const rgba = new RgbaArray({ array: new Uint8Array(4 * N), count: N });
   await mesh.initialized;
+  api.timings.splats_ms = performance.now();
   mesh.splatRgba = rgba;
   mesh.updateGenerator();
 
@@ -213,7 +217,8 @@ async function main() {
     ldim = m.files.superg_language.shape[1];
     support = arrays.get('superg_support');
     embeddings = arrays.get('vocabulary');
-    negatives = m.query.relevance_negatives.map((r) => embeddings.subarray(r * ldim, (r + 1) * ldim));
+    const rows = m.query.relevance_negatives.map((r) => embeddings.subarray(r * ldim, (r + 1) * ldim));
+    negatives = negativeCosines(language, ldim, rows);  // the same for every query: once
   }
   function query(text) {
     if (!m.queries) throw new Error(`queries are disabled: ${m.queries_disabled}`);

@@ -4,21 +4,29 @@
 
 const f32 = Math.fround;
 
+function dot(language, dim, row, v) {
+  let sum = 0;
+  for (let c = 0; c < dim; ++c) sum += language[row * dim + c] * v[c];
+  return f32(sum);
+}
+
+// Per negative, every SuperG's cosine with it: they do not depend on the query.
+export function negativeCosines(language, dim, negatives) {
+  const s = language.length / dim;
+  return negatives.map((n) => Float32Array.from({ length: s }, (_, j) => dot(language, dim, j, n)));
+}
+
 // min over the negatives of 1 / (1 + exp(t (cos_neg - cos_query))); the cosine without negatives.
+// `negatives` holds negativeCosines(...).
 export function relevance(language, dim, query, negatives, temperature) {
   const s = language.length / dim;
   const out = new Float32Array(s);
-  const dot = (row, v) => {
-    let sum = 0;
-    for (let c = 0; c < dim; ++c) sum += language[row * dim + c] * v[c];
-    return f32(sum);
-  };
   for (let j = 0; j < s; ++j) {
-    const positive = dot(j, query);
+    const positive = dot(language, dim, j, query);
     if (negatives.length === 0) { out[j] = positive; continue; }
     let worst = 1;
     for (const n of negatives)
-      worst = Math.min(worst, f32(1 / f32(1 + f32(Math.exp(f32(temperature * f32(dot(j, n) - positive)))))));
+      worst = Math.min(worst, f32(1 / f32(1 + f32(Math.exp(f32(temperature * f32(n[j] - positive)))))));
     out[j] = worst;
   }
   return out;

@@ -10,6 +10,9 @@ const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 // Starts Chromium with software WebGL (SwiftShader) and a window of width x height CSS pixels.
 // Throws an Error whose message starts with "chromium:" when it cannot start.
 export async function launch({ width = 800, height = 600, chromium } = {}) {
+  if (typeof WebSocket === 'undefined')
+    throw new Error(`chromium: node ${process.version} has no WebSocket (node >= 20.10 with ` +
+      '--experimental-websocket, or >= 22)');
   const binary = chromium || process.env.SG_CHROMIUM || 'chromium';
   const profile = fs.mkdtempSync(path.join(os.tmpdir(), 'sg-chromium-'));
   const args = ['--headless=new', '--no-sandbox', '--use-angle=swiftshader',

@@ -41,6 +41,7 @@ try {
   } else {
     out.first_frame_ms = await browser.waitFor('window.sgViewer.timings.first_frame_ms', plan.timeout_ms || 180000);
     out.wall_to_first_frame_ms = Date.now() - start;
+    out.timings = await browser.eval('sgViewer.timings');
     out.manifest = await browser.eval('({ superg: sgViewer.manifest.superg, gaussians: sgViewer.manifest.gaussians, queries: sgViewer.manifest.queries, queries_disabled: sgViewer.manifest.queries_disabled, views: sgViewer.manifest.views.length })');
     let texts = plan.queries || [];
     if (texts === 'all') texts = await browser.eval('sgViewer.manifest.vocabulary');

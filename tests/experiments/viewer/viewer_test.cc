@@ -65,7 +65,7 @@ class Viewer : public ::testing::Test {
                                 Q(page) + " " + Q(plan_file) + " >" + Q(out) + " 2>" + Q(err);
     const int status = std::system(command.c_str());
     const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    if (code == 3 || code == 127) {
+    if (code == 3 || code == 9 || code == 127) {  // no browser; node too old (bad option); no node
       skipped_ = "headless Chromium or node cannot start here (" + ReadFileBytes(err) +
                  "); skipping the browser test";
       return {};
@@ -96,11 +96,26 @@ json ReadManifest(const fs::path& page) {
   return json::parse(js.substr(begin + 1, end - begin - 1));
 }
 
+// The texts of the vocabulary but the relevance negatives: a negative's relevance is at most
+// softmax(0) = 0.5 at every SuperG, and which SuperG wins that tie is decided by rounding (the page
+// holds the features in float16).
+std::vector<std::string> Categories(const json& manifest) {
+  std::vector<std::string> texts;
+  for (size_t k = 0; k < manifest["vocabulary"].size(); ++k) {
+    bool negative = false;
+    for (const json& n : manifest["query"]["relevance_negatives"]) negative |= n.get<size_t>() == k;
+    if (!negative) texts.push_back(manifest["vocabulary"][k]);
+  }
+  return texts;
+}
+
 #define SKIP_WITHOUT_BROWSER() \
   if (!skipped_.empty()) GTEST_SKIP() << skipped_
 
 TEST_F(Viewer, QueriesSelectWhatTheQueryCommandSelects) {
-  const json page = Probe(*root_ / "page", {{"queries", "all"}});
+  const std::vector<std::string> texts = Categories(ReadManifest(*root_ / "page"));
+  ASSERT_FALSE(texts.empty());
+  const json page = Probe(*root_ / "page", {{"queries", texts}});
   SKIP_WITHOUT_BROWSER();
   ASSERT_EQ(page.value("state", ""), "ready") << page.dump();
   ASSERT_FALSE(page["queries"].empty());
@@ -116,11 +131,20 @@ TEST_F(Viewer, QueriesSelectWhatTheQueryCommandSelects) {
 }
 
 TEST_F(Viewer, HighlightOverlapsTheExportedMask) {
-  // The query of the first label category, in the colour mode that draws the selection white on
-  // black: a pixel's grey level is the selection's blend weight, thresholded as the C++ mask is.
+  // The query whose selection shows most in the test views (a briefly trained model selects small
+  // pieces for many texts), screenshot in the colour mode that draws the selection white on black:
+  // a pixel's grey level is the selection's blend weight, thresholded as the C++ mask is.
   const json manifest = ReadManifest(*root_ / "page");
-  const std::string text = "table";
-  const fs::path exported = *root_ / "export_table";
+  std::string text;
+  int most = 0, k = 0;
+  for (const std::string& t : Categories(manifest)) {
+    const json q = QueryJson(t, *root_ / ("qe" + std::to_string(k++)));
+    int visible = 0;
+    for (const json& v : q["views"]) visible += v["visible_pixels"].get<int>();
+    if (visible > most) most = visible, text = t;
+  }
+  ASSERT_GE(most, 30) << "no query selects a visible object: the run is too short";
+  const fs::path exported = *root_ / "export";
   QueryJson(text, *root_ / "q_export", " --export " + Q(exported));
   json shots = json::array();
   for (size_t v = 0; v < manifest["views"].size(); ++v)
@@ -150,8 +174,9 @@ TEST_F(Viewer, HighlightOverlapsTheExportedMask) {
     const double both = cv::countNonZero(mask & highlighted),
                  either = cv::countNonZero(mask | highlighted);
     if (either == 0) continue;
-    std::cout << "view " << stem << ": IoU " << both / either << " over " << either << " pixels\n";
-    EXPECT_GE(both / either, 0.8) << stem;
+    std::cout << "\"" << text << "\" at " << stem << ": IoU " << both / either << " over " << either
+              << " pixels\n";
+    EXPECT_GE(both / either, 0.8) << text << " at " << stem;
   }
 }
 
