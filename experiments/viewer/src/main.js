@@ -238,6 +238,7 @@ async function main() {
     $('query-result').textContent = `"${text}": instance ${sel.instance} (SuperG ${sel.superg}, ` +
       `relevance ${sel.relevance.toFixed(3)}), ${(t1 - t0).toFixed(1)} ms`;
     api.lastQuery = result;
+    $('text').value = text;
     return result;
   }
   // Query, then wait for the frame that shows it: the re-highlight time.
