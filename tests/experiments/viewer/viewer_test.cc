@@ -115,7 +115,7 @@ std::vector<std::string> Categories(const json& manifest) {
 TEST_F(Viewer, QueriesSelectWhatTheQueryCommandSelects) {
   const std::vector<std::string> texts = Categories(ReadManifest(*root_ / "page"));
   ASSERT_FALSE(texts.empty());
-  const json page = Probe(*root_ / "page", {{"queries", texts}});
+  const json page = Probe(*root_ / "page", {{"queries", texts}, {"export", texts[0]}});
   SKIP_WITHOUT_BROWSER();
   ASSERT_EQ(page.value("state", ""), "ready") << page.dump();
   ASSERT_FALSE(page["queries"].empty());
@@ -128,6 +128,12 @@ TEST_F(Viewer, QueriesSelectWhatTheQueryCommandSelects) {
     EXPECT_EQ(q["superg"].get<int>(), cli["superg"].get<int>()) << text;
     EXPECT_NEAR(q["relevance"].get<double>(), cli["relevance"].get<double>(), 2e-3) << text;
   }
+  // The page's download holds the Gaussians of `query --export`'s object.ply.
+  const fs::path exported = *root_ / "export_first";
+  QueryJson(texts[0], *root_ / "q_first", " --export " + Q(exported));
+  const std::string ply = ReadFileBytes(exported / "object.ply");
+  const size_t at = ply.find("element vertex ") + 15;
+  EXPECT_EQ(page["export"]["gaussians"].get<long>(), std::stol(ply.substr(at, ply.find('\n', at) - at)));
 }
 
 TEST_F(Viewer, HighlightOverlapsTheExportedMask) {
