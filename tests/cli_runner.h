@@ -1,6 +1,7 @@
 // Runs the built `supergseg` executable for the command-line tests.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdlib>
@@ -28,5 +29,18 @@ inline CliResult RunCli(const std::string& args, const std::filesystem::path& sc
 
 // A path quoted for the shell.
 inline std::string Q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
+// Short stages 2 (k-means, 20 SuperGs) and 3 (20 steps) on a run whose stage 1 is done; a failure
+// fails the calling test with the command's error output.
+inline void TrainShortStagesTwoAndThree(const std::filesystem::path& run,
+                                        const std::filesystem::path& scratch) {
+  const CliResult two = RunCli("train --stage 2 --out " + Q(run) +
+                                   " --set stage2.clustering=kmeans --set stage2.num_superg=20",
+                               scratch);
+  ASSERT_EQ(two.exit_code, 0) << two.err;
+  const CliResult three =
+      RunCli("train --stage 3 --out " + Q(run) + " --set stage3.iterations=20", scratch);
+  ASSERT_EQ(three.exit_code, 0) << three.err;
+}
 
 }  // namespace sg::testing

@@ -21,6 +21,7 @@ namespace {
 
 using testing::CliResult;
 using testing::RunCli;
+using testing::TrainShortStagesTwoAndThree;
 
 class Cli : public ::testing::Test {
  protected:
@@ -182,13 +183,8 @@ TEST_F(Cli, TrainStage1ResumesAndRefusesToOverwrite) {
   // The later stages, the query and the evaluation find the scene through the saved config.
   EXPECT_EQ(Config::FromFile(run / "config.yaml").GetString("scene.path"),
             fs::absolute(*root_ / "scene").string());
-  const CliResult two = RunCli("train --stage 2 --out " + Q(run) +
-                                   " --set stage2.clustering=kmeans --set stage2.num_superg=20",
-                               scratch_);
-  ASSERT_EQ(two.exit_code, 0) << two.err;
-  const CliResult three =
-      RunCli("train --stage 3 --out " + Q(run) + " --set stage3.iterations=20", scratch_);
-  ASSERT_EQ(three.exit_code, 0) << three.err;
+  TrainShortStagesTwoAndThree(run, scratch_);
+  if (HasFatalFailure()) return;
   EXPECT_FALSE(fs::exists(run / "scene"));  // no synthetic scene generated in its place
   const CliResult query = RunCli("query --run " + Q(run) + " --text table --size 96x72", scratch_);
   ASSERT_EQ(query.exit_code, 0) << query.err;

@@ -19,6 +19,7 @@ namespace {
 using testing::CliResult;
 using testing::Q;
 using testing::RunCli;
+using testing::TrainShortStagesTwoAndThree;
 
 void ExpectFiniteMetrics(const fs::path& file) {
   const nlohmann::json j = ReadJsonFile(file);
@@ -52,13 +53,8 @@ TEST(ScanNetCli, SynthTrainAndEvaluateBothProtocols) {
       "train --stage 1 --data " + Q(scene) + " --out " + Q(run) + " --set stage1.iterations=12",
       root);
   ASSERT_EQ(one.exit_code, 0) << one.err;
-  const CliResult two = RunCli("train --stage 2 --out " + Q(run) +
-                                   " --set stage2.clustering=kmeans --set stage2.num_superg=20",
-                               root);
-  ASSERT_EQ(two.exit_code, 0) << two.err;
-  const CliResult three =
-      RunCli("train --stage 3 --out " + Q(run) + " --set stage3.iterations=20", root);
-  ASSERT_EQ(three.exit_code, 0) << three.err;
+  TrainShortStagesTwoAndThree(run, root);
+  if (HasFatalFailure()) return;
 
   const CliResult eval2d = RunCli("eval --run " + Q(run) + " --protocol scannet", root);
   ASSERT_EQ(eval2d.exit_code, 0) << eval2d.err;
