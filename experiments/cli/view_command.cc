@@ -33,8 +33,10 @@ fs::path ViewerAssets() {
 }  // namespace
 
 int RunView(const Invocation& invocation) {
-  if (FLAGS_run.empty()) throw Error("--run", "required: a run folder with stages 1 and 2 (3 for "
-                                              "text queries)");
+  if (FLAGS_run.empty())
+    throw Error("--run",
+                "required: a run folder with stages 1 and 2 (3 for "
+                "text queries)");
   const fs::path run = FLAGS_run;
   const fs::path assets = ViewerAssets();
   const RunScene rs = LoadRunScene(run, invocation);

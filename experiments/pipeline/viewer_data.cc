@@ -48,8 +48,7 @@ std::string Base64(const std::string& in) {
     uint32_t v = 0;
     for (size_t k = 0; k < 3; ++k)
       v = (v << 8) | (k < n ? static_cast<unsigned char>(in[i + k]) : 0u);
-    for (size_t k = 0; k < 4; ++k)
-      out += k <= n ? table[(v >> (18 - 6 * k)) & 63] : '=';
+    for (size_t k = 0; k < 4; ++k) out += k <= n ? table[(v >> (18 - 6 * k)) & 63] : '=';
   }
   return out;
 }
@@ -91,7 +90,8 @@ std::vector<int32_t> PickBuffer(const SuperGRun& run, const raster::RasterCamera
     int best = -1;
     float most = 0;
     for (uint32_t e = w.offsets[r]; e < w.offsets[r + 1]; ++e)
-      if (w.weight[e] > 0 && (best < 0 || w.weight[e] > most)) best = w.superg[e], most = w.weight[e];
+      if (w.weight[e] > 0 && (best < 0 || w.weight[e] > most))
+        best = w.superg[e], most = w.weight[e];
     pick[w.pixels[r]] = best;
   }
   return pick;

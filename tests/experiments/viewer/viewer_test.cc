@@ -74,10 +74,11 @@ class Viewer : public ::testing::Test {
     return json::parse(ReadFileBytes(out));
   }
 
-  static json QueryJson(const std::string& text, const fs::path& out, const std::string& extra = "") {
-    const CliResult r = RunCli("query --run " + Q(*root_ / "run") + " --text " + Q(text) +
-                                   " --out " + Q(out) + extra,
-                               *root_);
+  static json QueryJson(const std::string& text, const fs::path& out,
+                        const std::string& extra = "") {
+    const CliResult r = RunCli(
+        "query --run " + Q(*root_ / "run") + " --text " + Q(text) + " --out " + Q(out) + extra,
+        *root_);
     EXPECT_EQ(r.exit_code, 0) << r.err;
     return json::parse(ReadFileBytes(out / "query.json"));
   }
@@ -133,7 +134,8 @@ TEST_F(Viewer, QueriesSelectWhatTheQueryCommandSelects) {
   QueryJson(texts[0], *root_ / "q_first", " --export " + Q(exported));
   const std::string ply = ReadFileBytes(exported / "object.ply");
   const size_t at = ply.find("element vertex ") + 15;
-  EXPECT_EQ(page["export"]["gaussians"].get<long>(), std::stol(ply.substr(at, ply.find('\n', at) - at)));
+  EXPECT_EQ(page["export"]["gaussians"].get<long>(),
+            std::stol(ply.substr(at, ply.find('\n', at) - at)));
 }
 
 TEST_F(Viewer, HighlightOverlapsTheExportedMask) {
@@ -154,7 +156,10 @@ TEST_F(Viewer, HighlightOverlapsTheExportedMask) {
   QueryJson(text, *root_ / "q_export", " --export " + Q(exported));
   json shots = json::array();
   for (size_t v = 0; v < manifest["views"].size(); ++v)
-    shots.push_back({{"view", v}, {"text", text}, {"color", "mask"}, {"frames", 6},
+    shots.push_back({{"view", v},
+                     {"text", text},
+                     {"color", "mask"},
+                     {"frames", 6},
                      {"file", (*root_ / ("shot" + std::to_string(v) + ".png")).string()}});
   const json page = Probe(*root_ / "page", {{"screenshots", shots}});
   SKIP_WITHOUT_BROWSER();
@@ -166,8 +171,9 @@ TEST_F(Viewer, HighlightOverlapsTheExportedMask) {
     cv::Mat shot = cv::imread(s["file"].get<std::string>(), cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(shot.empty());
     const json& r = s["rect"];
-    const cv::Rect rect(int(std::lround(r["x"].get<double>())), int(std::lround(r["y"].get<double>())),
-                        int(std::lround(r["width"].get<double>())), int(std::lround(r["height"].get<double>())));
+    const cv::Rect rect(
+        int(std::lround(r["x"].get<double>())), int(std::lround(r["y"].get<double>())),
+        int(std::lround(r["width"].get<double>())), int(std::lround(r["height"].get<double>())));
     cv::Mat small;
     cv::resize(shot(rect), small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
     const cv::Mat highlighted = small > 255 * threshold;
@@ -199,7 +205,8 @@ TEST_F(Viewer, ClicksPickTheSuperGOfTheClickCommand) {
   int k = 0;
   for (const json& c : page["clicks"]) {
     const fs::path out = *root_ / ("click" + std::to_string(k++));
-    const std::string pixel = std::to_string(c["x"].get<int>()) + "," + std::to_string(c["y"].get<int>());
+    const std::string pixel =
+        std::to_string(c["x"].get<int>()) + "," + std::to_string(c["y"].get<int>());
     const CliResult r = RunCli("click --run " + Q(*root_ / "run") + " --view " +
                                    std::to_string(view["index"].get<int>()) + " --pixel " + pixel +
                                    " --level instance --out " + Q(out),
@@ -261,7 +268,8 @@ TEST_F(Viewer, ARunWithoutStage3ShowsTheSceneWithQueriesDisabled) {
   fs::create_directories(run / "checkpoints");
   for (const char* f : {"config.yaml", "checkpoints/stage1.ckpt", "checkpoints/stage2.ckpt"})
     fs::copy_file(*root_ / "run" / f, run / f);
-  const CliResult r = RunCli("view --run " + Q(run) + " --out " + Q(*root_ / "page_no_stage3"), *root_);
+  const CliResult r =
+      RunCli("view --run " + Q(run) + " --out " + Q(*root_ / "page_no_stage3"), *root_);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("queries disabled"), std::string::npos) << r.out;
   const json page = Probe(*root_ / "page_no_stage3", json::object());
