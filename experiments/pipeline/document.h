@@ -48,4 +48,7 @@ std::string Score(double value, int decimals = 3);
 // A number with `decimals` fixed digits.
 std::string Fixed(double value, int decimals);
 
+// Standard Base64 (RFC 4648, with padding), for bytes embedded in HTML and scripts.
+std::string Base64(const std::string& bytes);
+
 }  // namespace sg

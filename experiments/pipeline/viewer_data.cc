@@ -15,6 +15,7 @@
 #include "core/model/superg_graph.h"
 #include "core/model/superg_weights.h"
 #include "core/raster_camera.h"
+#include "experiments/pipeline/document.h"
 #include "experiments/pipeline/query.h"
 #include "experiments/pipeline/stage3.h"
 
@@ -37,20 +38,6 @@ std::string Hex(uint32_t v) {
   std::string s(8, '0');
   for (int i = 7; i >= 0; --i, v >>= 4) s[i] = digits[v & 15];
   return s;
-}
-
-std::string Base64(const std::string& in) {
-  static const char* table = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  out.reserve((in.size() + 2) / 3 * 4);
-  for (size_t i = 0; i < in.size(); i += 3) {
-    const size_t n = std::min<size_t>(3, in.size() - i);
-    uint32_t v = 0;
-    for (size_t k = 0; k < 3; ++k)
-      v = (v << 8) | (k < n ? static_cast<unsigned char>(in[i + k]) : 0u);
-    for (size_t k = 0; k < 4; ++k) out += k <= n ? table[(v >> (18 - 6 * k)) & 63] : '=';
-  }
-  return out;
 }
 
 template <typename T>
