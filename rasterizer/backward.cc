@@ -26,7 +26,11 @@ struct BackwardTile {
   int x0, y0, width;  // width: columns inside the image
   alignas(64) std::array<S, kTilePixels> T, g_final, g_depth, rec_depth, rec_dot;
   alignas(64) std::array<int32_t, kTilePixels> last;
-  std::vector<S> lanes;  // channels x kTile: per-lane channel gradient sums of the SIMD form
+  std::vector<S> lanes;  // dense x kTile: per-lane channel gradient sums of the SIMD form
+  // The sampled pixels (bit lx of sampled_rows[ly]) and their upstream gradients of the sparse
+  // channels, pixel-major: gathered once per tile from the planar image gradient.
+  std::array<uint32_t, kTile> sampled_rows{};
+  std::vector<S> sparse_grad;  // pixels x (channels - dense)
 };
 
 template <typename S>
@@ -34,7 +38,21 @@ struct BackwardInputs {
   const S* grad_image;  // channels x H x W
   bool depth;
   int W, H, channels;
+  int dense;  // channels [dense, channels) take gradients at the sampled pixels only
 };
+
+// A sampled pixel's share of a pair's sparse channel gradients (weight w times the upstream
+// gradients, added to d_values) and its <values, gradients> (returned).
+template <typename S>
+inline S AddSparseGradients(const S* values, S w, const S* g, int dense, int sparse,
+                            S* __restrict d_values) {
+  S vg = 0;
+  for (int c = 0; c < sparse; ++c) {
+    d_values[c] += w * g[c];
+    vg += values[dense + c] * g[c];
+  }
+  return vg;
+}
 
 // The scalar form, used in double precision: per pixel of the box that blended the Gaussian, undo
 // its blend (T), then chain the pixel's upstream gradients to alpha and on to the 2D mean, conic
@@ -61,10 +79,14 @@ void PairGradients(const S* rec, const S* values, const SubRect& box, uint32_t /
       const S w = alpha * T;
       const S* gp = in.grad_image + static_cast<size_t>(tile->y0 + ly) * in.W + tile->x0 + lx;
       S vg = 0;
-      for (int c = 0; c < in.channels; ++c) {
+      for (int c = 0; c < in.dense; ++c) {
         grads[kPairFields + c] += w * gp[c * plane];
         vg += values[c] * gp[c * plane];
       }
+      const int sparse = in.channels - in.dense;
+      if (sparse > 0 && (tile->sampled_rows[ly] >> lx & 1))
+        vg += AddSparseGradients(values, w, &tile->sparse_grad[static_cast<size_t>(k) * sparse],
+                                 in.dense, sparse, grads + kPairFields + in.dense);
       // d pixel / d alpha: own colour minus what shows through from behind, scaled by T.
       S d_alpha = (vg - tile->rec_dot[k]) * T;
       tile->rec_dot[k] = alpha * vg + (1 - alpha) * tile->rec_dot[k];
@@ -118,7 +140,10 @@ __attribute__((always_inline)) inline void PairGradientRows(
   const F Adxdx = A * dx * dx, Bdx = B * dx, dxdx = dx * dx;
   F s0{}, sx{}, sy{}, sxx{}, sxy{}, syy{}, acc_d{};
   F acc_c[NC > 0 ? NC : 1] = {};
-  const int channels = NC > 0 ? NC : in.channels;
+  const int channels = NC > 0 ? NC : in.dense;
+  const int sparse = in.channels - in.dense;
+  float* sparse_sums = grads + kPairFields + in.dense;
+  std::fill_n(sparse_sums, sparse, 0.0f);
   const int width = tile->width - h;
   float* lanes = tile->lanes.data();
   if (NC == 0) std::fill_n(lanes, static_cast<size_t>(channels) * L, 0.0f);
@@ -141,6 +166,14 @@ __attribute__((always_inline)) inline void PairGradientRows(
         Store(lanes + c * L, Load<F>(lanes + c * L) + w * g);
       vg += values[c] * g;
     }
+    if (sparse > 0)
+      for (uint32_t sampled = Bits(m) & tile->sampled_rows[ly] >> h; sampled;
+           sampled &= sampled - 1) {
+        const int l = __builtin_ctz(sampled);
+        vg[l] += AddSparseGradients(values, static_cast<float>(w[l]),
+                                    &tile->sparse_grad[static_cast<size_t>(row + l) * sparse],
+                                    in.dense, sparse, sparse_sums);
+      }
     const F rd = Load<F>(&tile->rec_dot[row]);
     const F am = m ? a.alpha : F{};
     F d_alpha = (vg - rd) * T;
@@ -195,7 +228,7 @@ template <int L>
 void PairGradientRowsOf(const float* rec, const float* values, const SubRect& box, uint32_t rows,
                         int32_t rank, int h, const BackwardInputs<float>& in,
                         BackwardTile<float>* tile, float* grads) {
-  if (in.channels == 3)
+  if (in.dense == 3)
     return PairGradientRows<L, 3>(rec, values, box, rows, rank, h, in, tile, grads);
   PairGradientRows<L, 0>(rec, values, box, rows, rank, h, in, tile, grads);
 }
@@ -223,10 +256,13 @@ void PairGradients(const float* rec, const float* values, const SubRect& reach, 
 
 template <typename S>
 void BlendBackward(const RasterCamera& camera, const BasicGaussianInputs<S>& gaussians,
-                   const S* background, const HugeVector<S>& records, const TileBins<S>& bins,
-                   const BlendState<S>& state, const S* grad_image, const S* grad_alpha,
-                   const S* grad_depth, BackwardSums<S>* sums, HugeVector<S>* d_values,
-                   PhaseTimes* times) {
+                   const BasicRenderOptions<S>& options, const HugeVector<S>& records,
+                   const TileBins<S>& bins, const BlendState<S>& state, const S* grad_image,
+                   const S* grad_alpha, const S* grad_depth, BackwardSums<S>* sums,
+                   HugeVector<S>* d_values, PhaseTimes* times) {
+  const S* background = options.background;
+  const uint8_t* sampled = options.sampled;
+  const int dense_channels = options.dense_channels;
   const std::vector<uint32_t>& tile_ranges = bins.tile_ranges;
   const HugeVector<uint32_t>& pair_gaussian = bins.pair_gaussian;
   const HugeVector<uint32_t>& pair_used = state.pair_used;
@@ -235,7 +271,9 @@ void BlendBackward(const RasterCamera& camera, const BasicGaussianInputs<S>& gau
   const int tiles = grid.count();
   const uint32_t num_pairs = static_cast<uint32_t>(pair_gaussian.size());
   auto clock = std::chrono::steady_clock::now();
-  const BackwardInputs<S> inputs{grad_image, grad_depth != nullptr, W, H, C};
+  const BackwardInputs<S> inputs{grad_image, grad_depth != nullptr,       W, H,
+                                 C,          sampled ? dense_channels : C};
+  const int sparse = C - inputs.dense;
   const int fields = kPairFields + C;  // per pair: its gradients, then its channel gradients
 
   // Fills the records of tile t's pairs up to the last one some pixel blended (their count goes
@@ -249,7 +287,8 @@ void BlendBackward(const RasterCamera& camera, const BasicGaussianInputs<S>& gau
     tile.x0 = (t % grid.cols) * kTile;
     tile.y0 = (t / grid.cols) * kTile;
     tile.width = std::min(kTile, W - tile.x0);
-    tile.lanes.resize(static_cast<size_t>(C) * kTile);
+    tile.lanes.resize(static_cast<size_t>(inputs.dense) * kTile);
+    if (sparse > 0) tile.sparse_grad.resize(static_cast<size_t>(sparse) * kTilePixels);
     int32_t max_last = 0;
     for (int k = 0; k < kTilePixels; ++k) {
       const int x = tile.x0 + k % kTile, y = tile.y0 + k / kTile;
@@ -260,9 +299,16 @@ void BlendBackward(const RasterCamera& camera, const BasicGaussianInputs<S>& gau
       tile.T[k] = inside ? state.final_transmittance[pixel] : 1.0f;
       tile.g_depth[k] = inside && grad_depth ? grad_depth[pixel] : 0.0f;
       tile.rec_depth[k] = tile.rec_dot[k] = 0;
+      const bool sampled_pixel = sparse > 0 && inside && sampled[pixel];
+      if (sampled_pixel) {
+        tile.sampled_rows[k / kTile] |= 1u << (k % kTile);
+        for (int c = 0; c < sparse; ++c)
+          tile.sparse_grad[static_cast<size_t>(k) * sparse + c] =
+              grad_image[static_cast<size_t>(inputs.dense + c) * W * H + pixel];
+      }
       S bg_dot = 0;
       if (background && inside)
-        for (int c = 0; c < C; ++c)
+        for (int c = 0; c < (sampled_pixel || sparse == 0 ? C : inputs.dense); ++c)
           bg_dot += background[c] * grad_image[static_cast<size_t>(c) * W * H + pixel];
       tile.g_final[k] = (-bg_dot + (inside && grad_alpha ? grad_alpha[pixel] : S(0))) * tile.T[k];
     }
@@ -352,13 +398,15 @@ void BlendBackward(const RasterCamera& camera, const BasicGaussianInputs<S>& gau
   }
 }
 
-template void BlendBackward(const RasterCamera&, const BasicGaussianInputs<float>&, const float*,
-                            const HugeVector<float>&, const TileBins<float>&,
-                            const BlendState<float>&, const float*, const float*, const float*,
-                            BackwardSums<float>*, HugeVector<float>*, PhaseTimes*);
-template void BlendBackward(const RasterCamera&, const BasicGaussianInputs<double>&, const double*,
-                            const HugeVector<double>&, const TileBins<double>&,
-                            const BlendState<double>&, const double*, const double*, const double*,
-                            BackwardSums<double>*, HugeVector<double>*, PhaseTimes*);
+template void BlendBackward(const RasterCamera&, const BasicGaussianInputs<float>&,
+                            const BasicRenderOptions<float>&, const HugeVector<float>&,
+                            const TileBins<float>&, const BlendState<float>&, const float*,
+                            const float*, const float*, BackwardSums<float>*, HugeVector<float>*,
+                            PhaseTimes*);
+template void BlendBackward(const RasterCamera&, const BasicGaussianInputs<double>&,
+                            const BasicRenderOptions<double>&, const HugeVector<double>&,
+                            const TileBins<double>&, const BlendState<double>&, const double*,
+                            const double*, const double*, BackwardSums<double>*,
+                            HugeVector<double>*, PhaseTimes*);
 
 }  // namespace sg::raster

@@ -16,6 +16,8 @@ struct RasterCamera;
 struct PhaseTimes;
 template <typename S>
 struct BasicGaussianInputs;
+template <typename S>
+struct BasicRenderOptions;
 
 // Gradients of one Gaussian-tile pair, and of one Gaussian summed over its pairs.
 enum PairField { kGu, kGv, kGA, kGB, kGC, kGOpacity, kGDepth, kPairFields };
@@ -34,12 +36,13 @@ struct BackwardSums {
 // Chains the upstream gradients of the last BlendForward's outputs (grad_image: channels x H x W;
 // grad_alpha and grad_depth H x W or null) to its pairs and sums them per Gaussian into
 // sums->geometry and d_values (N x channels; rows of Gaussians outside bins.order are not
-// written). Adds the phases' times to times->blend and times->sum.
+// written). `options` are the forward's (background, sampled pixels). Adds the phases' times to
+// times->blend and times->sum.
 template <typename S>
 void BlendBackward(const RasterCamera& camera, const BasicGaussianInputs<S>& gaussians,
-                   const S* background, const HugeVector<S>& records, const TileBins<S>& bins,
-                   const BlendState<S>& state, const S* grad_image, const S* grad_alpha,
-                   const S* grad_depth, BackwardSums<S>* sums, HugeVector<S>* d_values,
-                   PhaseTimes* times);
+                   const BasicRenderOptions<S>& options, const HugeVector<S>& records,
+                   const TileBins<S>& bins, const BlendState<S>& state, const S* grad_image,
+                   const S* grad_alpha, const S* grad_depth, BackwardSums<S>* sums,
+                   HugeVector<S>* d_values, PhaseTimes* times);
 
 }  // namespace sg::raster

@@ -50,10 +50,20 @@ inline int32_t BlendRow(int x_begin, int x_end, S dy, S u, S A, S B, S C, S opac
 template <typename S>
 struct ForwardTile {
   int x0, y0, channels;
+  // Channels [dense, channels) blend only at the sampled pixels: bit lx of sampled_rows[ly].
+  int dense, sparse;
+  std::array<uint32_t, kTile> sampled_rows{};
   alignas(64) std::array<S, kTilePixels> T, depth;
   alignas(64) std::array<int32_t, kTilePixels> last, done;
-  std::vector<S> acc;  // channels x pixels
+  std::vector<S> acc;         // dense x pixels
+  std::vector<S> sparse_acc;  // pixels x sparse (pixel-major: a sampled pixel's channels in a run)
 };
+
+// Adds a Gaussian's sparse channel values times the weight of one sampled pixel.
+template <typename S>
+inline void AddSparse(const S* values, S w, int dense, int sparse, S* __restrict acc) {
+  for (int c = 0; c < sparse; ++c) acc[c] += values[dense + c] * w;
+}
 
 // Blends one Gaussian (projection record `rec`, channel values `values`) into the pixels `box` of
 // a tile, adding its values and depth times the blend weights; returns how many pixels stopped.
@@ -72,10 +82,15 @@ int BlendBox(const S* rec, const S* values, bool depth, const SubRect& box, int3
         BlendRow(tile->x0 + box.x0, tile->x0 + box.x1 + 1, dy, rec[kU], rec[kA], rec[kB], rec[kC],
                  rec[kOpacity], rank, &tile->T[at], w, &tile->last[at], &tile->done[at], &stopped);
     if (blended == 0) continue;
-    for (int c = 0; c < tile->channels; ++c) {
+    for (int c = 0; c < tile->dense; ++c) {
       S* a = &tile->acc[static_cast<size_t>(c) * kTilePixels + at];
       for (int i = 0; i < n; ++i) a[i] += values[c] * w[i];
     }
+    if (tile->sparse > 0)
+      for (int i = 0; i < n; ++i)
+        if (w[i] != 0 && (tile->sampled_rows[ly] >> (box.x0 + i) & 1))
+          AddSparse(values, w[i], tile->dense, tile->sparse,
+                    &tile->sparse_acc[static_cast<size_t>(at + i) * tile->sparse]);
     if (depth)
       for (int i = 0; i < n; ++i) tile->depth[at + i] += rec[kDepth] * w[i];
   }
@@ -117,8 +132,14 @@ __attribute__((always_inline)) inline int BlendBoxRows(const float* rec, const f
     Store(&tile->last[row], use ? I{} + rank : Load<I>(&tile->last[row]));
     // The weights stay in registers: channel accumulation fused into the row pass.
     float* acc = &tile->acc[row];
-    for (int c = 0; c < tile->channels; ++c, acc += kTilePixels)
+    for (int c = 0; c < tile->dense; ++c, acc += kTilePixels)
       Store(acc, Load<F>(acc) + values[c] * w);
+    if (tile->sparse > 0)
+      for (uint32_t lanes = Bits(use) & tile->sampled_rows[ly] >> h; lanes; lanes &= lanes - 1) {
+        const int l = __builtin_ctz(lanes);
+        AddSparse(values, static_cast<float>(w[l]), tile->dense, tile->sparse,
+                  &tile->sparse_acc[static_cast<size_t>(row + l) * tile->sparse]);
+      }
     if (depth) Store(&tile->depth[row], Load<F>(&tile->depth[row]) + rec[kDepth] * w);
   };
   // Rows in twos: the two alphas' exp chains are independent, so the core overlaps them.
@@ -166,7 +187,17 @@ int64_t BlendForward(const RasterCamera& camera, const BasicGaussianInputs<S>& g
     tile.x0 = (t % grid.cols) * kTile;
     tile.y0 = (t / grid.cols) * kTile;
     tile.channels = C;
-    tile.acc.assign(static_cast<size_t>(C) * kTilePixels, 0.0f);
+    tile.dense = options.sampled ? options.dense_channels : C;
+    tile.sparse = C - tile.dense;
+    tile.acc.assign(static_cast<size_t>(tile.dense) * kTilePixels, 0.0f);
+    if (tile.sparse > 0) {
+      tile.sparse_acc.assign(static_cast<size_t>(tile.sparse) * kTilePixels, 0.0f);
+      for (int k = 0; k < kTilePixels; ++k) {
+        const int x = tile.x0 + k % kTile, y = tile.y0 + k / kTile;
+        if (x < W && y < H && options.sampled[static_cast<size_t>(y) * W + x])
+          tile.sampled_rows[k / kTile] |= 1u << (k % kTile);
+      }
+    }
     int active = 0;
     for (int k = 0; k < kTilePixels; ++k) {
       tile.T[k] = 1.0f;
@@ -201,10 +232,16 @@ int64_t BlendForward(const RasterCamera& camera, const BasicGaussianInputs<S>& g
       const int x = tile.x0 + k % kTile, y = tile.y0 + k / kTile;
       if (x >= W || y >= H) continue;
       const size_t pixel = static_cast<size_t>(y) * W + x;
-      for (int c = 0; c < C; ++c)
+      auto background = [&](int c) { return options.background ? options.background[c] : S(0); };
+      for (int c = 0; c < tile.dense; ++c)
         output->image[static_cast<size_t>(c) * W * H + pixel] =
-            tile.acc[static_cast<size_t>(c) * kTilePixels + k] +
-            tile.T[k] * (options.background ? options.background[c] : 0.0f);
+            tile.acc[static_cast<size_t>(c) * kTilePixels + k] + tile.T[k] * background(c);
+      const bool sampled = tile.sampled_rows[k / kTile] >> (k % kTile) & 1;
+      for (int c = tile.dense; c < C; ++c)
+        output->image[static_cast<size_t>(c) * W * H + pixel] =
+            sampled ? tile.sparse_acc[static_cast<size_t>(k) * tile.sparse + c - tile.dense] +
+                          tile.T[k] * background(c)
+                    : S(0);
       output->alpha[pixel] = 1 - tile.T[k];
       if (options.depth) output->depth[pixel] = tile.depth[k];
       state->final_transmittance[pixel] = tile.T[k];

@@ -21,6 +21,9 @@ void BasicRasterizer<S>::Forward(const RasterCamera& camera, const GaussianInput
                                  const RenderOptions& options, RenderOutput* output) {
   if (camera.width <= 0 || camera.height <= 0) throw std::invalid_argument("empty image");
   if (gaussians.channels <= 0) throw std::invalid_argument("no channels");
+  if (options.sampled &&
+      (options.dense_channels < 0 || options.dense_channels > gaussians.channels))
+    throw std::invalid_argument("dense_channels outside [0, channels]");
   camera_ = camera;
   gaussians_ = gaussians;
   options_ = options;
@@ -79,8 +82,8 @@ void BasicRasterizer<S>::Backward(const S* grad_image, const S* grad_alpha, cons
   PhaseTimes& times = stats_.backward;
   times = PhaseTimes{};
   // 1. Per pair, its gradients, summed per Gaussian.
-  BlendBackward(camera, gaussians, options_.background, projected_, bins_, blend_, grad_image,
-                grad_alpha, grad_depth, &sums_, &out->values, &times);
+  BlendBackward(camera, gaussians, options_, projected_, bins_, blend_, grad_image, grad_alpha,
+                grad_depth, &sums_, &out->values, &times);
   auto clock = std::chrono::steady_clock::now();
   const HugeVector<S>& geometry = sums_.geometry;
 

@@ -45,6 +45,12 @@ template <typename S>
 struct BasicRenderOptions {
   const S* background = nullptr;  // `channels` values added with the final transmittance
   bool depth = false;             // also render the alpha-blended camera z
+  // With `sampled` (H x W), the channels from `dense_channels` on are blended only at the pixels
+  // with sampled[p] != 0 and read 0 elsewhere, and the backward takes their upstream gradients
+  // there only: a loss that reads feature maps at a sample of the pixels (the contrastive losses
+  // at high resolution) pays for blending those channels at the sample alone.
+  const uint8_t* sampled = nullptr;
+  int dense_channels = 0;
 };
 
 // Planar outputs: image is channels x H x W; alpha and depth H x W.

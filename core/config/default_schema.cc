@@ -205,7 +205,8 @@ void AddStage1(SchemaBuilder& b) {
            "L_Hier level l weighted base^-l (paper appendix lambda^(d-1); OmniSeg3D 5^-l)");
   b.Int("stage1.contrastive_pixels", 0, 0, 1e9,
         "pixels of each view sampled afresh every step for L_Ins and L_Hier (prototypes, "
-        "temperatures and averages over them); 0: every pixel, as the paper");
+        "temperatures and averages over them; the feature maps are rendered there alone); 0: "
+        "every pixel, as the paper");
   b.Int("stage1.hier_min_patch_pixels", 20, 0, 1e9,
         "part patches with fewer pixels are ignored (OmniSeg3D Gaussian port: 20)");
   b.Double("stage1.mask_merge_coverage", "0.9", 0.0, 1.0,

@@ -14,21 +14,27 @@ namespace sg {
 template <typename S>
 void RenderStage1(const AnchorModelOptions& sizes, int num_anchors, const double* const* parameters,
                   const raster::RasterCamera& camera, const float background[3], bool segmentation,
-                  Stage1Render<S>* r) {
+                  Stage1Render<S>* r, const uint8_t* feature_pixels) {
   ScopedPhase decode("decode (anchor selection, MLPs)");
   r->decoder.Decode(sizes, num_anchors, parameters, camera, segmentation, &r->gaussians);
   decode.Stop();
   ScopedPhase forward("rasterize forward");
   r->background.assign(static_cast<size_t>(r->gaussians.channels), S(0));
   for (int c = 0; c < 3; ++c) r->background[c] = S(background[c]);
-  r->rasterizer.Forward(camera, r->gaussians.Inputs(), {r->background.data(), false}, &r->output);
+  raster::BasicRenderOptions<S> options{r->background.data(), false};
+  if (segmentation && feature_pixels) {
+    options.sampled = feature_pixels;
+    options.dense_channels = 3;
+  }
+  r->rasterizer.Forward(camera, r->gaussians.Inputs(), options, &r->output);
 }
 
 template void RenderStage1(const AnchorModelOptions&, int, const double* const*,
-                           const raster::RasterCamera&, const float[3], bool, Stage1Render<float>*);
+                           const raster::RasterCamera&, const float[3], bool, Stage1Render<float>*,
+                           const uint8_t*);
 template void RenderStage1(const AnchorModelOptions&, int, const double* const*,
-                           const raster::RasterCamera&, const float[3], bool,
-                           Stage1Render<double>*);
+                           const raster::RasterCamera&, const float[3], bool, Stage1Render<double>*,
+                           const uint8_t*);
 
 std::vector<const double*> Stage1Parameters(const ParameterStore& store) {
   std::vector<const double*> p;

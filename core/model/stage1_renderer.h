@@ -23,11 +23,12 @@ struct Stage1Render {
 };
 
 // `parameters`: the stage-1 tensors in AnchorModel::TensorNames order. The background colours RGB;
-// the feature channels have a zero background.
+// the feature channels have a zero background. With `feature_pixels` (H x W, alive until the
+// backward) the feature channels are blended only where it is non-zero.
 template <typename S>
 void RenderStage1(const AnchorModelOptions& sizes, int num_anchors, const double* const* parameters,
                   const raster::RasterCamera& camera, const float background[3], bool segmentation,
-                  Stage1Render<S>* render);
+                  Stage1Render<S>* render, const uint8_t* feature_pixels = nullptr);
 
 // The stage-1 tensors' data pointers, in block order.
 std::vector<const double*> Stage1Parameters(const ParameterStore& store);

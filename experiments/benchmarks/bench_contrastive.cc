@@ -41,7 +41,7 @@ void BM_Contrastive(benchmark::State& state) {
   } else {
     g.levels = SingleLevels(groups);
   }
-  g.sample_fraction = fraction;
+  g.sample.fraction = fraction;
   for (auto _ : state) {
     std::fill(gradient.begin(), gradient.end(), 0.0f);
     benchmark::DoNotOptimize(ContrastiveLoss(f.data(), D, pixels, g, 1.0, gradient.data()));

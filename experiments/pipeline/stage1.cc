@@ -209,6 +209,7 @@ Stage1Result TrainStage1(const Stage1Inputs& in, const Config& config, const fs:
 
   Stage1ViewCost::Options cost_options;
   cost_options.background = {d.background[0], d.background[1], d.background[2]};
+  cost_options.feature_pixels = config.GetInt("stage1.contrastive_pixels");
   std::vector<Stage1ViewCost*> costs(d.train.size(), nullptr);
   StochasticDriver driver(store, adam, [&](ceres::Problem&, StochasticDriver& drv) {
     const int n = AnchorModel::Count(store);
@@ -234,6 +235,9 @@ Stage1Result TrainStage1(const Stage1Inputs& in, const Config& config, const fs:
   TrainingHooks hooks;
   for (const Stage1ViewCost::Term& t : in.terms) hooks.tracked.push_back({t.loss->name(), true});
   hooks.tracked.push_back({"PSNR", false, 2});
+  hooks.before_step = [&](int64_t it) {
+    for (Stage1ViewCost* cost : costs) cost->set_step(it);
+  };
   int drawn = 0;  // Gaussians drawn in the last step
   hooks.values = [&](int view) {
     const Stage1ViewCost::Evaluation& e = costs[view]->last();

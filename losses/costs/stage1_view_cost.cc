@@ -41,6 +41,20 @@ Stage1ViewCost::Stage1ViewCost(const AnchorModelOptions& sizes, int num_anchors,
       throw Error(t.loss->name(), "needs SAM masks, and the view has none");
     segmentation_ = segmentation_ || t.loss->needs_segmentation_field();
   }
+  sample_in_render_ = true;
+  for (const Term& t : terms_)
+    if (t.loss->needs_segmentation_field() && !t.loss->reads_feature_sample())
+      sample_in_render_ = false;
+}
+
+PixelSample Stage1ViewCost::feature_sample() const {
+  const int64_t pixels = int64_t{camera_.width} * camera_.height;
+  PixelSample sample;
+  if (options_.feature_pixels > 0 && options_.feature_pixels < pixels) {
+    sample.fraction = static_cast<double>(options_.feature_pixels) / pixels;
+    sample.seed = static_cast<uint64_t>(step_);
+  }
+  return sample;
 }
 
 bool Stage1ViewCost::EvaluateObjective(double const* const* parameters, double* objective,
@@ -52,9 +66,13 @@ bool Stage1ViewCost::EvaluateObjective(double const* const* parameters, double* 
 template <typename S>
 bool Stage1ViewCost::EvaluateAs(double const* const* parameters, double* objective,
                                 double** gradients) const {
+  const PixelSample sample = feature_sample();
+  std::vector<uint8_t> feature_pixels;
+  if (segmentation_ && sample_in_render_ && !sample.all())
+    feature_pixels = sample.Mask(int64_t{camera_.width} * camera_.height);
   Stage1Render<S> r;
   RenderStage1(sizes_, num_anchors_, parameters, camera_, options_.background.data(), segmentation_,
-               &r);
+               &r, feature_pixels.empty() ? nullptr : feature_pixels.data());
   const int W = camera_.width, H = camera_.height;
   const size_t plane = size_t(W) * H;
   const int C = r.gaussians.channels;
@@ -68,6 +86,7 @@ bool Stage1ViewCost::EvaluateAs(double const* const* parameters, double* objecti
     render.hierarchical = render.instance + sizes_.instance_dim * plane;
     render.instance_dim = sizes_.instance_dim;
     render.hierarchical_dim = sizes_.hierarchical_dim;
+    render.feature_sample = sample;
   }
   render.gaussians = r.gaussians.count;
   render.log_scales = r.gaussians.log_scales.data();

@@ -25,6 +25,9 @@ class Stage1ViewCost : public ScalarObjectiveCost {
     std::array<float, 3> background{1, 1, 1};
     // Render in double: slow, for numeric gradient checks (ceres::GradientChecker) only.
     bool double_precision = false;
+    // Pixels of the view the feature-map losses take per step (stage1.contrastive_pixels), drawn
+    // afresh each step (set_step); 0: every pixel.
+    int64_t feature_pixels = 0;
   };
   // What the last evaluation with gradients saw, for logging and Scaffold-GS's statistics.
   struct Evaluation {
@@ -45,6 +48,10 @@ class Stage1ViewCost : public ScalarObjectiveCost {
 
   static std::vector<int32_t> BlockSizes(const AnchorModelOptions& sizes, int num_anchors);
   bool renders_segmentation() const { return segmentation_; }
+  // The step the next evaluations belong to: it seeds the feature sample, so a step repeated from
+  // the same parameters (a resumed run, a numeric gradient check) takes the same pixels.
+  void set_step(int64_t step) { step_ = step; }
+  PixelSample feature_sample() const;
   const Evaluation& last() const { return last_; }
 
  protected:
@@ -64,6 +71,8 @@ class Stage1ViewCost : public ScalarObjectiveCost {
   std::vector<std::string> phase_names_;  // per term, "loss <name>"
   Options options_;
   bool segmentation_ = false;
+  bool sample_in_render_ = false;  // every feature-map loss reads the sample alone
+  int64_t step_ = 0;
   mutable Evaluation last_;
 };
 

@@ -33,30 +33,14 @@ std::vector<std::vector<std::vector<int>>> CorrelationLevels(const Eigen::Matrix
   return levels;
 }
 
-namespace {
-
-// Uniform in [0, 1) from a pixel index and a seed (splitmix64's finaliser).
-double PixelHash(uint64_t t, uint64_t seed) {
-  uint64_t h = t * 0x9E3779B97F4A7C15ULL ^ seed;
-  h ^= h >> 30;
-  h *= 0xBF58476D1CE4E5B9ULL;
-  h ^= h >> 27;
-  h *= 0x94D049BB133111EBULL;
-  h ^= h >> 31;
-  return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0);
-}
-
-}  // namespace
-
 template <typename S>
 double ContrastiveLoss(const S* f, int D, int pixels, const ContrastiveGroups& g, double weight,
                        S* gradient) {
   const int G = g.num_groups;
-  const bool sampled = g.sample_fraction < 1.0;
   std::vector<int> members;  // pixels that belong to a group (and are sampled)
   for (int t = 0; t < pixels; ++t)
     if (g.group_of_pixel[t] >= 0 && g.group_of_pixel[t] < G &&
-        (!sampled || PixelHash(static_cast<uint64_t>(t), g.sample_seed) < g.sample_fraction))
+        g.sample.Takes(static_cast<uint64_t>(t)))
       members.push_back(t);
   const int M = static_cast<int>(members.size());
   if (M == 0 || G == 0) return 0.0;

@@ -16,6 +16,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/pixel_sample.h"
+
 namespace sg {
 
 struct ContrastiveGroups {
@@ -25,11 +27,10 @@ struct ContrastiveGroups {
   std::vector<std::vector<std::vector<int>>> levels;
   double level_weight_base = 5.0;  // level d weighs base^-(d-1)
   double temperature_min = 0.5, temperature_max = 1.0;
-  // Each pixel takes part with this probability (a hash of the pixel index and `sample_seed`), and
-  // the prototypes, temperatures and averages are over the pixels taken: an unbiased, cheaper
-  // estimate at high resolution, where the loss's cost grows with pixels x groups.
-  double sample_fraction = 1.0;
-  uint64_t sample_seed = 0;
+  // The pixels that take part; the prototypes, temperatures and averages are over them: an
+  // unbiased, cheaper estimate at high resolution, where the loss's cost grows with pixels x
+  // groups.
+  PixelSample sample;
 };
 
 // Levels for the instance loss: each group alone.

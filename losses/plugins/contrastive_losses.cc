@@ -1,7 +1,6 @@
 #include "losses/plugins/contrastive_losses.h"
 
 #include <algorithm>
-#include <cstring>
 #include <type_traits>
 #include <vector>
 
@@ -9,21 +8,6 @@
 #include "core/error.h"
 
 namespace sg {
-namespace {
-
-template <typename S>
-uint64_t FeatureHash(const S* values, int64_t n) {
-  uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a over a few values' bits
-  for (int64_t k = 0; k < n; k += std::max<int64_t>(1, n / 64)) {
-    const double v = static_cast<double>(values[k]);
-    uint64_t bits;
-    std::memcpy(&bits, &v, sizeof bits);
-    h = (h ^ bits) * 0x100000001b3ULL;
-  }
-  return h;
-}
-
-}  // namespace
 
 std::unique_ptr<ViewLoss> ContrastiveViewLoss::FromConfig(Field field, const Config& config) {
   const bool instance = field == Field::kInstance;
@@ -33,7 +17,6 @@ std::unique_ptr<ViewLoss> ContrastiveViewLoss::FromConfig(Field field, const Con
   o.temperature_min = config.GetDouble(prefix + "temperature_min");
   o.temperature_max = config.GetDouble(prefix + "temperature_max");
   if (!instance) o.level_weight_base = config.GetDouble("stage1.hier_level_weight_base");
-  o.pixels = config.GetInt("stage1.contrastive_pixels");
   o.double_precision = config.GetString("stage1.contrastive_precision") == "double";
   if (o.temperature_min > o.temperature_max)
     throw Error(prefix + "temperature_min", "is above " + prefix + "temperature_max");
@@ -64,13 +47,7 @@ double ContrastiveViewLoss::Compute(const ViewRender<S>& r, const ViewSupervisio
   groups.level_weight_base = options_.level_weight_base;
   groups.temperature_min = options_.temperature_min;
   groups.temperature_max = options_.temperature_max;
-  if (options_.pixels > 0 && options_.pixels < r.pixels()) {
-    groups.sample_fraction = static_cast<double>(options_.pixels) / r.pixels();
-    // A new sample every step, and the same one when a step is repeated from the same parameters
-    // (a resumed run, a numeric gradient check): the seed is a hash of the rendered features.
-    groups.sample_seed =
-        FeatureHash(map, r.pixels() * (instance ? r.instance_dim : r.hierarchical_dim));
-  }
+  groups.sample = r.feature_sample;
   S* d_map = gradient ? (instance ? gradient->instance : gradient->hierarchical) : nullptr;
   const int dim = instance ? r.instance_dim : r.hierarchical_dim;
   if (!options_.double_precision || std::is_same_v<S, double>)

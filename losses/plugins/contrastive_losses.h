@@ -14,7 +14,6 @@ struct ContrastiveOptions {
   double weight = 1.0;  // lambda_Ins or lambda_Hier
   double temperature_min = 0.5, temperature_max = 1.0;
   double level_weight_base = 5.0;  // hierarchical only
-  int64_t pixels = 0;              // pixels sampled per view and step; 0: every pixel
   bool double_precision = false;   // compute in double whatever the render's precision
 };
 
@@ -24,12 +23,14 @@ class ContrastiveViewLoss : public ViewLossOf<ContrastiveViewLoss> {
   ContrastiveViewLoss(Field field, const ContrastiveOptions& options)
       : field_(field), options_(options) {}
   // stage1.lambda_ins and ins_temperature_*, or stage1.lambda_hier, hier_temperature_* and
-  // hier_level_weight_base; stage1.contrastive_pixels and contrastive_precision for both.
+  // hier_level_weight_base; stage1.contrastive_precision for both. The pixels it takes are the
+  // render's feature sample (stage1.contrastive_pixels).
   static std::unique_ptr<ViewLoss> FromConfig(Field field, const Config& config);
 
   const std::string& name() const override;
   bool needs_masks() const override { return true; }
   bool needs_segmentation_field() const override { return true; }
+  bool reads_feature_sample() const override { return true; }
   double weight() const override { return options_.weight; }
 
   template <typename S>

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/mask_hierarchy.h"
+#include "core/pixel_sample.h"
 
 namespace sg {
 
@@ -27,6 +28,10 @@ struct ViewRender {
   const S* instance = nullptr;      // instance_dim x H x W, or null without the segmentation field
   const S* hierarchical = nullptr;  // hierarchical_dim x H x W, or null
   int instance_dim = 0, hierarchical_dim = 0;
+  // The pixels the feature-map losses take this step (stage1.contrastive_pixels; all of them when
+  // all()). When every such loss reads_feature_sample(), the instance and hierarchical maps hold
+  // values at these pixels only (0 elsewhere).
+  PixelSample feature_sample;
   int gaussians = 0;              // neural Gaussians drawn
   const S* log_scales = nullptr;  // gaussians x 3
   int pixels() const { return width * height; }
@@ -54,6 +59,9 @@ class ViewLoss {
   virtual bool needs_masks() const { return false; }
   // Losses on the instance or hierarchical maps need the segmentation decoders rendered.
   virtual bool needs_segmentation_field() const { return false; }
+  // True when the loss reads the feature maps only at ViewRender::feature_sample's pixels (and
+  // adds gradients there only), so the render may blend the feature channels there alone.
+  virtual bool reads_feature_sample() const { return false; }
   // The weight in L_stage1 (e.g. lambda_Ins), from the loss's config keys.
   virtual double weight() const { return 1.0; }
 

@@ -418,6 +418,69 @@ TEST(Rasterizer, ManyChannels) {
     EXPECT_LE(std::abs(fast[k] - ref[k]), 1e-3 * std::max(std::abs(ref[k]), 1e-3 * scale)) << k;
 }
 
+// Channels from dense_channels on, blended at a sample of the pixels only: at the sample they equal
+// the dense render, elsewhere they read 0, and the gradients equal the dense render's with those
+// channels' upstream gradients zeroed outside the sample (what they are not read at). Through the
+// scalar (double) and SIMD (float) forms, with RGB-sized and other dense parts.
+template <typename S>
+void ExpectSampledChannelsMatchDense(const Scene& s, int dense, unsigned seed) {
+  const int C = s.channels, W = s.camera.width, H = s.camera.height;
+  const size_t plane = static_cast<size_t>(W) * H;
+  std::mt19937 rng(seed);
+  std::bernoulli_distribution take(0.3);
+  std::vector<uint8_t> sampled(plane);
+  for (uint8_t& v : sampled) v = take(rng);
+  const Upstream up = RandomUpstream(s, seed + 1);
+  auto as = [](const std::vector<float>& v) { return std::vector<S>(v.begin(), v.end()); };
+  const std::vector<S> means = as(s.means), scales = as(s.log_scales), rots = as(s.rotations),
+                       logits = as(s.opacity_logits), values = as(s.values), bg = as(Background(C)),
+                       grad = as(up.image), grad_alpha = as(up.alpha);
+  std::vector<S> masked = grad;
+  for (int c = dense; c < C; ++c)
+    for (size_t p = 0; p < plane; ++p)
+      if (!sampled[p]) masked[c * plane + p] = 0;
+  const BasicGaussianInputs<S> in{
+      s.count(), C, means.data(), scales.data(), rots.data(), logits.data(), values.data()};
+  BasicRasterizer<S> full, sparse;
+  BasicRenderOutput<S> full_out, sparse_out;
+  BasicRenderOptions<S> options{bg.data(), false};
+  full.Forward(s.camera, in, options, &full_out);
+  options.sampled = sampled.data();
+  options.dense_channels = dense;
+  sparse.Forward(s.camera, in, options, &sparse_out);
+  for (int c = 0; c < C; ++c)
+    for (size_t p = 0; p < plane; ++p) {
+      const S want = c < dense || sampled[p] ? full_out.image[c * plane + p] : S(0);
+      ASSERT_NEAR(sparse_out.image[c * plane + p], want, 1e-6) << "channel " << c << " pixel " << p;
+    }
+  EXPECT_EQ(sparse_out.alpha, full_out.alpha);
+  BasicGaussianGradients<S> gf, gs;
+  full.Backward(masked.data(), grad_alpha.data(), nullptr, &gf);
+  sparse.Backward(grad.data(), grad_alpha.data(), nullptr, &gs);
+  auto expect_close = [](const auto& a, const auto& b, const char* name) {
+    ASSERT_EQ(a.size(), b.size()) << name;
+    double scale = 0;
+    for (size_t k = 0; k < b.size(); ++k) scale = std::max(scale, std::abs(double(b[k])));
+    for (size_t k = 0; k < b.size(); ++k)
+      ASSERT_NEAR(a[k], b[k], 1e-5 * scale) << name << "[" << k << "]";
+  };
+  expect_close(gs.values, gf.values, "d values");
+  expect_close(gs.means, gf.means, "d means");
+  expect_close(gs.log_scales, gf.log_scales, "d log_scales");
+  expect_close(gs.rotations, gf.rotations, "d rotations");
+  expect_close(gs.opacity_logits, gf.opacity_logits, "d opacity_logits");
+}
+
+TEST(Rasterizer, SampledChannelsMatchTheDenseRender) {
+  for (unsigned seed : {1u, 2u}) {
+    Scene s = RandomScene(seed);  // 4 channels
+    ExpectSampledChannelsMatchDense<float>(s, 3, seed);
+    ExpectSampledChannelsMatchDense<float>(s, 1, seed);
+    ExpectSampledChannelsMatchDense<double>(s, 3, seed);
+    ExpectSampledChannelsMatchDense<double>(s, 0, seed);
+  }
+}
+
 // More than 5k visible Gaussians over 7 x 5 tiles (partial at the right and bottom), every 100th
 // large, a few culled. Binning splits the depth-sorted visible Gaussians into blocks of 1024 (seven
 // here) that make their pairs in parallel, each tile's list merging the blocks in order; with 4
@@ -526,6 +589,10 @@ TEST(Rasterizer, LargeSceneMatchesTheReference) {
   // Culled Gaussians get no gradient.
   for (int i = N - 4; i < N; ++i)
     for (int k = 0; k < per; ++k) EXPECT_EQ(fast.flat[i * per + k], 0.0) << i;
+}
+
+TEST(Rasterizer, SampledChannelsMatchTheDenseRenderOnALargeScene) {
+  ExpectSampledChannelsMatchDense<float>(LargeScene(23), 3, 24);
 }
 
 }  // namespace

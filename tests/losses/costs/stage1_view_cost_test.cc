@@ -50,12 +50,14 @@ ContrastiveOptions FixedTemperature() {
   return o;
 }
 
-void ExpectGradientsMatch(const SmallStage1Scene& s,
-                          const std::vector<Stage1ViewCost::Term>& terms) {
+void ExpectGradientsMatch(const SmallStage1Scene& s, const std::vector<Stage1ViewCost::Term>& terms,
+                          int64_t feature_pixels = 0) {
   Stage1ViewCost::Options options;
   options.double_precision = true;
   options.background = {0.2f, 0.5f, 0.9f};
+  options.feature_pixels = feature_pixels;
   Stage1ViewCost cost(s.sizes, s.anchors(), s.camera, &s.target, &s.masks, terms, options);
+  cost.set_step(3);
   // Steps small enough not to cross the blend thresholds (see photometric_cost_test.cc). The
   // contrastive losses reach some entries only weakly (|dL/dθ| ~ 1e-8, a covariance-decoder weight
   // seen through the feature maps), where Ridders' estimate carries ~1e-11 of rounding: the floor.
@@ -106,6 +108,62 @@ TEST(Stage1ViewCost, WeightedSumOfAllThreeGradientCheckerPasses) {
   const ContrastiveViewLoss ins(ContrastiveViewLoss::Field::kInstance, FixedTemperature());
   const ContrastiveViewLoss hier(ContrastiveViewLoss::Field::kHierarchical, FixedTemperature());
   ExpectGradientsMatch(s, {{&rgb, 1.0}, {&ins, 0.3}, {&hier, 2.0}});
+}
+
+// With stage1.contrastive_pixels the feature channels are blended at the sampled pixels alone:
+// the gradient still checks, and value and gradient equal those of a render of every pixel read at
+// the same sample (a loss that does not declare it reads the sample alone gets the full render).
+TEST(Stage1ViewCost, SampledFeaturePixelsGradientCheckerPasses) {
+  const SmallStage1Scene s(5);
+  const PhotometricViewLoss rgb(PhotometricViewLoss::Options{});
+  const ContrastiveViewLoss ins(ContrastiveViewLoss::Field::kInstance, FixedTemperature());
+  const ContrastiveViewLoss hier(ContrastiveViewLoss::Field::kHierarchical, FixedTemperature());
+  ExpectGradientsMatch(s, {{&rgb, 1.0}, {&ins, 0.3}, {&hier, 2.0}}, 300);
+}
+
+struct FullRenderContrast : ContrastiveViewLoss {
+  using ContrastiveViewLoss::ContrastiveViewLoss;
+  bool reads_feature_sample() const override { return false; }
+};
+
+TEST(Stage1ViewCost, SampledFeatureRenderEqualsTheFullRenderAtTheSample) {
+  const SmallStage1Scene s(6);
+  const PhotometricViewLoss rgb(PhotometricViewLoss::Options{});
+  const ContrastiveViewLoss ins(ContrastiveViewLoss::Field::kInstance, ContrastiveOptions{});
+  const ContrastiveViewLoss hier(ContrastiveViewLoss::Field::kHierarchical, ContrastiveOptions{});
+  const FullRenderContrast full_hier(ContrastiveViewLoss::Field::kHierarchical,
+                                     ContrastiveOptions{});
+  Stage1ViewCost::Options options;
+  options.feature_pixels = 250;  // of 714
+  Stage1ViewCost sampled(s.sizes, s.anchors(), s.camera, &s.target, &s.masks,
+                         {{&rgb, 1.0}, {&ins, 1.0}, {&hier, 1.0}}, options);
+  Stage1ViewCost full(s.sizes, s.anchors(), s.camera, &s.target, &s.masks,
+                      {{&rgb, 1.0}, {&ins, 1.0}, {&full_hier, 1.0}}, options);
+  const std::vector<const double*> blocks = s.Blocks();
+  const std::vector<int32_t> sizes = Stage1ViewCost::BlockSizes(s.sizes, s.anchors());
+  for (int64_t step : {1, 2}) {
+    sampled.set_step(step);
+    full.set_step(step);
+    EXPECT_NEAR(sampled.feature_sample().fraction, 250.0 / 714, 1e-12);
+    std::vector<std::vector<double>> ga(sizes.size()), gb(sizes.size());
+    std::vector<double*> pa, pb;
+    for (size_t k = 0; k < sizes.size(); ++k) {
+      ga[k].assign(sizes[k], 0.0);
+      gb[k].assign(sizes[k], 0.0);
+      pa.push_back(ga[k].data());
+      pb.push_back(gb[k].data());
+    }
+    double ra = 0, rb = 0;
+    ASSERT_TRUE(sampled.Evaluate(blocks.data(), &ra, pa.data()));
+    ASSERT_TRUE(full.Evaluate(blocks.data(), &rb, pb.data()));
+    EXPECT_NEAR(ra, rb, 1e-6 * rb) << "step " << step;
+    for (size_t k = 0; k < sizes.size(); ++k) {
+      double scale = 0;
+      for (double v : gb[k]) scale = std::max(scale, std::abs(v));
+      for (int32_t i = 0; i < sizes[k]; ++i)
+        ASSERT_NEAR(ga[k][i], gb[k][i], 1e-4 * scale + 1e-12) << "block " << k << " entry " << i;
+    }
+  }
 }
 
 TEST(Stage1ViewCost, FloatTrainingPathAgreesWithDouble) {

@@ -215,8 +215,7 @@ struct ManyPixels {
     g.num_groups = 9;
     g.levels = SingleLevels(9);
     g.temperature_min = g.temperature_max = 0.7;
-    g.sample_fraction = fraction;
-    g.sample_seed = seed;
+    g.sample = {fraction, seed};
     if (gradient) gradient->assign(f.size(), 0.0);
     return ContrastiveLoss(f.data(), dim, pixels, g, 1.0, gradient ? gradient->data() : nullptr);
   }
