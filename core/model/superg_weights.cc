@@ -10,6 +10,14 @@
 
 namespace sg {
 
+int SuperGWeights::Strongest(int r) const {
+  int best = -1;
+  float most = 0;
+  for (uint32_t e = offsets[r]; e < offsets[r + 1]; ++e)
+    if (weight[e] > most) best = superg[e], most = weight[e];
+  return best;
+}
+
 size_t SuperGWeights::bytes() const {
   return pixels.size() * sizeof(int32_t) + offsets.size() * sizeof(uint32_t) +
          superg.size() * sizeof(int32_t) + weight.size() * sizeof(float);

@@ -27,6 +27,9 @@ struct SuperGWeights {
   std::vector<float> weight;
 
   int rows() const { return static_cast<int>(pixels.size()); }
+  // The SuperG with the largest weight in row r (ties: the smaller id), or -1 when none has weight:
+  // "the SuperG under the pixel", for clicks and the viewer's pick buffers.
+  int Strongest(int r) const;
   size_t entries() const { return superg.size(); }
   size_t bytes() const;
   // W F for per-SuperG values F (num_superg x D): rows x D.

@@ -8,6 +8,7 @@
 #include "core/io/image.h"
 #include "core/model/anchor_model.h"
 #include "core/model/stage1_renderer.h"
+#include "core/model/superg_weights.h"
 #include "core/raster_camera.h"
 #include "core/visualize.h"
 #include "experiments/pipeline/query.h"
@@ -16,27 +17,6 @@ namespace fs = std::filesystem;
 
 namespace sg {
 namespace {
-
-// Sum over each SuperG's Gaussians of their blend weight at pixel (x, y).
-std::vector<double> SuperGWeightsAt(const SuperGRun& run, const raster::RasterCamera& camera, int x,
-                                    int y) {
-  const ParameterStore& store = run.stage1;
-  const std::vector<const double*> params = Stage1Parameters(store);
-  Stage1Render<float> r;
-  const float black[3] = {0, 0, 0};
-  RenderStage1(AnchorModel::ReadOptions(store), AnchorModel::Count(store), params.data(), camera,
-               black, false, &r);
-  std::vector<float> upstream(r.output.image.size(), 0.0f);
-  upstream[size_t(y) * camera.width + x] =
-      1.0f;  // d pixel(x, y) red / d value_q = weight of q there
-  raster::GaussianGradients g;
-  r.rasterizer.Backward(upstream.data(), nullptr, nullptr, &g);
-  std::vector<double> weight(static_cast<size_t>(run.superg.num_superg), 0.0);
-  for (int q = 0; q < r.gaussians.count; ++q)
-    weight[run.superg.superg_of_anchor[r.gaussians.anchor[q]]] +=
-        g.values[size_t(q) * r.gaussians.channels];
-  return weight;
-}
 
 cv::Mat TrueIds(const Dataset& d, const View& view, const std::string& kind) {
   const fs::path file = d.root / "gt" / (view.name + "_" + kind + ".png");
@@ -67,11 +47,13 @@ ClickResult Click(const Dataset& d, const SuperGRun& run, const Config& config, 
   result.level = level;
   result.x = x;
   result.y = y;
-  const std::vector<double> weight =
-      SuperGWeightsAt(run, ToRasterCamera(clicked.camera, clicked.pose), x, y);
-  int best = -1;
-  for (int j = 0; j < s.num_superg; ++j)
-    if (weight[j] > 0 && (best < 0 || weight[j] > weight[best])) best = j;
+  // The SuperG with the largest blend weight at the pixel (as the viewer's pick buffers).
+  cv::Mat pixel = cv::Mat::zeros(clicked.camera.height, clicked.camera.width, CV_8U);
+  pixel.at<uint8_t>(y, x) = 1;
+  const SuperGWeights w =
+      RenderSuperGWeights(run.stage1, AnchorAssociation::Hard(s.superg_of_anchor), s.num_superg,
+                          ToRasterCamera(clicked.camera, clicked.pose), pixel);
+  const int best = w.rows() > 0 ? w.Strongest(0) : -1;
   if (best < 0)
     throw Error("--pixel",
                 "no Gaussian is drawn at (" + std::to_string(x) + ", " + std::to_string(y) + ")");

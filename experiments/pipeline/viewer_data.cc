@@ -73,14 +73,7 @@ std::vector<int32_t> PickBuffer(const SuperGRun& run, const raster::RasterCamera
   const SuperGWeights w = RenderSuperGWeights(
       run.stage1, AnchorAssociation::Hard(g.superg_of_anchor), g.num_superg, camera);
   std::vector<int32_t> pick(size_t(camera.width) * camera.height, -1);
-  for (int r = 0; r < w.rows(); ++r) {
-    int best = -1;
-    float most = 0;
-    for (uint32_t e = w.offsets[r]; e < w.offsets[r + 1]; ++e)
-      if (w.weight[e] > 0 && (best < 0 || w.weight[e] > most))
-        best = w.superg[e], most = w.weight[e];
-    pick[w.pixels[r]] = best;
-  }
+  for (int r = 0; r < w.rows(); ++r) pick[w.pixels[r]] = w.Strongest(r);
   return pick;
 }
 

@@ -7,7 +7,8 @@
 //         "queries": ["sheep", ...] | "all",            text queries, in order
 //         "clicks": [{ "view": 0, "x": 80, "y": 60, "level": "instance" }],   real mouse clicks
 //         "regroup": [0.8, 0.95],                        tau_Hier values
-//         "screenshots": [{ "view": 0, "text": "sheep", "color": "mask", "file": "a.png" }],
+//         "screenshots": [{ "view": 0, "text": "sheep", "color": "mask", "show": "alone",
+//                           "file": "a.png" }],   colour and show mode kept when not given
 //         "export": "sheep" }                            the selection's PLY size after a query
 // A page that reports an error gives { "state": "error", "error": "..." }. Exit code 3 when
 // Chromium cannot start (the test then skips), 1 on other failures.
@@ -42,6 +43,7 @@ try {
     out.first_frame_ms = await browser.waitFor('window.sgViewer.timings.first_frame_ms', plan.timeout_ms || 180000);
     out.wall_to_first_frame_ms = Date.now() - start;
     out.timings = await browser.eval('sgViewer.timings');
+    out.url_query = await browser.eval('sgViewer.lastQuery || null');  // from ?query=
     out.manifest = await browser.eval('({ superg: sgViewer.manifest.superg, gaussians: sgViewer.manifest.gaussians, queries: sgViewer.manifest.queries, queries_disabled: sgViewer.manifest.queries_disabled, views: sgViewer.manifest.views.length })');
     let texts = plan.queries || [];
     if (texts === 'all') texts = await browser.eval('sgViewer.manifest.vocabulary');
@@ -59,7 +61,9 @@ try {
     for (const tau of plan.regroup || []) out.regroup.push(await browser.eval(`sgViewer.regroup(${tau})`));
     out.screenshots = [];
     for (const s of plan.screenshots || []) {
-      await browser.eval(`(sgViewer.setView(${s.view}), document.getElementById('color').value = ${JSON.stringify(s.color || 'rgb')}, document.getElementById('color').onchange(), ${s.text ? `sgViewer.query(${JSON.stringify(s.text)})` : 'null'})`);
+      const color = s.color ? `document.getElementById('color').value = ${JSON.stringify(s.color)}, document.getElementById('color').onchange(), ` : '';
+      const show = s.show ? `document.querySelector('input[name=show][value=${s.show}]').click(), ` : '';
+      await browser.eval(`(sgViewer.setView(${s.view}), ${color}${show}${s.text ? `sgViewer.query(${JSON.stringify(s.text)})` : 'null'})`);
       await browser.eval(`sgViewer.frames(${s.frames || 4})`);
       const rect = await browser.eval("(() => { const r = document.getElementById('canvas').getBoundingClientRect(); return { x: r.left, y: r.top, width: r.width, height: r.height }; })()");
       await browser.screenshot(s.file);

@@ -40,6 +40,20 @@ TEST(SuperGWeights, ApplyIsTheSparseProductAndBytesCountEveryArray) {
               "one row of values per SuperG");
 }
 
+TEST(SuperGWeights, StrongestTakesTheLargestWeightAndTheSmallerIdOnTies) {
+  SuperGWeights w;
+  w.width = 4;
+  w.height = 1;
+  w.num_superg = 4;
+  w.pixels = {0, 1, 2};
+  w.offsets = {0, 3, 5, 6};
+  w.superg = {0, 2, 3, 1, 3, 2};
+  w.weight = {0.1f, 0.4f, 0.2f, 0.3f, 0.3f, 0.0f};
+  EXPECT_EQ(w.Strongest(0), 2);
+  EXPECT_EQ(w.Strongest(1), 1);   // a tie
+  EXPECT_EQ(w.Strongest(2), -1);  // no weight
+}
+
 // Anchor i in SuperG i % 3.
 AnchorAssociation ThreeSuperGs(int anchors) {
   std::vector<int> of_anchor;

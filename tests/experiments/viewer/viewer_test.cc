@@ -1,13 +1,15 @@
 // The page of `supergseg view` in headless Chromium (experiments/viewer/tools/probe.mjs drives it)
 // against the command line on a short tiny run: every text query selects the instance `supergseg
 // query` selects, the highlighted pixels of a screenshot at a test view overlap `query --export`'s
-// visible mask, a click picks the SuperG `supergseg click` picks, regrouping at another tau_Hier
-// gives GroupSuperGs' parts, and missing or foreign files are reported in the page. Skips with a
-// message where node or Chromium cannot start.
+// visible mask (also with the selection alone, and none of it with the selection hidden), a
+// `?query=` URL opens with that query drawn, a click picks the SuperG `supergseg click` picks,
+// regrouping at another tau_Hier gives GroupSuperGs' parts, and missing or foreign files are
+// reported in the page. Skips with a message where node or Chromium cannot start.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -138,58 +140,118 @@ TEST_F(Viewer, QueriesSelectWhatTheQueryCommandSelects) {
             std::stol(ply.substr(at, ply.find('\n', at) - at)));
 }
 
-TEST_F(Viewer, HighlightOverlapsTheExportedMask) {
-  // The query whose selection shows most in the test views (a briefly trained model selects small
-  // pieces for many texts), screenshot in the colour mode that draws the selection white on black:
-  // a pixel's grey level is the selection's blend weight, thresholded as the C++ mask is.
-  const json manifest = ReadManifest(*root_ / "page");
+// A screenshot in the colour mode that draws the selection white on black (a pixel's grey level is
+// the selection's blend weight), thresholded as the C++ mask is, against `query --export`'s
+// visible (or amodal) mask of its view: the highlighted and masked pixel counts and both.
+struct Overlap {
+  std::string view;
+  double highlighted = 0, masked = 0, both = 0, either = 0;
+  double iou() const { return either > 0 ? both / either : 1.0; }
+};
+Overlap HighlightOverlap(const json& manifest, const json& shot, const fs::path& exported,
+                         const std::string& kind = "visible") {
+  Overlap o;
+  const json& view = manifest["views"][shot["view"].get<int>()];
+  const int w = view["width"], h = view["height"];
+  cv::Mat image = cv::imread(shot["file"].get<std::string>(), cv::IMREAD_GRAYSCALE);
+  EXPECT_FALSE(image.empty()) << shot["file"];
+  if (image.empty()) return o;
+  const json& r = shot["rect"];
+  const cv::Rect rect(
+      int(std::lround(r["x"].get<double>())), int(std::lround(r["y"].get<double>())),
+      int(std::lround(r["width"].get<double>())), int(std::lround(r["height"].get<double>())));
+  cv::Mat small;
+  cv::resize(image(rect), small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
+  const cv::Mat highlighted = small > 255 * manifest["query"]["alpha_threshold"].get<double>();
+  o.view = view["name"];
+  std::string stem = o.view;
+  for (char& c : stem)
+    if (c == '/') c = '_';
+  const cv::Mat mask = cv::imread((exported / "masks" / (stem + "_" + kind + ".png")).string(),
+                                  cv::IMREAD_GRAYSCALE) > 127;
+  EXPECT_EQ(mask.size(), highlighted.size()) << stem;
+  if (mask.size() != highlighted.size()) return o;
+  o.highlighted = cv::countNonZero(highlighted);
+  o.masked = cv::countNonZero(mask);
+  o.both = cv::countNonZero(mask & highlighted);
+  o.either = cv::countNonZero(mask | highlighted);
+  return o;
+}
+
+// The query whose selection shows most in the test views (a briefly trained model selects small
+// pieces for many texts), with its `query --export` folder.
+std::string MostVisibleQuery(
+    const json& manifest, const fs::path& root, const fs::path& exported,
+    const std::function<json(const std::string&, const fs::path&, const std::string&)>& query) {
   std::string text;
   int most = 0, k = 0;
   for (const std::string& t : Categories(manifest)) {
-    const json q = QueryJson(t, *root_ / ("qe" + std::to_string(k++)));
+    const json q = query(t, root / ("qe" + std::to_string(k++)), "");
     int visible = 0;
     for (const json& v : q["views"]) visible += v["visible_pixels"].get<int>();
     if (visible > most) most = visible, text = t;
   }
-  ASSERT_GE(most, 30) << "no query selects a visible object: the run is too short";
+  EXPECT_GE(most, 30) << "no query selects a visible object: the run is too short";
+  if (!fs::exists(exported / "masks")) query(text, root / "q_export", " --export " + Q(exported));
+  return text;
+}
+
+TEST_F(Viewer, HighlightOverlapsTheExportedMask) {
+  // Every test view with the selection highlighted; at the first, also the selection alone (then
+  // nothing occludes it: the amodal mask) and hidden (none of it white).
+  const json manifest = ReadManifest(*root_ / "page");
   const fs::path exported = *root_ / "export";
-  QueryJson(text, *root_ / "q_export", " --export " + Q(exported));
+  const std::string text = MostVisibleQuery(manifest, *root_, exported, QueryJson);
   json shots = json::array();
-  for (size_t v = 0; v < manifest["views"].size(); ++v)
+  auto shot = [&](size_t v, const std::string& show) {
     shots.push_back({{"view", v},
                      {"text", text},
                      {"color", "mask"},
+                     {"show", show},
                      {"frames", 6},
-                     {"file", (*root_ / ("shot" + std::to_string(v) + ".png")).string()}});
+                     {"file", (*root_ / ("shot" + std::to_string(v) + show + ".png")).string()}});
+  };
+  for (size_t v = 0; v < manifest["views"].size(); ++v) shot(v, "all");
+  shot(0, "alone");
+  shot(0, "hide");
   const json page = Probe(*root_ / "page", {{"screenshots", shots}});
   SKIP_WITHOUT_BROWSER();
   ASSERT_EQ(page.value("state", ""), "ready") << page.dump();
-  const double threshold = manifest["query"]["alpha_threshold"];
   for (const json& s : page["screenshots"]) {
-    const json& view = manifest["views"][s["view"].get<int>()];
-    const int w = view["width"], h = view["height"];
-    cv::Mat shot = cv::imread(s["file"].get<std::string>(), cv::IMREAD_GRAYSCALE);
-    ASSERT_FALSE(shot.empty());
-    const json& r = s["rect"];
-    const cv::Rect rect(
-        int(std::lround(r["x"].get<double>())), int(std::lround(r["y"].get<double>())),
-        int(std::lround(r["width"].get<double>())), int(std::lround(r["height"].get<double>())));
-    cv::Mat small;
-    cv::resize(shot(rect), small, cv::Size(w, h), 0, 0, cv::INTER_AREA);
-    const cv::Mat highlighted = small > 255 * threshold;
-    std::string stem = view["name"];
-    for (char& c : stem)
-      if (c == '/') c = '_';
-    const cv::Mat mask = cv::imread((exported / "masks" / (stem + "_visible.png")).string(),
-                                    cv::IMREAD_GRAYSCALE) > 127;
-    ASSERT_EQ(mask.size(), highlighted.size());
-    const double both = cv::countNonZero(mask & highlighted),
-                 either = cv::countNonZero(mask | highlighted);
-    if (either == 0) continue;
-    std::cout << "\"" << text << "\" at " << stem << ": IoU " << both / either << " over " << either
-              << " pixels\n";
-    EXPECT_GE(both / either, 0.8) << text << " at " << stem;
+    const std::string show = s["show"];
+    const Overlap o =
+        HighlightOverlap(manifest, s, exported, show == "alone" ? "amodal" : "visible");
+    std::cout << "\"" << text << "\" at " << o.view << " (" << show << "): IoU " << o.iou()
+              << " over " << o.either << " pixels, " << o.highlighted << " highlighted\n";
+    if (show == "hide")
+      EXPECT_LE(o.highlighted, 0.05 * o.masked) << "the hidden selection still shows at " << o.view;
+    else
+      EXPECT_GE(o.iou(), 0.8) << text << " at " << o.view << " (" << show << ")";
   }
+}
+
+// ?query=...&color=mask opens the page with that query answered and drawn.
+TEST_F(Viewer, UrlParametersQueryAndColour) {
+  const json manifest = ReadManifest(*root_ / "page");
+  const fs::path exported = *root_ / "export";
+  const std::string text = MostVisibleQuery(manifest, *root_, exported, QueryJson);
+  std::string encoded;
+  for (char c : text) encoded += c == ' ' ? std::string("%20") : std::string(1, c);
+  const json page = Probe(
+      *root_ / "page",
+      {{"search", "?query=" + encoded + "&color=mask&view=0"},
+       {"screenshots",
+        json::array({{{"view", 0}, {"frames", 6}, {"file", (*root_ / "url.png").string()}}})}});
+  SKIP_WITHOUT_BROWSER();
+  ASSERT_EQ(page.value("state", ""), "ready") << page.dump();
+  ASSERT_TRUE(page["url_query"].is_object()) << "the page did not answer ?query=";
+  const json cli = QueryJson(text, *root_ / "q_url");
+  EXPECT_EQ(page["url_query"]["text"], text);
+  EXPECT_EQ(page["url_query"]["instance"].get<int>(), cli["instance"].get<int>());
+  const Overlap o = HighlightOverlap(manifest, page["screenshots"][0], exported);
+  std::cout << "?query=" << encoded << " at " << o.view << ": IoU " << o.iou() << " over "
+            << o.either << " pixels, " << o.highlighted << " highlighted\n";
+  EXPECT_GE(o.iou(), 0.8) << page.dump();
 }
 
 TEST_F(Viewer, ClicksPickTheSuperGOfTheClickCommand) {
