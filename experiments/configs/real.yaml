@@ -8,14 +8,16 @@
 scene:
   test_every: 0         # LERF-OVS evaluates on its labelled frames
   hold_out_labelled: false  # every image trains, the labelled frames are evaluated (LangSplat)
-  # Half resolution (493x364): the step is 0.97 s against 1.71 s at full size with the same
-  # contrastive sampling (rasterisation and the image losses scale with pixels; decoding the
-  # anchors does not). Evaluation compares the labels resized to the render (nearest).
+  # Half resolution (493x364): at 107k anchors the step is about 0.40 s against 0.55-0.58 s at
+  # full size with the same contrastive sampling (rasterisation and the image losses scale with
+  # pixels; decoding the anchors does not). Evaluation compares the labels resized to the render
+  # (nearest).
   image_downscale: 2
 
 stage1:
   losses: [photometric, instance_contrastive, hierarchical_contrastive]
-  # paper: 30000. At about 1 s a step, 6000 steps are under two hours.
+  # paper: 30000. 6000 steps took 56 min (0.56 s a step as the anchors grew to 173k), and the
+  # whole run with both evaluations 66 min.
   iterations: 6000
   # L_Ins and L_Hier on 32768 pixels sampled afresh every step, not all of them: at full size over
   # all 718k pixels L_Hier alone took 1.83 s of a 3.29 s step, on 65536 pixels 0.22 s. The
