@@ -288,7 +288,10 @@ void BlendBackward(const RasterCamera& camera, const BasicGaussianInputs<S>& gau
     tile.y0 = (t / grid.cols) * kTile;
     tile.width = std::min(kTile, W - tile.x0);
     tile.lanes.resize(static_cast<size_t>(inputs.dense) * kTile);
-    if (sparse > 0) tile.sparse_grad.resize(static_cast<size_t>(sparse) * kTilePixels);
+    if (sparse > 0) {
+      tile.sparse_grad.resize(static_cast<size_t>(sparse) * kTilePixels);
+      tile.sampled_rows = SampledRows(sampled, W, H, tile.x0, tile.y0);
+    }
     int32_t max_last = 0;
     for (int k = 0; k < kTilePixels; ++k) {
       const int x = tile.x0 + k % kTile, y = tile.y0 + k / kTile;
@@ -299,9 +302,8 @@ void BlendBackward(const RasterCamera& camera, const BasicGaussianInputs<S>& gau
       tile.T[k] = inside ? state.final_transmittance[pixel] : 1.0f;
       tile.g_depth[k] = inside && grad_depth ? grad_depth[pixel] : 0.0f;
       tile.rec_depth[k] = tile.rec_dot[k] = 0;
-      const bool sampled_pixel = sparse > 0 && inside && sampled[pixel];
+      const bool sampled_pixel = tile.sampled_rows[k / kTile] >> (k % kTile) & 1;
       if (sampled_pixel) {
-        tile.sampled_rows[k / kTile] |= 1u << (k % kTile);
         for (int c = 0; c < sparse; ++c)
           tile.sparse_grad[static_cast<size_t>(k) * sparse + c] =
               grad_image[static_cast<size_t>(inputs.dense + c) * W * H + pixel];

@@ -49,8 +49,9 @@ inline int32_t BlendRow(int x_begin, int x_end, S dy, S u, S A, S B, S C, S opac
 // blended, a stop flag (int, for the SIMD masks), and the blended channels and depth.
 template <typename S>
 struct ForwardTile {
-  int x0, y0, channels;
-  // Channels [dense, channels) blend only at the sampled pixels: bit lx of sampled_rows[ly].
+  int x0, y0;
+  // Channels [0, dense) blend everywhere, the next `sparse` only at the sampled pixels: bit lx of
+  // sampled_rows[ly].
   int dense, sparse;
   std::array<uint32_t, kTile> sampled_rows{};
   alignas(64) std::array<S, kTilePixels> T, depth;
@@ -186,17 +187,12 @@ int64_t BlendForward(const RasterCamera& camera, const BasicGaussianInputs<S>& g
     ForwardTile<S> tile;
     tile.x0 = (t % grid.cols) * kTile;
     tile.y0 = (t / grid.cols) * kTile;
-    tile.channels = C;
     tile.dense = options.sampled ? options.dense_channels : C;
     tile.sparse = C - tile.dense;
     tile.acc.assign(static_cast<size_t>(tile.dense) * kTilePixels, 0.0f);
     if (tile.sparse > 0) {
       tile.sparse_acc.assign(static_cast<size_t>(tile.sparse) * kTilePixels, 0.0f);
-      for (int k = 0; k < kTilePixels; ++k) {
-        const int x = tile.x0 + k % kTile, y = tile.y0 + k / kTile;
-        if (x < W && y < H && options.sampled[static_cast<size_t>(y) * W + x])
-          tile.sampled_rows[k / kTile] |= 1u << (k % kTile);
-      }
+      tile.sampled_rows = SampledRows(options.sampled, W, H, tile.x0, tile.y0);
     }
     int active = 0;
     for (int k = 0; k < kTilePixels; ++k) {

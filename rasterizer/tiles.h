@@ -8,6 +8,7 @@
 #endif
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -67,6 +68,17 @@ inline SubRect Reach(const S* rec, int tile_x0, int tile_y0) {
   };
   return {lo(rec[kU] - rec[kHalfWidth], tile_x0), hi(rec[kU] + rec[kHalfWidth], tile_x0),
           lo(rec[kV] - rec[kHalfHeight], tile_y0), hi(rec[kV] + rec[kHalfHeight], tile_y0)};
+}
+
+// Per row ly of the tile at (x0, y0): bit lx set when pixel (x0 + lx, y0 + ly) is in the image and
+// sampled (RenderOptions::sampled, H x W, non-zero).
+inline std::array<uint32_t, kTile> SampledRows(const uint8_t* sampled, int W, int H, int x0,
+                                               int y0) {
+  std::array<uint32_t, kTile> rows{};
+  for (int ly = 0; ly < kTile && y0 + ly < H; ++ly)
+    for (int lx = 0; lx < kTile && x0 + lx < W; ++lx)
+      rows[ly] |= uint32_t{sampled[static_cast<size_t>(y0 + ly) * W + x0 + lx] != 0} << lx;
+  return rows;
 }
 
 // A tile's pairs visit Gaussians in depth order, i.e. scattered in memory: the pair loops ask
