@@ -5,6 +5,7 @@ description: >
   segmentation features, F_psi geometry features.
 paper_source: paper appendix table "clustering network and its components", teatime scene of LERF-OVS
 base: default
+seeds: [0, 1, 2]
 metrics: [selection_miou, selection_macc, semantic_miou, semantic_macc, superg_purity, superg_ari]
 variants:
   - name: none

@@ -5,6 +5,7 @@ description: >
   PCL's VCCS supervoxels (seed resolution searched towards S), and the learned clustering network.
 paper_source: paper appendix table "SuperG clustering approaches", teatime scene of LERF-OVS
 base: default
+seeds: [0, 1, 2]
 metrics: [selection_miou, selection_macc, semantic_miou, semantic_macc, superg, superg_purity, superg_ari, stage2_seconds]
 variants:
   - name: K-means

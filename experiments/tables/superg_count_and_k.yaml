@@ -4,6 +4,7 @@ description: >
   with; the default is S = 1000, k = 3.
 paper_source: paper appendix table "parameter choices", mean over the four LERF-OVS scenes
 base: default
+seeds: [0, 1, 2]
 metrics: [selection_miou, selection_macc, semantic_miou, semantic_macc, superg_purity, stage2_seconds]
 variants:
   - name: S=250
