@@ -67,7 +67,8 @@ async function main() {
   const camera = new THREE.PerspectiveCamera(50, view0.width / view0.height, 0.05, 100);
   // As the project's rasterizer draws: splats cut at 3 sigma, alpha >= 1/255, sorted by view depth
   // (not radially), no level of detail; Spark's default 0.3 px blur is 3DGS's low-pass already.
-  scene.add(new SparkRenderer({ renderer, maxStdDev: 3, minAlpha: 1 / 255, sortRadial: false, enableLod: false }));
+  const spark = new SparkRenderer({ renderer, maxStdDev: 3, minAlpha: 1 / 255, sortRadial: false, enableLod: false });
+  scene.add(spark);
   const mesh = new SplatMesh({ fileBytes: arrays.get('scene.ply').slice(), fileType: 'ply' });
   mesh.enableLod = false;
   scene.add(mesh);
@@ -145,20 +146,17 @@ async function main() {
     if (idle) requestAnimationFrame(frame);
   }
   const gl = renderer.getContext();
-  const probe = new Uint8Array(4 * 64 * 64);
+  const pixel = new Uint8Array(4);
   function frame() {
     controls.update();
+    const withSplats = spark.activeSplats > 0;  // what this frame draws (set by the last sort)
     renderer.render(scene, camera);
     ++frames;
     if (firstFrameAt < 0) {
-      // The first frame is the first with splats in it (the sort may lag the first draws).
-      const w = Math.min(64, canvas.width), h = Math.min(64, canvas.height);
-      gl.readPixels((canvas.width - w) >> 1, (canvas.height - h) >> 1, w, h, gl.RGBA, gl.UNSIGNED_BYTE, probe);
-      let differ = 0;
-      const clear = bg.map((v) => Math.round(255 * v));
-      for (let k = 0; k < w * h; ++k)
-        if (Math.abs(probe[4 * k] - clear[0]) + Math.abs(probe[4 * k + 1] - clear[1]) + Math.abs(probe[4 * k + 2] - clear[2]) > 24) ++differ;
-      if (differ > 0.02 * w * h) {
+      // The first frame is the first with splats in it: Spark draws none until its first depth
+      // sort is done. Reading a pixel back waits until the frame is drawn.
+      if (withSplats) {
+        gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
         firstFrameAt = performance.now();
         api.timings.first_frame_ms = firstFrameAt;
         $('status').textContent = `${N} Gaussians, ${S} SuperGs; first frame at ${(firstFrameAt / 1000).toFixed(2)} s`;
@@ -173,6 +171,20 @@ async function main() {
     frameWaiters.push({ at: frames + n, resolve });
     requestRender(n);
   });
+  // The render call returns once the commands are queued, and gl.finish() does not wait for a
+  // software GPU either: reading a pixel back does, so a frame is timed until its pixels exist.
+  const drawn = () => gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
+  api.drawnFrame = async () => { await api.frames(1); drawn(); };
+  // Milliseconds per frame drawn with nothing changed, n frames (the benchmark's frame cost).
+  api.frameCost = async (n = 4) => {
+    const ms = [];
+    for (let k = 0; k < n; ++k) {
+      const t0 = performance.now();
+      await api.drawnFrame();
+      ms.push(performance.now() - t0);
+    }
+    return ms;
+  };
 
   // Layout: the canvas fills the stage at the views' aspect.
   function layout() {
@@ -241,11 +253,11 @@ async function main() {
     $('text').value = text;
     return result;
   }
-  // Query, then wait for the frame that shows it: the re-highlight time.
+  // Query, then wait for the frame that shows it to be drawn: the re-highlight time.
   api.query = async (text) => {
     const t0 = performance.now();
     const r = query(text);
-    await api.frames(1);
+    await api.drawnFrame();
     r.highlight_ms = performance.now() - t0;
     return r;
   };

@@ -9,7 +9,8 @@
 //         "regroup": [0.8, 0.95],                        tau_Hier values
 //         "screenshots": [{ "view": 0, "text": "sheep", "color": "mask", "show": "alone",
 //                           "file": "a.png" }],   colour and show mode kept when not given
-//         "export": "sheep" }                            the selection's PLY size after a query
+//         "export": "sheep",                             the selection's PLY size after a query
+//         "frame_cost": 4 }                              ms per drawn frame, 4 frames, nothing changed
 // A page that reports an error gives { "state": "error", "error": "..." }. Exit code 3 when
 // Chromium cannot start (the test then skips), 1 on other failures.
 import fs from 'node:fs';
@@ -45,6 +46,10 @@ try {
     out.timings = await browser.eval('sgViewer.timings');
     out.url_query = await browser.eval('sgViewer.lastQuery || null');  // from ?query=
     out.manifest = await browser.eval('({ superg: sgViewer.manifest.superg, gaussians: sgViewer.manifest.gaussians, queries: sgViewer.manifest.queries, queries_disabled: sgViewer.manifest.queries_disabled, views: sgViewer.manifest.views.length })');
+    if (plan.frame_cost) {
+      await new Promise((r) => setTimeout(r, 3000));  // the first frames' depth sort settles
+      out.frame_cost_ms = await browser.eval(`sgViewer.frameCost(${plan.frame_cost})`);
+    }
     let texts = plan.queries || [];
     if (texts === 'all') texts = await browser.eval('sgViewer.manifest.vocabulary');
     out.queries = [];
@@ -64,7 +69,7 @@ try {
       const color = s.color ? `document.getElementById('color').value = ${JSON.stringify(s.color)}, document.getElementById('color').onchange(), ` : '';
       const show = s.show ? `document.querySelector('input[name=show][value=${s.show}]').click(), ` : '';
       await browser.eval(`(sgViewer.setView(${s.view}), ${color}${show}${s.text ? `sgViewer.query(${JSON.stringify(s.text)})` : 'null'})`);
-      await browser.eval(`sgViewer.frames(${s.frames || 4})`);
+      await browser.eval(`sgViewer.frames(${s.frames || 4}).then(() => sgViewer.drawnFrame())`);
       const rect = await browser.eval("(() => { const r = document.getElementById('canvas').getBoundingClientRect(); return { x: r.left, y: r.top, width: r.width, height: r.height }; })()");
       await browser.screenshot(s.file);
       out.screenshots.push({ ...s, rect });
