@@ -2,11 +2,14 @@
 // against the command line on a short tiny run: every text query selects the instance `supergseg
 // query` selects, the highlighted pixels of a screenshot at a test view overlap `query --export`'s
 // visible mask (also with the selection alone, and none of it with the selection hidden), a
-// `?query=` URL opens with that query drawn, a click picks the SuperG `supergseg click` picks,
-// regrouping at another tau_Hier gives GroupSuperGs' parts, and missing or foreign files are
-// reported in the page. Skips with a message where node or Chromium cannot start.
+// `?query=` URL opens with that query drawn, the relevance colours are those of the C++ weights, a
+// click picks the SuperG `supergseg click` picks, regrouping at another tau_Hier gives
+// GroupSuperGs' parts, and missing or foreign files are reported in the page. Skips with a message
+// where node or Chromium cannot start.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -16,8 +19,12 @@
 #include <string>
 
 #include "core/config/config.h"
+#include "core/dataset.h"
 #include "core/io/file.h"
 #include "core/model/superg_set.h"
+#include "core/model/superg_weights.h"
+#include "core/raster_camera.h"
+#include "experiments/pipeline/query.h"
 #include "experiments/pipeline/stage2.h"
 #include "tests/cli_runner.h"
 #include "tests/test_paths.h"
@@ -252,6 +259,84 @@ TEST_F(Viewer, UrlParametersQueryAndColour) {
   std::cout << "?query=" << encoded << " at " << o.view << ": IoU " << o.iou() << " over "
             << o.either << " pixels, " << o.highlighted << " highlighted\n";
   EXPECT_GE(o.iou(), 0.8) << page.dump();
+}
+
+// The relevance colour mode: each SuperG drawn in the ramp colour of its relevance to the query,
+// the rest of the scene dimmed, against the same colours blended by the C++ pixel-to-SuperG
+// weights at that view (relevance and selection as `supergseg query` computes them).
+cv::Vec3d Ramp(double t) {  // colors.js: dark blue (0) through green to yellow (1)
+  t = std::clamp(t, 0.0, 1.0);
+  return {std::min(1.0, 2 * t * t), 0.15 + 0.8 * t, 0.5 * (1 - t) + 0.1};
+}
+TEST_F(Viewer, RelevanceColoursBlendTheQueryCommandsRelevance) {
+  const json manifest = ReadManifest(*root_ / "page");
+  const std::string text = MostVisibleQuery(manifest, *root_, *root_ / "export", QueryJson);
+  const fs::path file = *root_ / "relevance.png";
+  const json page = Probe(*root_ / "page", {{"screenshots", json::array({{{"view", 0},
+                                                                          {"text", text},
+                                                                          {"color", "relevance"},
+                                                                          {"show", "all"},
+                                                                          {"file", file}}})}});
+  SKIP_WITHOUT_BROWSER();
+  ASSERT_EQ(page.value("state", ""), "ready") << page.dump();
+
+  const fs::path run = *root_ / "run";
+  const Config config = Config::FromFile(run / "config.yaml");
+  const Dataset d = LoadDataset(*root_ / "scene", DatasetOptions::FromConfig(config));
+  LanguageScene scene;
+  LoadLanguageScene(run, &scene);
+  const TextFeatures texts = QueryTextFeatures(d, "");
+  const Eigen::VectorXf query = texts.embeddings.row(texts.Require(text, "text")).transpose();
+  const QueryOptions options = QueryOptions::FromConfig(config);
+  const std::vector<float> relevance = Relevance(
+      scene.language, query, RelevanceNegatives(texts, config), options.relevance_temperature);
+  const TextSelection selection = SelectByRelevance(scene, relevance, options.selection);
+  const SuperGSet& g = scene.run.superg;
+  // Per SuperG its colour in 0-255 as the page sets it: the ramp, and the unselected dimmed.
+  std::vector<cv::Vec3d> colour(g.num_superg);
+  for (int j = 0; j < g.num_superg; ++j) {
+    colour[j] = Ramp(relevance[j]) * 255.0;
+    for (int c = 0; c < 3; ++c) colour[j][c] = std::round(colour[j][c]);
+    if (g.instance_of_superg[j] != selection.instance)
+      colour[j] = colour[j] * 0.3 + cv::Vec3d::all(40);
+  }
+  const json& view = manifest["views"][0];
+  const View& v = d.views[view["index"].get<int>()];
+  const SuperGWeights w =
+      RenderSuperGWeights(scene.run.stage1, AnchorAssociation::Hard(g.superg_of_anchor),
+                          g.num_superg, ToRasterCamera(v.camera, v.pose));
+  const cv::Vec3d background(d.background.x() * 255, d.background.y() * 255,
+                             d.background.z() * 255);
+  cv::Mat expected(w.height, w.width, CV_64FC3,
+                   cv::Scalar(background[0], background[1], background[2]));
+  for (int r = 0; r < w.rows(); ++r) {
+    cv::Vec3d sum(0, 0, 0);
+    double alpha = 0;
+    for (uint32_t e = w.offsets[r]; e < w.offsets[r + 1]; ++e) {
+      sum += colour[w.superg[e]] * w.weight[e];
+      alpha += w.weight[e];
+    }
+    expected.at<cv::Vec3d>(w.pixels[r] / w.width, w.pixels[r] % w.width) =
+        sum + background * (1 - alpha);
+  }
+  // The screenshot at the view's size (RGB: OpenCV reads BGR).
+  const json& shot = page["screenshots"][0];
+  const json& rect = shot["rect"];
+  cv::Mat image = cv::imread(file.string(), cv::IMREAD_COLOR);
+  ASSERT_FALSE(image.empty()) << file;
+  cv::Mat small, actual;
+  cv::resize(image(cv::Rect(int(std::lround(rect["x"].get<double>())),
+                            int(std::lround(rect["y"].get<double>())),
+                            int(std::lround(rect["width"].get<double>())),
+                            int(std::lround(rect["height"].get<double>())))),
+             small, cv::Size(w.width, w.height), 0, 0, cv::INTER_AREA);
+  cv::cvtColor(small, small, cv::COLOR_BGR2RGB);
+  small.convertTo(actual, CV_64FC3);
+  const cv::Scalar error = cv::mean(cv::abs(actual - expected));
+  std::cout << "\"" << text << "\" in relevance colours at " << view["name"].get<std::string>()
+            << ": mean |page - C++| per channel " << error[0] << ", " << error[1] << ", "
+            << error[2] << " (of 255)\n";
+  for (int c = 0; c < 3; ++c) EXPECT_LT(error[c], 8.0) << "channel " << c;
 }
 
 TEST_F(Viewer, ClicksPickTheSuperGOfTheClickCommand) {
