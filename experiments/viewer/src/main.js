@@ -302,6 +302,7 @@ async function main() {
     const hit = pickAt(e.clientX, e.clientY);
     if (hit) select(hit.superg, hit);
   });
+  api.leavePreset = () => { atPreset = false; };  // for scripts: the camera as if orbited there
   api.pickPixel = (px, py) => {  // for scripts: the view pixel's centre in CSS coordinates
     const rect = canvas.getBoundingClientRect(), v = views[state.view];
     return { x: rect.left + (px + 0.5) * rect.width / v.width, y: rect.top + (py + 0.5) * rect.height / v.height };

@@ -92,6 +92,14 @@ export async function launch({ width = 800, height = 600, chromium } = {}) {
       for (const type of ['mousePressed', 'mouseReleased'])
         await send('Input.dispatchMouseEvent', { type, x, y, button: 'left', clickCount: 1 });
     },
+    // A left-button drag from (x0, y0) to (x1, y1) in `steps` moves (orbits the camera).
+    async drag(x0, y0, x1, y1, steps = 8) {
+      await send('Input.dispatchMouseEvent', { type: 'mousePressed', x: x0, y: y0, button: 'left', buttons: 1, clickCount: 1 });
+      for (let k = 1; k <= steps; ++k)
+        await send('Input.dispatchMouseEvent', { type: 'mouseMoved', x: x0 + (x1 - x0) * k / steps,
+          y: y0 + (y1 - y0) * k / steps, button: 'left', buttons: 1 });
+      await send('Input.dispatchMouseEvent', { type: 'mouseReleased', x: x1, y: y1, button: 'left', buttons: 0, clickCount: 1 });
+    },
     async screenshot(file) {
       const r = await send('Page.captureScreenshot', { format: 'png' });
       fs.writeFileSync(file, Buffer.from(r.data, 'base64'));

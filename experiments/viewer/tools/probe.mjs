@@ -5,7 +5,9 @@
 //
 // PLAN: { "width": 960, "height": 600,
 //         "queries": ["sheep", ...] | "all",            text queries, in order
-//         "clicks": [{ "view": 0, "x": 80, "y": 60, "level": "instance" }],   real mouse clicks
+//         "clicks": [{ "view": 0, "x": 80, "y": 60, "level": "instance" }],   real mouse clicks;
+//                    "orbit": [dx, dy] drags the camera away from the view first, "free": true
+//                    leaves the preset with the camera where it is (both pick along the ray)
 //         "regroup": [0.8, 0.95],                        tau_Hier values
 //         "screenshots": [{ "view": 0, "text": "sheep", "color": "mask", "show": "alone",
 //                           "file": "a.png" }],   colour and show mode kept when not given
@@ -57,6 +59,12 @@ try {
     out.clicks = [];
     for (const c of plan.clicks || []) {
       await browser.eval(`(document.querySelector('input[name=level][value=${c.level || 'instance'}]').click(), sgViewer.setView(${c.view}), sgViewer.frames(1))`);
+      if (c.free) await browser.eval('sgViewer.leavePreset()');
+      if (c.orbit) {
+        const m = await browser.eval(`sgViewer.pickPixel(${c.x}, ${c.y})`);
+        await browser.drag(m.x, m.y, m.x + c.orbit[0], m.y + c.orbit[1]);
+        await browser.eval('sgViewer.frames(1)');
+      }
       const p = await browser.eval(`sgViewer.pickPixel(${c.x}, ${c.y})`);
       await browser.eval('window.sgViewer.lastClick = null');
       await browser.click(p.x, p.y);

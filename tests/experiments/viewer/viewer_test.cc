@@ -3,9 +3,9 @@
 // query` selects, the highlighted pixels of a screenshot at a test view overlap `query --export`'s
 // visible mask (also with the selection alone, and none of it with the selection hidden), a
 // `?query=` URL opens with that query drawn, the relevance colours are those of the C++ weights, a
-// click picks the SuperG `supergseg click` picks, regrouping at another tau_Hier gives
-// GroupSuperGs' parts, and missing or foreign files are reported in the page. Skips with a message
-// where node or Chromium cannot start.
+// click picks the SuperG `supergseg click` picks (from the pick buffer at a test view, along the
+// ray elsewhere), regrouping at another tau_Hier gives GroupSuperGs' parts, and missing or foreign
+// files are reported in the page. Skips with a message where node or Chromium cannot start.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -339,6 +339,19 @@ TEST_F(Viewer, RelevanceColoursBlendTheQueryCommandsRelevance) {
   for (int c = 0; c < 3; ++c) EXPECT_LT(error[c], 8.0) << "channel " << c;
 }
 
+// `supergseg click` at a view's pixel: its click.json, or null where nothing is drawn.
+json CliClick(const fs::path& root, int view, int x, int y, const fs::path& out) {
+  const std::string pixel = std::to_string(x) + "," + std::to_string(y);
+  const CliResult r = RunCli("click --run " + Q(root / "run") + " --view " + std::to_string(view) +
+                                 " --pixel " + pixel + " --level instance --out " + Q(out),
+                             root);
+  if (r.exit_code != 0) {
+    EXPECT_NE(r.err.find("no Gaussian is drawn"), std::string::npos) << pixel << r.err;
+    return nullptr;
+  }
+  return json::parse(ReadFileBytes(out / "click.json"));
+}
+
 TEST_F(Viewer, ClicksPickTheSuperGOfTheClickCommand) {
   const json manifest = ReadManifest(*root_ / "page");
   const json& view = manifest["views"][0];
@@ -351,21 +364,50 @@ TEST_F(Viewer, ClicksPickTheSuperGOfTheClickCommand) {
   ASSERT_EQ(page.value("state", ""), "ready") << page.dump();
   int k = 0;
   for (const json& c : page["clicks"]) {
-    const fs::path out = *root_ / ("click" + std::to_string(k++));
-    const std::string pixel =
-        std::to_string(c["x"].get<int>()) + "," + std::to_string(c["y"].get<int>());
-    const CliResult r = RunCli("click --run " + Q(*root_ / "run") + " --view " +
-                                   std::to_string(view["index"].get<int>()) + " --pixel " + pixel +
-                                   " --level instance --out " + Q(out),
-                               *root_);
-    if (r.exit_code != 0) {  // nothing drawn there: the page must say so too
-      EXPECT_EQ(c["superg"].get<int>(), -1) << pixel << r.err;
+    EXPECT_EQ(c["how"].get<std::string>().rfind("pick buffer", 0), 0u) << c.dump();
+    const json cli =
+        CliClick(*root_, view["index"], c["x"], c["y"], *root_ / ("click" + std::to_string(k++)));
+    if (cli.is_null()) {  // nothing drawn there: the page must say so too
+      EXPECT_EQ(c["superg"].get<int>(), -1) << c.dump();
       continue;
     }
-    const json cli = json::parse(ReadFileBytes(out / "click.json"));
-    EXPECT_EQ(c["superg"].get<int>(), cli["superg"].get<int>()) << pixel;
-    EXPECT_EQ(c["instance"].get<int>(), cli["instance"].get<int>()) << pixel;
+    EXPECT_EQ(c["superg"].get<int>(), cli["superg"].get<int>()) << c.dump();
+    EXPECT_EQ(c["instance"].get<int>(), cli["instance"].get<int>()) << c.dump();
   }
+}
+
+// Away from the test views' cameras a click blends the PLY's Gaussians along the pixel's ray. With
+// the camera left at a test view as if orbited there, that blend gives the instance `supergseg
+// click` gives at most pixels (the PLY holds the Gaussians decoded at one view, so elsewhere it
+// approximates the rasterizer); a click after a real orbit takes the same path.
+TEST_F(Viewer, ClicksAwayFromThePresetsBlendAlongTheRay) {
+  const json manifest = ReadManifest(*root_ / "page");
+  const int k = manifest["views"].size() > 1 ? 1 : 0;
+  const json& view = manifest["views"][k];
+  const int w = view["width"], h = view["height"];
+  json clicks = json::array();
+  for (double fy : {0.3, 0.5, 0.7})
+    for (double fx : {0.2, 0.4, 0.6, 0.8})
+      clicks.push_back({{"view", k}, {"x", int(fx * w)}, {"y", int(fy * h)}, {"free", true}});
+  clicks.push_back({{"view", k}, {"x", w / 2}, {"y", h / 2}, {"orbit", {60, 20}}});
+  const json page = Probe(*root_ / "page", {{"clicks", clicks}});
+  SKIP_WITHOUT_BROWSER();
+  ASSERT_EQ(page.value("state", ""), "ready") << page.dump();
+  ASSERT_EQ(page["clicks"].size(), clicks.size());
+  int drawn = 0, same = 0, n = 0;
+  for (const json& c : page["clicks"]) {
+    EXPECT_EQ(c["how"], "blend along the ray") << c.dump();
+    if (c.contains("orbit")) continue;
+    const json cli = CliClick(*root_, view["index"], c["x"], c["y"],
+                              *root_ / ("ray_click" + std::to_string(n++)));
+    if (cli.is_null()) continue;
+    ++drawn;
+    same += c["instance"].get<int>() == cli["instance"].get<int>();
+  }
+  std::cout << "clicks along the ray at " << view["name"].get<std::string>() << ": " << same
+            << " of " << drawn << " drawn pixels in the instance of supergseg click\n";
+  ASSERT_GT(drawn, 0);
+  EXPECT_GE(same, 0.75 * drawn);
 }
 
 TEST_F(Viewer, RegroupingGivesTheGroupingOfTheRun) {
