@@ -4,8 +4,10 @@
 #include <cmath>
 #include <iomanip>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include "core/config/config.h"
 #include "core/io/file.h"
@@ -75,6 +77,34 @@ std::set<std::string> SplitsOf(const fs::path& run) {
   return splits;
 }
 
+// The table's per_run metrics, one table each: a row per variant, a column per scene and seed.
+void WritePerRunTables(const TablePlan& plan, const std::vector<MetricDef>& metrics,
+                       const std::vector<std::vector<std::optional<double>>>& per_run,
+                       Document* md) {
+  std::vector<std::pair<std::string, int64_t>> columns;  // in the plan's run order
+  for (const TableRun& run : plan.runs)
+    if (std::find(columns.begin(), columns.end(), std::pair{run.scene, run.seed}) == columns.end())
+      columns.emplace_back(run.scene, run.seed);
+  for (const std::string& name : plan.spec.per_run) {
+    const size_t m = std::find(plan.spec.metrics.begin(), plan.spec.metrics.end(), name) -
+                     plan.spec.metrics.begin();
+    Document::Row header{"variant"};
+    for (const auto& [scene, seed] : columns)
+      header.push_back((plan.scene_names.size() > 1 ? scene + " " : std::string()) + "seed " +
+                       std::to_string(seed));
+    std::vector<Document::Row> rows(plan.spec.variants.size());
+    for (size_t v = 0; v < rows.size(); ++v)
+      rows[v].assign(columns.size() + 1, "–"), rows[v][0] = plan.spec.variants[v].name;
+    for (size_t i = 0; i < plan.runs.size(); ++i) {
+      const TableRun& run = plan.runs[i];
+      const size_t c = std::find(columns.begin(), columns.end(), std::pair{run.scene, run.seed}) -
+                       columns.begin();
+      if (per_run[i][m]) rows[run.variant][c + 1] = Fixed(*per_run[i][m], metrics[m].decimals);
+    }
+    md->Heading("Per run: " + metrics[m].label).Table(header, rows);
+  }
+}
+
 }  // namespace
 
 TableResults WriteTableResults(const TablePlan& plan) {
@@ -85,15 +115,19 @@ TableResults WriteTableResults(const TablePlan& plan) {
 
   // Every run's numbers.
   std::vector<std::vector<std::vector<double>>> values(V, std::vector<std::vector<double>>(M));
+  std::vector<std::vector<std::optional<double>>> per_run(plan.runs.size(),
+                                                          std::vector<std::optional<double>>(M));
   std::ostringstream runs_csv;
   runs_csv << "scene,seed,variant,metric,value,run\n";
   std::set<std::string> splits;
-  for (const TableRun& run : plan.runs) {
+  for (size_t i = 0; i < plan.runs.size(); ++i) {
+    const TableRun& run = plan.runs[i];
     const RunFolders folders = FoldersOf(plan, run);
     for (const std::string& split : SplitsOf(folders.run)) splits.insert(split);
     for (size_t m = 0; m < M; ++m) {
       const std::optional<double> value = ReadMetric(metrics[m], folders);
       if (!value) continue;
+      per_run[i][m] = value;
       values[run.variant][m].push_back(*value);
       runs_csv << Csv(run.scene) << "," << run.seed << "," << Csv(spec.variants[run.variant].name)
                << "," << metrics[m].name << "," << std::setprecision(10) << *value << ","
@@ -188,6 +222,7 @@ TableResults WriteTableResults(const TablePlan& plan) {
     md.Text(line);
   }
   if (!results.ordering_notes.empty()) md.List(results.ordering_notes);
+  if (runs_per_variant > 1) WritePerRunTables(plan, metrics, per_run, &md);
   std::vector<Document::Row> variants;
   for (const TableVariant& v : spec.variants) {
     std::string sets;

@@ -83,7 +83,7 @@ TableSpec ReadTableSpec(const fs::path& file, const fs::path& config_dir) {
   if (!root.IsMap()) throw Error(file, "a table file is a map (title, base, variants, ...)");
   r.CheckKeys(root,
               {"title", "description", "paper_source", "base", "set", "seeds", "protocols",
-               "metrics", "variants", "plots"},
+               "metrics", "per_run", "variants", "plots"},
               "the table");
   TableSpec spec;
   spec.file = file;
@@ -119,6 +119,12 @@ TableSpec ReadTableSpec(const fs::path& file, const fs::path& config_dir) {
   if (!root["metrics"]) throw Error(file, "metrics: missing (the columns of the table)");
   spec.metrics = r.Strings(root["metrics"], "metrics");
   for (const std::string& m : spec.metrics) ResolveMetric(m, r.At(root["metrics"]));
+  if (spec.metrics.empty()) r.Fail(root["metrics"], "metrics: the list is empty");
+  spec.per_run = root["per_run"] ? r.Strings(root["per_run"], "per_run")
+                                 : std::vector<std::string>{spec.metrics[0]};
+  for (const std::string& m : spec.per_run)
+    if (std::find(spec.metrics.begin(), spec.metrics.end(), m) == spec.metrics.end())
+      r.Fail(root["per_run"], "per_run: '" + m + "' is not among the table's metrics");
 
   if (!root["variants"] || !root["variants"].IsSequence() || root["variants"].size() == 0)
     throw Error(file, "variants: missing or empty (the rows of the table)");

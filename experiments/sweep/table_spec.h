@@ -1,12 +1,15 @@
 // An ablation table file (experiments/tables/NAME.yaml): a base config, overrides shared by every
 // variant, the variants (each a name, its overrides and optionally the paper's numbers), the
-// metrics shown and the plots drawn. `supergseg table` runs it; see README "Ablation tables".
+// metrics shown and the plots drawn. `supergseg table` runs it; experiments/tables/ holds examples.
 //
 //   title: Clustering approaches (paper appendix table, teatime)
-//   base: default                     # experiments/configs/default.yaml, or a path beside this
-//   file set: {stage3.method: learned}     # every variant seeds: [0]                        #
-//   default of --seeds protocols: [lerf-ovs, semantic]   # evaluations run on each variant metrics:
-//   [selection_miou, selection_macc] variants:
+//   base: default                 # configs/default.yaml, or a path beside this file
+//   set: {stage3.method: learned}  # every variant
+//   seeds: [0, 1, 2]              # default of --seeds
+//   protocols: [lerf-ovs, semantic]  # the evaluations of each variant
+//   metrics: [selection_miou, selection_macc]
+//   per_run: [selection_miou]     # also given per seed and scene (default: the first metric)
+//   variants:
 //     - name: K-means
 //       set: {stage2.clustering: kmeans}
 //       paper: {selection_miou: 53.77, selection_macc: 67.80}
@@ -45,6 +48,7 @@ struct TableSpec {
   std::vector<int64_t> seeds{0};
   std::vector<std::string> protocols{"lerf-ovs", "semantic"};
   std::vector<std::string> metrics;
+  std::vector<std::string> per_run;  // metrics table.md also lists per run (scene and seed)
   std::vector<TableVariant> variants;
   std::vector<TablePlot> plots;
 };

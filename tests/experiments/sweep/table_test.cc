@@ -55,6 +55,7 @@ TEST(TableSpec, ReadsVariantsMetricsAndPaperNumbers) {
   EXPECT_EQ(spec.variants[0].overrides, std::vector<std::string>{"stage3.method=registration"});
   EXPECT_EQ(spec.variants[1].paper.at("selection_miou"), 40);
   EXPECT_EQ(spec.seeds, std::vector<int64_t>{0});
+  EXPECT_EQ(spec.per_run, std::vector<std::string>{"selection_miou"});  // the first metric
   ASSERT_EQ(spec.plots.size(), 1u);
   EXPECT_EQ(spec.plots[0].file, "selection_miou_vs_stage2.num_superg.png");
   fs::remove_all(dir);
@@ -83,6 +84,8 @@ TEST(TableSpec, BadFilesNameTheFileAndWhatIsWrong) {
   testing::ExpectError([&] { read("base: nope\nmetrics: [superg]\n" + variants); }, "nope.yaml",
                        "not found");
   testing::ExpectError([&] { read("metrics: [superg]\nvariants: []\n"); }, "variants", "empty");
+  testing::ExpectError([&] { read("metrics: [superg]\nper_run: [selection_miou]\n" + variants); },
+                       "bad.yaml:2", "per_run", "not among the table's metrics");
   testing::ExpectError(
       [&] { read("metrics: [superg]\n" + variants + "plots:\n  - {x: stage2.s, y: superg}\n"); },
       "unknown config key 'stage2.s'");
@@ -203,6 +206,20 @@ TEST(TableCommand, RunsATinyTableAndResumesIt) {
   EXPECT_EQ(fs::last_write_time(fs::path(plan["steps"][0]["dir"].get<std::string>()) / "step.json"),
             stamp);
   ExpectSameCells(ReadFileBytes(out / "table.csv"), csv);  // deterministic numbers
+
+  // Over two seeds, of which only seed 0 has run, table.md also gives the first metric per seed.
+  const CliResult merged = RunCli(command + " --seeds 0,1 --merge", dir);
+  ASSERT_EQ(merged.exit_code, 0) << merged.err;
+  const std::string per_seed = ReadFileBytes(out / "table.md");
+  const size_t at = per_seed.find("## Per run: 3D selection mIoU");
+  ASSERT_NE(at, std::string::npos) << per_seed;
+  EXPECT_NE(per_seed.find("| variant | seed 0 | seed 1 |", at), std::string::npos) << per_seed;
+  const size_t row = per_seed.find("| registration | ", at);
+  ASSERT_NE(row, std::string::npos) << per_seed;
+  const std::string line = per_seed.substr(row, per_seed.find('\n', row) - row);
+  EXPECT_NE(line.find(" | – |"), std::string::npos) << line;  // seed 1 has not run
+  EXPECT_NE(line.find_first_of("0123456789"), std::string::npos) << line;
+  EXPECT_NE(per_seed.find("have not finished"), std::string::npos);
   fs::remove_all(dir);
 }
 
