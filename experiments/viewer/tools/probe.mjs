@@ -5,6 +5,7 @@
 //
 // PLAN: { "width": 960, "height": 600,
 //         "queries": ["sheep", ...] | "all",            text queries, in order
+//         "typed": ["sheep", ...],                       typed into the text box, then Enter
 //         "clicks": [{ "view": 0, "x": 80, "y": 60, "level": "instance" }],   real mouse clicks;
 //                    "orbit": [dx, dy] drags the camera away from the view first, "free": true
 //                    leaves the preset with the camera where it is (both pick along the ray)
@@ -56,6 +57,14 @@ try {
     if (texts === 'all') texts = await browser.eval('sgViewer.manifest.vocabulary');
     out.queries = [];
     for (const t of texts) out.queries.push(await browser.eval(`sgViewer.query(${JSON.stringify(t)})`));
+    out.typed = [];
+    for (const t of plan.typed || []) {
+      await browser.eval("(() => { const e = document.getElementById('text'); e.value = ''; e.focus(); sgViewer.lastQuery = null; })()");
+      await browser.send('Input.insertText', { text: t });
+      for (const type of ['keyDown', 'keyUp'])
+        await browser.send('Input.dispatchKeyEvent', { type, key: 'Enter', code: 'Enter', windowsVirtualKeyCode: 13 });
+      out.typed.push(await browser.waitFor(`sgViewer.lastQuery && sgViewer.lastQuery.text === ${JSON.stringify(t)} && sgViewer.lastQuery`, 10000));
+    }
     out.clicks = [];
     for (const c of plan.clicks || []) {
       await browser.eval(`(document.querySelector('input[name=level][value=${c.level || 'instance'}]').click(), sgViewer.setView(${c.view}), sgViewer.frames(1))`);

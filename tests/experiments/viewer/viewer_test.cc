@@ -1,11 +1,12 @@
 // The page of `supergseg view` in headless Chromium (experiments/viewer/tools/probe.mjs drives it)
-// against the command line on a short tiny run: every text query selects the instance `supergseg
-// query` selects, the highlighted pixels of a screenshot at a test view overlap `query --export`'s
-// visible mask (also with the selection alone, and none of it with the selection hidden), a
-// `?query=` URL opens with that query drawn, the relevance colours are those of the C++ weights, a
-// click picks the SuperG `supergseg click` picks (from the pick buffer at a test view, along the
-// ray elsewhere), regrouping at another tau_Hier gives GroupSuperGs' parts, and missing or foreign
-// files are reported in the page. Skips with a message where node or Chromium cannot start.
+// against the command line on a short tiny run: every text query (typed into the box, or called
+// by script) selects the instance `supergseg query` selects, the highlighted pixels of a
+// screenshot at a test view overlap `query --export`'s visible mask (also with the selection
+// alone, and none of it with the selection hidden), a `?query=` URL opens with that query drawn,
+// the relevance colours are those of the C++ weights, a click picks the SuperG `supergseg click`
+// picks (from the pick buffer at a test view, along the ray elsewhere), regrouping at another
+// tau_Hier gives GroupSuperGs' parts, and missing or foreign files are reported in the page.
+// Skips with a message where node or Chromium cannot start.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -125,7 +126,8 @@ std::vector<std::string> Categories(const json& manifest) {
 TEST_F(Viewer, QueriesSelectWhatTheQueryCommandSelects) {
   const std::vector<std::string> texts = Categories(ReadManifest(*root_ / "page"));
   ASSERT_FALSE(texts.empty());
-  const json page = Probe(*root_ / "page", {{"queries", texts}, {"export", texts[0]}});
+  const json page =
+      Probe(*root_ / "page", {{"queries", texts}, {"typed", texts}, {"export", texts[0]}});
   SKIP_WITHOUT_BROWSER();
   ASSERT_EQ(page.value("state", ""), "ready") << page.dump();
   ASSERT_FALSE(page["queries"].empty());
@@ -137,6 +139,13 @@ TEST_F(Viewer, QueriesSelectWhatTheQueryCommandSelects) {
     EXPECT_EQ(q["instance"].get<int>(), cli["instance"].get<int>()) << text;
     EXPECT_EQ(q["superg"].get<int>(), cli["superg"].get<int>()) << text;
     EXPECT_NEAR(q["relevance"].get<double>(), cli["relevance"].get<double>(), 2e-3) << text;
+  }
+  // Typed into the text box and entered, each text selects what the script call selected.
+  ASSERT_EQ(page["typed"].size(), page["queries"].size());
+  for (size_t t = 0; t < page["typed"].size(); ++t) {
+    EXPECT_EQ(page["typed"][t]["text"], page["queries"][t]["text"]);
+    EXPECT_EQ(page["typed"][t]["instance"], page["queries"][t]["instance"]) << t;
+    EXPECT_EQ(page["typed"][t]["superg"], page["queries"][t]["superg"]) << t;
   }
   // The page's download holds the Gaussians of `query --export`'s object.ply.
   const fs::path exported = *root_ / "export_first";
