@@ -9,7 +9,9 @@
 // |L̂_r|² = sum_ab W_ra W_rb G_ab and L̂_r . t_r = sum_a W_ra D_a,m(r). G is computed only on the
 // SuperG pairs that share a pixel of the view (SuperGPairs, found once per view), so a step costs
 // O(512 (pairs + S masks) + sum_r nnz_r²) instead of O(512 sum_r nnz_r); the gradient
-// dL/dl̂ = A T + B l̂ collects per-pixel terms into A (S x masks) and B (on the pairs).
+// dL/dl̂ = A T + B l̂ collects per-pixel terms into A (S x masks) and B (on the pairs). G and B are
+// kept S x S while that is at most 2 GB, else one value per pair (slower lookups, memory in the
+// pairs), so that S in the hundreds of thousands (every anchor its own SuperG) still fits.
 #pragma once
 
 #include <vector>
@@ -24,15 +26,26 @@ namespace sg {
 // k ascending.
 struct SuperGPairs {
   explicit SuperGPairs(const SuperGWeights& weights);
+  int superg() const { return static_cast<int>(offsets.size()) - 1; }
+  size_t size() const { return cols.size(); }
+  // The index of pair (j, k) in `cols`; the pair must exist.
+  uint32_t Slot(int j, int k) const;
+  // Whether per-pair values are kept S x S dense (S² values of `bytes` each within
+  // dense_limit) or one per pair (found by Slot): the same numbers either way.
+  bool Dense(size_t bytes) const;
+  static constexpr size_t kDenseLimit = size_t{2} << 30;
   std::vector<uint32_t> offsets;  // S + 1
   std::vector<int32_t> cols;
+  size_t dense_limit = kDenseLimit;
 };
 
 class LanguageCosineCost : public ScalarObjectiveCost {
  public:
   // `view` and `position` (S x 3, the constant language.position tensor) must outlive the cost.
+  // `dense_limit`: SuperGPairs::dense_limit (tests pass 0 to take the per-pair form).
   LanguageCosineCost(const LanguageViewTargets& view, const LanguageFieldShape& shape,
-                     const double* position, bool double_precision = false);
+                     const double* position, bool double_precision = false,
+                     size_t dense_limit = SuperGPairs::kDenseLimit);
 
   // The loss of given unit SuperG features F (S x D) on a view, without the decoder: what the
   // cost evaluates, exposed for checks and for methods that produce F directly.

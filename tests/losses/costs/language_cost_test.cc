@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
+#include <vector>
 
 #include "core/error.h"
 #include "tests/gradient_check.h"
@@ -73,6 +75,48 @@ TEST(LanguageCosineCost, EqualsThePerPixelCosineLoss) {
     double residual = 0;
     ASSERT_TRUE(cost.Evaluate(blocks.data(), &residual, nullptr));
     EXPECT_NEAR(0.5 * residual * residual, direct, precise ? 1e-10 : 1e-5);
+  }
+}
+
+// The pair values kept one per pair (as at large S) give the dense form's loss and gradients bit
+// for bit, in float and double, with R large enough for several row chunks; the pairs are those of
+// the view's pixels, each row ascending.
+TEST(LanguageCosineCost, PerPairValuesEqualTheDenseOnes) {
+  const int S = 400;
+  const LanguageViewTargets view = RandomView(S, 9000, 5, 8, 6);
+  const SuperGPairs pairs(view.weights);
+  ASSERT_EQ(pairs.superg(), S);
+  for (int j = 0; j < S; ++j) {
+    EXPECT_TRUE(std::is_sorted(pairs.cols.begin() + pairs.offsets[j],
+                               pairs.cols.begin() + pairs.offsets[j + 1]));
+    EXPECT_EQ(pairs.Slot(j, pairs.cols[pairs.offsets[j]]), pairs.offsets[j]);
+  }
+  EXPECT_LT(pairs.size(), size_t(S) * S);  // not every pair shares a pixel
+  for (int r = 0; r < view.weights.rows(); r += 97)
+    for (uint32_t a = view.weights.offsets[r]; a < view.weights.offsets[r + 1]; ++a)
+      for (uint32_t k = view.weights.offsets[r]; k < view.weights.offsets[r + 1]; ++k) {
+        const int j = view.weights.superg[a], m = view.weights.superg[k];
+        EXPECT_EQ(pairs.cols[pairs.Slot(j, m)], m);
+      }
+  Field field(S);
+  const std::vector<const double*> blocks = field.Blocks();
+  const double* position = field.store.Get(LanguageField::kPosition).data;
+  for (bool precise : {true, false}) {
+    SCOPED_TRACE(precise ? "double" : "float");
+    std::vector<std::vector<double>> gradients[2];
+    double residual[2];
+    for (int sparse : {0, 1}) {
+      const LanguageCosineCost cost(view, field.shape, position, precise,
+                                    sparse ? 0 : SuperGPairs::kDenseLimit);
+      std::vector<double*> out;
+      for (size_t b = 0; b < cost.parameter_block_sizes().size(); ++b) {
+        gradients[sparse].emplace_back(cost.parameter_block_sizes()[b]);
+        out.push_back(gradients[sparse].back().data());
+      }
+      ASSERT_TRUE(cost.Evaluate(blocks.data(), &residual[sparse], out.data()));
+    }
+    EXPECT_EQ(residual[0], residual[1]);
+    for (size_t b = 0; b < gradients[0].size(); ++b) EXPECT_EQ(gradients[0][b], gradients[1][b]);
   }
 }
 
