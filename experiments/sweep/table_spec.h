@@ -1,6 +1,7 @@
 // An ablation table file (experiments/tables/NAME.yaml): a base config, overrides shared by every
 // variant, the variants (each a name, its overrides and optionally the paper's numbers), the
-// metrics shown and the plots drawn. `supergseg table` runs it; experiments/tables/README.md says more.
+// metrics shown and the plots drawn. `supergseg table` runs it; experiments/tables/README.md
+// describes it.
 //
 //   title: Clustering approaches (paper appendix table, teatime)
 //   base: default                 # configs/default.yaml, or a path beside this file
