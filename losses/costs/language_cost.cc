@@ -28,13 +28,9 @@ class PairValues {
   }
   S& at(size_t index) { return values_[index]; }
   S at(size_t index) const { return values_[index]; }
-  // The indices of pairs (j, ks[i]), i < n, ks ascending and every pair present: in the per-pair
-  // form a search that moves on from the previous find (exponential, then binary).
+  // The per-pair form's indices of pairs (j, ks[i]), i < n, ks ascending and every pair present:
+  // a search that moves on from the previous find (exponential, then binary).
   void Indices(int j, const int32_t* ks, int n, size_t* out) const {
-    if (dense_) {
-      for (int i = 0; i < n; ++i) out[i] = size_t(j) * pairs_->superg() + ks[i];
-      return;
-    }
     const int32_t* cols = pairs_->cols.data();
     const int32_t *lo = cols + pairs_->offsets[j], *end = cols + pairs_->offsets[j + 1];
     for (int i = 0; i < n; ++i) {
@@ -206,11 +202,6 @@ SuperGPairs::SuperGPairs(const SuperGWeights& w) {
     std::sort(cols.begin() + first, cols.end());
     offsets.push_back(static_cast<uint32_t>(cols.size()));
   }
-}
-
-uint32_t SuperGPairs::Slot(int j, int k) const {
-  const auto begin = cols.begin() + offsets[j], end = cols.begin() + offsets[j + 1];
-  return static_cast<uint32_t>(std::lower_bound(begin, end, k) - cols.begin());
 }
 
 bool SuperGPairs::Dense(size_t bytes) const {

@@ -28,10 +28,8 @@ struct SuperGPairs {
   explicit SuperGPairs(const SuperGWeights& weights);
   int superg() const { return static_cast<int>(offsets.size()) - 1; }
   size_t size() const { return cols.size(); }
-  // The index of pair (j, k) in `cols`; the pair must exist.
-  uint32_t Slot(int j, int k) const;
   // Whether per-pair values are kept S x S dense (S² values of `bytes` each within
-  // dense_limit) or one per pair (found by Slot): the same numbers either way.
+  // dense_limit) or one per pair: the same numbers either way.
   bool Dense(size_t bytes) const;
   static constexpr size_t kDenseLimit = size_t{2} << 30;
   std::vector<uint32_t> offsets;  // S + 1

@@ -89,14 +89,14 @@ TEST(LanguageCosineCost, PerPairValuesEqualTheDenseOnes) {
   for (int j = 0; j < S; ++j) {
     EXPECT_TRUE(std::is_sorted(pairs.cols.begin() + pairs.offsets[j],
                                pairs.cols.begin() + pairs.offsets[j + 1]));
-    EXPECT_EQ(pairs.Slot(j, pairs.cols[pairs.offsets[j]]), pairs.offsets[j]);
   }
   EXPECT_LT(pairs.size(), size_t(S) * S);  // not every pair shares a pixel
   for (int r = 0; r < view.weights.rows(); r += 97)
     for (uint32_t a = view.weights.offsets[r]; a < view.weights.offsets[r + 1]; ++a)
       for (uint32_t k = view.weights.offsets[r]; k < view.weights.offsets[r + 1]; ++k) {
         const int j = view.weights.superg[a], m = view.weights.superg[k];
-        EXPECT_EQ(pairs.cols[pairs.Slot(j, m)], m);
+        EXPECT_TRUE(std::binary_search(pairs.cols.begin() + pairs.offsets[j],
+                                       pairs.cols.begin() + pairs.offsets[j + 1], m));
       }
   Field field(S);
   const std::vector<const double*> blocks = field.Blocks();
